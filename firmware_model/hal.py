@@ -1,0 +1,116 @@
+"""The hardware-shaped seam between the flight software and whatever runs it.
+
+The firmware sees only what an Arduino/AeroQuad board would see: a microsecond
+clock, an I2C bus, PWM outputs, receiver channels, a serial port and a small
+parameter store.  ``fcsim.hal_sim.SimHal`` implements these protocols against
+the plant; a real backend (a serial IMU stream through pyserial, say) can
+implement the same ones.  Nothing in ``firmware_model`` may import ``fcsim`` or
+``gcs_bridge`` (``tests/test_layering.py`` enforces it).
+
+Conventions
+-----------
+* Time is an integer count of microseconds since boot (``micros()``), never a
+  float and never the wall clock.
+* I2C addresses are 7-bit.  A transaction to an absent device or an unknown
+  register behaves like a real bus: ``write`` returns ``False`` (NACK) and
+  ``read`` returns ``None``; neither raises.
+* PWM is a pulse width in microseconds per motor channel (1000 = stop,
+  2000 = full), exactly what an ESC receives.
+* Receiver channels are pulse widths in microseconds, AeroQuad order:
+  0 roll, 1 pitch, 2 yaw, 3 throttle, 4 mode, 5.. AUX1...  A channel that has
+  not seen a pulse reads 0 (AeroQuad's capture buffers start at 0).
+"""
+from __future__ import annotations
+
+from typing import Protocol, Sequence, runtime_checkable
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """Monotonic microsecond clock (AeroQuad ``micros()``)."""
+
+    def now_us(self) -> int:
+        """Microseconds since boot."""
+        ...
+
+
+@runtime_checkable
+class I2cBus(Protocol):
+    """A two-wire bus master as the Arduino ``Wire`` library exposes it."""
+
+    def write(self, address: int, register: int, data: bytes) -> bool:
+        """Write ``data`` starting at ``register``; ``False`` on NACK."""
+        ...
+
+    def read(self, address: int, register: int, count: int) -> bytes | None:
+        """Burst-read ``count`` bytes starting at ``register``; ``None`` on NACK."""
+        ...
+
+
+@runtime_checkable
+class PwmOutput(Protocol):
+    """Motor outputs (ESC pulses)."""
+
+    def write_us(self, pulses_us: Sequence[int]) -> None:
+        """Set the pulse width of every motor channel, in microseconds."""
+        ...
+
+
+@runtime_checkable
+class RcInput(Protocol):
+    """Receiver pulse capture."""
+
+    def channels_us(self) -> Sequence[int]:
+        """Latest captured pulse width per channel in microseconds (0 = never seen)."""
+        ...
+
+    def last_frame_us(self) -> int:
+        """Clock time of the last valid receiver frame (0 = never)."""
+        ...
+
+
+@runtime_checkable
+class AnalogInput(Protocol):
+    """ADC pins (battery voltage divider, current sensor)."""
+
+    def read_volts(self, pin: int) -> float:
+        """Voltage at the measured point (after the board's divider is undone)."""
+        ...
+
+
+@runtime_checkable
+class SerialPort(Protocol):
+    """A UART as ``Serial`` on the Arduino: non-blocking reads."""
+
+    def write(self, data: bytes) -> int:
+        ...
+
+    def read_available(self) -> bytes:
+        """Everything received so far; never blocks."""
+        ...
+
+
+@runtime_checkable
+class ParamStorage(Protocol):
+    """Non-volatile storage for the parameter registry (EEPROM stand-in).
+
+    ``load`` returns ``None`` when nothing was ever stored.  ``save`` must be
+    atomic: after a crash either the previous or the new content is found.
+    """
+
+    def load(self) -> bytes | None:
+        ...
+
+    def save(self, blob: bytes) -> None:
+        ...
+
+
+class Hal(Protocol):
+    """Everything the firmware can touch, bundled for the composition root."""
+
+    clock: Clock
+    i2c: I2cBus
+    pwm: PwmOutput
+    rc: RcInput
+    analog: AnalogInput
+    storage: ParamStorage
