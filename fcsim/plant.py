@@ -1,0 +1,251 @@
+"""The vehicle plant: PWM µs in, truth state and sensed quantities out.
+
+A thin, readable shell around the flat-array kernel (``plant_kernel``): it
+owns the state, the parameter and environment vectors, the integer-µs plant
+clock and the actuator-delay buffer, and converts between the kernel's slots
+and named quantities.  The plant's only input is the ESC pulse per motor (plus
+the environment: wind, motor failures); it knows nothing of the firmware.
+
+Frames: world NED, body FRD, ``q_ned_frd`` Hamilton w-first.  Ground is the
+plane NED z = 0; the vehicle starts resting on it unless told otherwise.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from fcsim import plant_kernel as K
+from fcsim import plant_layout as L
+from fcsim.config import VehicleConfig
+from fcsim.plant_params import delay_steps, pack_params
+
+Vec3 = tuple[float, float, float]
+
+
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """ZYX Euler (rad) → q_ned_frd (w, x, y, z)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+def quat_to_euler(q: Sequence[float]) -> Vec3:
+    """q_ned_frd → ZYX Euler (roll, pitch, yaw) in rad (MAVLink ATTITUDE convention)."""
+    w, x, y, z = q
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+class Plant:
+    """Rigid-body quadcopter with rotors, ESCs, battery and ground contact.
+
+    Parameters
+    ----------
+    cfg : VehicleConfig
+        The vehicle (its ``effects`` are part of the model).
+    """
+
+    def __init__(self, cfg: VehicleConfig):
+        self.cfg = cfg
+        self.p = pack_params(cfg)
+        self.e = np.zeros(L.E_LEN)
+        self.e[L.E_MOTOR_MULT:L.E_MOTOR_MULT + L.MAX_MOTORS] = 1.0
+        self.x = np.zeros(L.X_LEN)
+        self.y = np.zeros(L.Y_LEN)
+        self.dt_us = 1_000_000 // cfg.plant.rate_hz
+        self.dt_s = self.dt_us * 1e-6
+        self.n_motors = len(cfg.frame.motors)
+        self._channel_of_motor = [m.pwm_channel for m in cfg.frame.motors]
+        self._delay = np.zeros((delay_steps(cfg) + 1, L.MAX_MOTORS))
+        self._delay_head = 0
+        self._work = np.zeros(5 * L.X_LEN)
+        self._scratch = np.zeros(64)
+        self._pwm = np.full(L.MAX_MOTORS, float(cfg.esc.pwm_min_us))
+        self._imu = _ImuView(cfg)
+        self.time_us = 0
+        self.reset()
+
+    # -- set-up ---------------------------------------------------------------------
+    def reset(self, position_ned: Vec3 | None = None, velocity_ned: Vec3 = (0.0, 0.0, 0.0),
+              euler_rad: Vec3 = (0.0, 0.0, 0.0), rates_frd_rad_s: Vec3 = (0.0, 0.0, 0.0),
+              rotor_rad_s: Sequence[float] | None = None) -> None:
+        """Put the vehicle at a state; default: resting on the ground, level, north.
+
+        In the ``thesis`` variant ``euler_rad`` and ``rates_frd_rad_s`` are the
+        thesis's own φ, θ, ψ and φ̇, θ̇, ψ̇ (north-west-up), as in its figures.
+        """
+        x = self.x
+        x[:] = 0.0
+        pos = position_ned if position_ned is not None else (0.0, 0.0, -self.cfg.ground.cg_height_m)
+        x[L.X_PN:L.X_PD + 1] = pos
+        x[L.X_VN:L.X_VD + 1] = velocity_ned
+        if self.thesis:
+            x[L.X_QW], x[L.X_QX], x[L.X_QY] = euler_rad
+        else:
+            x[L.X_QW:L.X_QZ + 1] = euler_to_quat(*euler_rad)
+        x[L.X_WX:L.X_WZ + 1] = rates_frd_rad_s
+        if rotor_rad_s is not None:
+            x[L.X_ROTOR:L.X_ROTOR + self.n_motors] = rotor_rad_s
+        self.y[:] = 0.0
+        self.y[L.Y_ON_GROUND] = 1.0 if pos[2] >= -self.cfg.ground.cg_height_m - 1e-9 else 0.0
+        self._delay[:] = 0.0
+        self._delay_head = 0
+        self.time_us = 0
+
+    @property
+    def thesis(self) -> bool:
+        return self.p[L.P_VARIANT] == 1.0
+
+    # -- input ------------------------------------------------------------------------
+    def set_pwm_motors(self, pwm_us: Sequence[float]) -> None:
+        """ESC pulse per vehicle motor (vehicle numbering order), µs."""
+        self._pwm[:self.n_motors] = pwm_us
+
+    def set_pwm_channels(self, channel_pulses_us: Sequence[int]) -> None:
+        """Flight-controller output pulses by channel, routed per ``frame.motors.pwm_channel``."""
+        for i, ch in enumerate(self._channel_of_motor):
+            self._pwm[i] = channel_pulses_us[ch] if ch < len(channel_pulses_us) else self.cfg.esc.pwm_min_us
+
+    def set_wind_ned(self, wind_ned_m_s: Vec3) -> None:
+        """Wind added to any constant ``wind`` effect (turbulence, fault injection)."""
+        self.e[L.E_WIND_N:L.E_WIND_D + 1] = wind_ned_m_s
+
+    def set_motor_multiplier(self, motor_index: int, multiplier: float) -> None:
+        """Thrust and torque multiplier of one motor (0-based), e.g. a failed motor."""
+        self.e[L.E_MOTOR_MULT + motor_index] = multiplier
+
+    # -- stepping ---------------------------------------------------------------------
+    def advance(self, n_steps: int = 1) -> None:
+        """Integrate ``n_steps`` fixed RK4 steps holding the current pulses."""
+        self._delay_head = K.advance(self.x, self._pwm, n_steps, self.p, self.e, self.dt_s,
+                                     self._delay, self._delay_head, self._work, self._scratch, self.y)
+        self.time_us += n_steps * self.dt_us
+
+    # -- truth ------------------------------------------------------------------------
+    @property
+    def position_ned_m(self) -> Vec3:
+        return tuple(self.x[L.X_PN:L.X_PD + 1])
+
+    @property
+    def velocity_ned_m_s(self) -> Vec3:
+        return tuple(self.x[L.X_VN:L.X_VD + 1])
+
+    @property
+    def q_ned_frd(self) -> tuple[float, float, float, float]:
+        if self.thesis:
+            phi, theta, psi = self.x[L.X_QW:L.X_QY + 1]
+            return euler_to_quat(phi, -theta, -psi)
+        return tuple(self.x[L.X_QW:L.X_QZ + 1])
+
+    @property
+    def euler_rad(self) -> Vec3:
+        """Roll, pitch, yaw (ZYX) of body FRD in NED."""
+        return quat_to_euler(self.q_ned_frd)
+
+    @property
+    def rates_frd_rad_s(self) -> Vec3:
+        """Body angular velocity in FRD (thesis variant: converted from its Euler rates)."""
+        if not self.thesis:
+            return tuple(self.x[L.X_WX:L.X_WZ + 1])
+        rt = np.zeros(9)
+        phi, theta, psi = self.x[L.X_QW:L.X_QY + 1]
+        K.euler_to_rot(phi, theta, psi, rt)
+        w_flu = rt.reshape(3, 3).T @ self.x[L.X_WX:L.X_WZ + 1]
+        return (w_flu[0], -w_flu[1], -w_flu[2])
+
+    @property
+    def rotor_speeds_rad_s(self) -> tuple[float, ...]:
+        return tuple(self.x[L.X_ROTOR:L.X_ROTOR + self.n_motors])
+
+    @property
+    def specific_force_frd_m_s2(self) -> Vec3:
+        """What an ideal, aligned accelerometer at the centre of mass reads."""
+        return tuple(self.y[L.Y_SF_X:L.Y_SF_Z + 1])
+
+    @property
+    def accel_ned_m_s2(self) -> Vec3:
+        return tuple(self.y[L.Y_AN:L.Y_AD + 1])
+
+    @property
+    def thrust_n(self) -> float:
+        return float(self.y[L.Y_THRUST])
+
+    @property
+    def battery_v(self) -> float:
+        return float(self.y[L.Y_VBAT]) if self.y[L.Y_VBAT] > 0 else float(K.battery_state(self.x, self.p)[0])
+
+    @property
+    def battery_a(self) -> float:
+        return float(self.y[L.Y_CURRENT])
+
+    @property
+    def charge_used_mah(self) -> float:
+        return float(self.x[L.X_CHARGE]) / 3.6
+
+    @property
+    def on_ground(self) -> bool:
+        return bool(self.y[L.Y_ON_GROUND])
+
+    @property
+    def crashed(self) -> bool:
+        return bool(self.y[L.Y_CRASHED])
+
+    @property
+    def last_impact_m_s(self) -> float:
+        return float(self.y[L.Y_IMPACT])
+
+    def height_m(self) -> float:
+        """Height of the centre of mass above the ground."""
+        return -float(self.x[L.X_PD])
+
+    # -- what the sensors see ---------------------------------------------------------
+    def imu_view(self) -> tuple[Vec3, Vec3, Vec3]:
+        """(specific force m/s², rate rad/s, magnetic field gauss) in the IMU's axes.
+
+        The IMU axes are the body FRD axes rotated by the ``imu_misalignment``
+        effect; ``accel_bias`` and ``gyro_bias`` are added.  Chip noise,
+        filtering and quantisation belong to the emulated chips.
+        """
+        return self._imu.view(self.specific_force_frd_m_s2, self.rates_frd_rad_s, self.q_ned_frd)
+
+    def total_energy_j(self) -> float:
+        """Kinetic + potential energy of the rigid body (for conservation checks)."""
+        m, g = self.cfg.body.mass_kg, self.cfg.body.gravity_m_s2
+        v = self.x[L.X_VN:L.X_VD + 1]
+        w = np.array(self.rates_frd_rad_s)
+        inertia = self.p[L.P_IXX:L.P_IZZ + 1]
+        return 0.5 * m * float(v @ v) + 0.5 * float(inertia @ (w * w)) + m * g * self.height_m()
+
+
+class _ImuView:
+    """Sensor-side effects: misalignment, accelerometer and gyro biases."""
+
+    def __init__(self, cfg: VehicleConfig):
+        mis = cfg.effects.get("imu_misalignment")
+        rm = np.zeros(9)
+        K.euler_to_rot(*(mis.roll_rad, mis.pitch_rad, mis.yaw_rad) if mis else (0.0, 0.0, 0.0), rm)
+        self._r_body_imu = rm.reshape(3, 3)  # IMU axes → body axes
+        ab = cfg.effects.get("accel_bias")
+        gb = cfg.effects.get("gyro_bias")
+        self._ab = np.array((ab.bx_m_s2, ab.by_m_s2, ab.bz_m_s2) if ab else (0.0, 0.0, 0.0))
+        self._gb = np.array((gb.bx_rad_s, gb.by_rad_s, gb.bz_rad_s) if gb else (0.0, 0.0, 0.0))
+        self._field_ned = np.array(cfg.home.mag_field_ned_gauss)
+        self._identity = mis is None
+
+    def view(self, sf: Vec3, rate: Vec3, q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
+        w, x, y, z = q
+        r = np.array(((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+                      (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+                      (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))))
+        mag = r.T @ self._field_ned
+        sf_v, rate_v = np.asarray(sf), np.asarray(rate)
+        if not self._identity:
+            rt = self._r_body_imu.T
+            sf_v, rate_v, mag = rt @ sf_v, rt @ rate_v, rt @ mag
+        return tuple(sf_v + self._ab), tuple(rate_v + self._gb), tuple(mag)
