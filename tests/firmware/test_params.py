@@ -1,0 +1,210 @@
+"""Parameter registry: declaration rules, set/refuse, indices, persistence."""
+import json
+import math
+
+import pytest
+
+from fcsim.param_file import FileParamStorage
+from firmware_model.params import (LoadReport, ParamDef, ParamRegistry, ParamStoreError,
+                                   ParamType, SetResult)
+
+
+def _defs():
+    return (
+        ParamDef("RATE_RLL_P", ParamType.REAL32, 100.0, 0.0, 1000.0, "us/(rad/s)",
+                 "Roll rate P (AeroQuad PID.h)", "RATE"),
+        ParamDef("RATE_RLL_D", ParamType.REAL32, -350.0, -2000.0, 0.0, "", "Roll rate D", "RATE"),
+        ParamDef("MOT_MIN_ARM_US", ParamType.INT32, 1150, 1000, 1300, "us",
+                 "minArmedThrottle", "MOT"),
+        ParamDef("FLT_MODE", ParamType.UINT8, 0, 0, 1, "", "0 rate, 1 attitude", "FLT",
+                 reboot_required=True),
+        ParamDef("SYS_SW_VER", ParamType.REAL32, 3.2, 0.0, 100.0, "", "Firmware version", "SYS",
+                 read_only=True),
+    )
+
+
+class _MemStorage:
+    def __init__(self, blob=None):
+        self.blob = blob
+        self.saves = 0
+
+    def load(self):
+        return self.blob
+
+    def save(self, blob):
+        self.blob = blob
+        self.saves += 1
+
+
+def test_params_mav_type_values():
+    assert (ParamType.UINT8, ParamType.INT32, ParamType.REAL32) == (1, 6, 9)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(name="rate_rll_p"), "uppercase"),
+    (dict(name="RATERLLP"), "uppercase"),
+    (dict(name="RATE_VERY_LONG_NAME"), "16"),
+    (dict(group="ATT"), "prefix"),
+    (dict(default=2000.0), "default"),
+    (dict(min=5.0, max=1.0, default=3.0), "min"),
+    (dict(default=math.nan), "finite"),
+    (dict(type=ParamType.UINT8, default=300, max=300), "UINT8 range"),
+    (dict(type=ParamType.INT32, default=1.5), "not an integer"),
+])
+def test_params_def_validated_at_construction(kwargs, match):
+    base = dict(name="RATE_RLL_P", type=ParamType.REAL32, default=1.0, min=0.0, max=10.0,
+                unit="", description="d", group="RATE")
+    base.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        ParamDef(**base)
+
+
+def test_params_duplicate_names_refused():
+    d = _defs()[0]
+    with pytest.raises(ValueError, match="duplicate parameter name RATE_RLL_P"):
+        ParamRegistry([d, d])
+
+
+def test_params_defaults_and_handles():
+    reg = ParamRegistry(_defs())
+    h = reg.handle("MOT_MIN_ARM_US")
+    assert h.value == 1150 and isinstance(h.value, int)
+    assert reg.get("RATE_RLL_D") == -350.0
+    assert reg.set("MOT_MIN_ARM_US", 1200.0) is SetResult.OK
+    assert h.value == 1200 and isinstance(h.value, int)  # the handle is live
+    with pytest.raises(KeyError, match="NOPE_X"):
+        reg.handle("NOPE_X")
+
+
+@pytest.mark.parametrize("name,value,result", [
+    ("NOPE_X", 1.0, SetResult.UNKNOWN),
+    ("RATE_RLL_P", 1001.0, SetResult.OUT_OF_RANGE),
+    ("RATE_RLL_P", -0.1, SetResult.OUT_OF_RANGE),
+    ("RATE_RLL_P", math.nan, SetResult.NOT_FINITE),
+    ("RATE_RLL_P", math.inf, SetResult.NOT_FINITE),
+    ("RATE_RLL_P", "12", SetResult.WRONG_TYPE),
+    ("RATE_RLL_P", None, SetResult.WRONG_TYPE),
+    ("RATE_RLL_P", True, SetResult.WRONG_TYPE),
+    ("MOT_MIN_ARM_US", 1200.5, SetResult.WRONG_TYPE),
+    ("SYS_SW_VER", 4.0, SetResult.READ_ONLY),
+    (None, 1.0, SetResult.UNKNOWN),
+])
+def test_params_set_refuses_bad_input_without_change(name, value, result):
+    reg = ParamRegistry(_defs())
+    before = reg.to_bytes()
+    assert reg.set(name, value) is result
+    assert reg.to_bytes() == before and reg.version == 0 and not reg.dirty
+
+
+def test_params_set_ok_bumps_version_and_dirty_only_on_change():
+    reg = ParamRegistry(_defs())
+    assert reg.set("RATE_RLL_P", 120.0) is SetResult.OK
+    assert reg.version == 1 and reg.dirty
+    reg.dirty = False
+    assert reg.set("RATE_RLL_P", 120.0) is SetResult.OK
+    assert reg.version == 2 and not reg.dirty
+
+
+def test_params_real32_stored_as_float32_so_echo_matches_wire():
+    import struct
+    reg = ParamRegistry(_defs())
+    reg.set("RATE_RLL_P", 0.1)
+    wire = struct.unpack("<f", struct.pack("<f", 0.1))[0]
+    assert reg.get("RATE_RLL_P") == wire
+    # float32(max) is accepted even though it differs from the double max
+    reg2 = ParamRegistry([ParamDef("ATT_X", ParamType.REAL32, 0.0, 0.0, 0.1, "", "", "ATT")])
+    assert reg2.set("ATT_X", wire) is SetResult.OK
+
+
+def test_params_index_is_sorted_name_position_and_stable():
+    reg = ParamRegistry(_defs())
+    names = [d.name for d in reg.defs()]
+    assert names == sorted(names) and reg.count == 5
+    for i, n in enumerate(names):
+        assert reg.index_of(n) == i and reg.by_index(i).definition.name == n
+    assert reg.by_index(5) is None and reg.by_index(-1) is None
+    # same set of defs in another order gives the same indices
+    assert [d.name for d in ParamRegistry(reversed(_defs())).defs()] == names
+
+
+def test_params_persistence_round_trip_through_file(tmp_path):
+    st = FileParamStorage(tmp_path / "params.json")
+    reg = ParamRegistry(_defs())
+    reg.set("RATE_RLL_P", 80.0)
+    reg.set("FLT_MODE", 1)
+    reg.save(st)
+    assert not reg.dirty
+    doc = json.loads(st.load())
+    assert doc["schema"] == "fcsim.params/1" and doc["schema_version"] == 1
+    assert doc["values_by_name"]["RATE_RLL_P"] == 80.0
+    fresh = ParamRegistry(_defs())
+    rep = fresh.load(st)
+    assert rep.found and rep.missing == () and rep.unknown == () and rep.refused == ()
+    assert fresh.get("RATE_RLL_P") == 80.0 and fresh.get("FLT_MODE") == 1
+    assert fresh.version == 1 and not fresh.dirty
+
+
+def test_params_load_empty_storage_reports_not_found():
+    reg = ParamRegistry(_defs())
+    rep = reg.load(_MemStorage())
+    assert rep == LoadReport(False, missing=tuple(d.name for d in reg.defs()))
+    assert reg.get("RATE_RLL_P") == 100.0
+
+
+def test_params_unknown_kept_missing_defaulted_bad_refused():
+    blob = json.dumps({"schema": "fcsim.params/1", "schema_version": 1, "values_by_name": {
+        "RATE_RLL_P": 90.0, "OLD_GONE_PARAM": 7.5, "MOT_MIN_ARM_US": 5000, "FLT_MODE": "x",
+        "SYS_SW_VER": 1.0}}).encode()
+    reg = ParamRegistry(_defs())
+    rep = reg.load_bytes(blob)
+    assert rep.loaded == ("RATE_RLL_P",)
+    assert rep.unknown == ("OLD_GONE_PARAM",)
+    assert set(rep.missing) == {"RATE_RLL_D"}
+    assert dict((n, r) for n, _, r in rep.refused) == {
+        "MOT_MIN_ARM_US": SetResult.OUT_OF_RANGE, "FLT_MODE": SetResult.WRONG_TYPE}
+    assert reg.get("MOT_MIN_ARM_US") == 1150 and reg.get("SYS_SW_VER") == pytest.approx(3.2)
+    st = _MemStorage()
+    reg.set("RATE_RLL_D", -300.0)
+    assert reg.save_if_dirty(st) and st.saves == 1
+    assert not reg.save_if_dirty(st) and st.saves == 1
+    assert json.loads(st.blob)["values_by_name"]["OLD_GONE_PARAM"] == 7.5
+
+
+@pytest.mark.parametrize("blob,match", [
+    (b"\xff\xfe", "not UTF-8"),
+    (b"{not json", "not valid JSON"),
+    (b"[1, 2]", "top level must be a JSON object"),
+    (b'{"schema": "other", "schema_version": 1, "values_by_name": {}}', "'schema'"),
+    (b'{"schema": "fcsim.params/1", "schema_version": 2, "values_by_name": {}}',
+     "'schema_version'"),
+    (b'{"schema": "fcsim.params/1", "schema_version": 1, "values_by_name": []}',
+     "'values_by_name'"),
+])
+def test_params_corrupt_blob_raises_one_clear_error_and_changes_nothing(blob, match):
+    reg = ParamRegistry(_defs())
+    reg.set("RATE_RLL_P", 50.0)
+    with pytest.raises(ParamStoreError, match=match):
+        reg.load_bytes(blob)
+    assert reg.get("RATE_RLL_P") == 50.0
+
+
+def test_params_apply_overrides_names_source_and_key():
+    reg = ParamRegistry(_defs())
+    reg.apply_overrides({"RATE_RLL_P": 70.0}, source="configs/params_default.toml")
+    assert reg.get("RATE_RLL_P") == 70.0 and reg.version == 1
+    with pytest.raises(ValueError, match=r"params_default.toml: MOT_MIN_ARM_US: value out"):
+        reg.apply_overrides({"RATE_RLL_P": 1.0, "MOT_MIN_ARM_US": 1}, source="params_default.toml")
+    assert reg.get("RATE_RLL_P") == 70.0  # all-or-nothing
+    reg.reset_to_defaults()
+    assert reg.get("RATE_RLL_P") == 100.0
+
+
+def test_params_metadata_json_lists_every_param():
+    reg = ParamRegistry(_defs())
+    meta = json.loads(reg.to_metadata_json())
+    rows = {r["name"]: r for r in meta["parameters"]}
+    assert set(rows) == {d.name for d in reg.defs()}
+    r = rows["MOT_MIN_ARM_US"]
+    assert (r["type"], r["mav_type"], r["default"], r["min"], r["max"], r["unit"]) == (
+        "INT32", 6, 1150, 1000, 1300, "us")
+    assert r["description"] == "minArmedThrottle" and rows["FLT_MODE"]["reboot_required"]
