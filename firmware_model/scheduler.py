@@ -1,0 +1,183 @@
+"""Tick-based task scheduler with AeroQuad's frame semantics (aeroquad.md §1,
+architecture.md §3.5).
+
+Each ``tick()`` is one frame of the base loop (100 Hz for AeroQuad, 400 Hz
+for later firmwares).  The frame counter is incremented *first*, then every
+task whose ``frame % divisor == phase`` runs, in ascending ``priority``
+(``divisor = loop_rate_hz // rate_hz``).  So, as on the board, the first
+tick is frame 1: 100 Hz tasks run on it, 50 Hz tasks on even frames, a 1 Hz
+task with phase 0 first on frame 100.  ``phase`` reproduces AeroQuad's
+staggering of its three 10 Hz tasks into consecutive frames: phases 0, 1, 2
+land on frames 10, 11, 12, ... (``%10 == 0``, then the next two frames); the
+board's tasks 2 and 3 also fire on frames 1 and 2, as phases 1 and 2 do.
+
+Budgets are statistics only: when a ``stopwatch`` (a callable returning µs,
+e.g. from ``fcsim/pacing.py``) is injected, each run is timed into
+``max_us``/``overruns``; without one nothing is measured.  Budgets never
+change what runs, so a run stays deterministic.  A task that raises
+propagates out of ``tick()`` (the frame is left half done, like a crash).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Iterable
+
+
+@dataclass(frozen=True, slots=True)
+class Task:
+    """One row of the task table.
+
+    Parameters
+    ----------
+    name : str
+        Unique, for stats and the printed table.
+    fn : callable
+        Called with no arguments (modules close over their HAL and bus).
+    rate_hz : int
+        Must divide the scheduler's ``loop_rate_hz``.
+    budget_us : int, optional
+        Expected worst-case run time; only compared, never enforced.
+    priority : int, optional
+        Unique; lower runs earlier within a frame.
+    phase : int, optional
+        Frame offset in ``0 .. divisor-1``.
+    """
+
+    name: str
+    fn: Callable[[], object]
+    rate_hz: int
+    budget_us: int = 0
+    priority: int = 0
+    phase: int = 0
+
+
+class TaskStats:
+    """Per-task counters (mutable, owned by the scheduler; read them only).
+
+    ``runs`` always counts; ``max_us``, ``total_us`` and ``overruns``
+    (run time above a non-zero budget) stay 0 without a stopwatch.
+    """
+
+    __slots__ = ("runs", "max_us", "total_us", "overruns")
+
+    def __init__(self) -> None:
+        self.runs = 0
+        self.max_us = 0
+        self.total_us = 0
+        self.overruns = 0
+
+    def __repr__(self) -> str:
+        return (f"TaskStats(runs={self.runs}, max_us={self.max_us}, "
+                f"total_us={self.total_us}, overruns={self.overruns})")
+
+
+class Scheduler:
+    """Runs a validated task table one frame per :meth:`tick`.
+
+    Parameters
+    ----------
+    loop_rate_hz : int
+        Base frame rate; every task rate must divide it.
+    tasks : iterable of Task
+        Typically the firmware's table plus the bridge's ``extra_tasks``.
+    stopwatch : callable returning int µs, optional
+        Enables run-time statistics.
+
+    Raises
+    ------
+    ValueError
+        Naming the offending task: non-integer or non-dividing rate, phase
+        outside ``0..divisor-1``, duplicate priority or name, negative
+        budget, non-callable ``fn``.
+    """
+
+    __slots__ = ("loop_rate_hz", "frame", "_tasks", "_divisors", "_stats", "_slots",
+                 "_stopwatch")
+
+    def __init__(self, loop_rate_hz: int, tasks: Iterable[Task],
+                 stopwatch: Callable[[], int] | None = None) -> None:
+        if isinstance(loop_rate_hz, bool) or not isinstance(loop_rate_hz, int) or loop_rate_hz <= 0:
+            raise ValueError(f"Scheduler: loop_rate_hz must be a positive int, got {loop_rate_hz!r}")
+        ordered = sorted(tasks, key=lambda t: t.priority)
+        seen_prio: dict[int, str] = {}
+        seen_name: set[str] = set()
+        divisors: list[int] = []
+        for t in ordered:
+            where = f"Scheduler task {t.name!r}"
+            if not callable(t.fn):
+                raise ValueError(f"{where}: fn is not callable")
+            if t.name in seen_name:
+                raise ValueError(f"{where}: duplicate task name")
+            if t.priority in seen_prio:
+                raise ValueError(f"{where}: priority {t.priority} already used by "
+                                 f"{seen_prio[t.priority]!r}")
+            r = t.rate_hz
+            if isinstance(r, bool) or not isinstance(r, int) or r <= 0:
+                raise ValueError(f"{where}: rate_hz must be a positive int, got {r!r}")
+            if loop_rate_hz % r:
+                raise ValueError(f"{where}: rate_hz {r} does not divide loop_rate_hz "
+                                 f"{loop_rate_hz}")
+            div = loop_rate_hz // r
+            if not (isinstance(t.phase, int) and 0 <= t.phase < div):
+                raise ValueError(f"{where}: phase {t.phase!r} must be in 0..{div - 1}")
+            if t.budget_us < 0:
+                raise ValueError(f"{where}: budget_us {t.budget_us} is negative")
+            seen_prio[t.priority] = t.name
+            seen_name.add(t.name)
+            divisors.append(div)
+        self.loop_rate_hz = loop_rate_hz
+        self.frame = 0
+        self._tasks: tuple[Task, ...] = tuple(ordered)
+        self._divisors: tuple[int, ...] = tuple(divisors)
+        self._stats: dict[str, TaskStats] = {t.name: TaskStats() for t in ordered}
+        self._stopwatch = stopwatch
+        # Precomputed due-lists over one hyper-period (lcm of divisors, which
+        # divides loop_rate_hz), so a tick is one modulo and one list walk.
+        period = math.lcm(*divisors) if divisors else 1
+        self._slots: tuple[tuple[tuple[Callable[[], object], TaskStats, int], ...], ...] = tuple(
+            tuple((t.fn, self._stats[t.name], t.budget_us)
+                  for t, d in zip(ordered, divisors) if k % d == t.phase)
+            for k in range(period))
+
+    @property
+    def tasks(self) -> tuple[Task, ...]:
+        """The table in run (priority) order."""
+        return self._tasks
+
+    def stats(self, name: str) -> TaskStats:
+        """Counters of task ``name`` (``KeyError`` if absent)."""
+        return self._stats[name]
+
+    def tick(self) -> None:
+        """Advance one frame and run the tasks due in it, in priority order."""
+        self.frame += 1
+        due = self._slots[self.frame % len(self._slots)]
+        sw = self._stopwatch
+        if sw is None:
+            for fn, st, _ in due:
+                fn()
+                st.runs += 1
+            return
+        for fn, st, budget in due:
+            t0 = sw()
+            fn()
+            elapsed = sw() - t0
+            st.runs += 1
+            st.total_us += elapsed
+            if elapsed > st.max_us:
+                st.max_us = elapsed
+            if budget and elapsed > budget:
+                st.overruns += 1
+
+    def table(self) -> str:
+        """Printable task table (name, rate, phase, budget, priority, runs)."""
+        head = ("name", "rate_hz", "phase", "budget_us", "priority", "runs")
+        rows = [head] + [(t.name, str(t.rate_hz), str(t.phase), str(t.budget_us),
+                          str(t.priority), str(self._stats[t.name].runs)) for t in self._tasks]
+        widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
+        lines = [f"scheduler @ {self.loop_rate_hz} Hz, frame {self.frame}"]
+        for r in rows:
+            lines.append("  ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                                   for i, (c, w) in enumerate(zip(r, widths))))
+        return "\n".join(lines)
