@@ -105,7 +105,6 @@ def _frames(path: str, buf: bytes, mav):
     idx, n = 0, len(buf)
     last_ts = None
     skipped = 0
-    bad_crc = 0
     unknown = 0
     out = []
     while idx + 8 < n:
@@ -125,13 +124,17 @@ def _frames(path: str, buf: bytes, mav):
             continue
         try:
             msg = mav.decode(bytearray(buf[idx + 8: idx + 8 + size]))
-        except Exception as exc:  # pymavlink raises MAVError and assorted struct errors
-            if "unknown MAVLink message ID" in str(exc):
+        except Exception:  # pymavlink raises MAVError (bad CRC) and assorted struct errors
+            msg = None
+        if msg is not None and msg.get_type().startswith("UNKNOWN"):
+            # An id the dialect lacks has no CRC check: trust its framing only once in
+            # sync (after a good packet), never as the first packet of the file.
+            if last_ts is not None:
                 unknown += 1
                 idx += 8 + size
-                last_ts = ts
                 continue
-            bad_crc += 1
+            msg = None
+        if msg is None:
             idx += 1
             skipped += 1
             continue

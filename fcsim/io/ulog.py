@@ -49,6 +49,22 @@ TOPIC_MAP = {
 }
 
 
+def _truncation_note(path: str) -> str | None:
+    """Walk the message headers (uint16 size, uint8 type) and say if the file ends
+    inside a message: pyulog silently drops such a partial last message."""
+    with open(path, "rb") as fh:
+        buf = fh.read()
+    idx, n = 16, len(buf)
+    while idx + 3 <= n:
+        size = buf[idx] | (buf[idx + 1] << 8)
+        if idx + 3 + size > n:
+            break
+        idx += 3 + size
+    if idx == n:
+        return None
+    return f"ULog: file truncated inside a message at byte {idx} (partial message dropped)"
+
+
 def read_ulog(path: str | os.PathLike) -> FlightLog:
     """Read a PX4 ULog into a :class:`FlightLog` (mapping in the module docstring)."""
     from pyulog import ULog
@@ -84,6 +100,9 @@ def read_ulog(path: str | os.PathLike) -> FlightLog:
             streams[d.name] = (np.asarray(d.data["timestamp"], dtype=np.int64) * 1e-6, cols)
     if ulog.file_corruption:
         notes.append("ULog: pyulog reports file corruption; data after it may be missing")
+    trunc = _truncation_note(path)
+    if trunc:
+        notes.append(trunc)
     dropouts = sum(x.duration for x in ulog.dropouts)
     if dropouts:
         notes.append(f"ULog: logger dropouts total {dropouts} ms")
