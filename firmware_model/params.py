@@ -13,15 +13,14 @@ parameter protocol and the parameter store (architecture.md §3.7).
   fixed once the registry is built.
 * Persistence is by name (``fcsim.params/1`` JSON), so adding or removing
   parameters never shifts stored values (AeroQuad's EEPROM offsets did, §8).
-
-REAL32 values are stored rounded to IEEE single precision, so what the
-registry holds is exactly what a PARAM_VALUE carries and a GCS echo compares
-equal.
+* REAL32 values are stored rounded to float32: exactly what PARAM_VALUE
+  carries, so a GCS echo compares equal.
 """
 from __future__ import annotations
 
 import json
 import math
+import numbers
 import re
 import struct
 from dataclasses import dataclass
@@ -80,8 +79,10 @@ def _f32(x: float) -> float:
 
 def _coerce(ptype: ParamType, value: object, lo: float, hi: float) -> tuple[SetResult, float | int]:
     """Validate ``value`` for a parameter; returns ``(result, stored_value)``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    # numbers.Real also admits numpy scalars; bool is an int but never a value here
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         return SetResult.WRONG_TYPE, 0
+    value = int(value) if isinstance(value, numbers.Integral) else float(value)
     if not math.isfinite(value):
         return SetResult.NOT_FINITE, 0
     if ptype is ParamType.REAL32:

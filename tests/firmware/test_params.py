@@ -87,6 +87,8 @@ def test_params_defaults_and_handles():
     ("RATE_RLL_P", True, SetResult.WRONG_TYPE),
     ("MOT_MIN_ARM_US", 1200.5, SetResult.WRONG_TYPE),
     ("SYS_SW_VER", 4.0, SetResult.READ_ONLY),
+    ("RATE_RLL_P", 1e39, SetResult.OUT_OF_RANGE),
+    ("MOT_MIN_ARM_US", 2**40, SetResult.OUT_OF_RANGE),
     (None, 1.0, SetResult.UNKNOWN),
 ])
 def test_params_set_refuses_bad_input_without_change(name, value, result):
@@ -208,3 +210,12 @@ def test_params_metadata_json_lists_every_param():
     assert (r["type"], r["mav_type"], r["default"], r["min"], r["max"], r["unit"]) == (
         "INT32", 6, 1150, 1000, 1300, "us")
     assert r["description"] == "minArmedThrottle" and rows["FLT_MODE"]["reboot_required"]
+
+
+def test_params_accept_numpy_scalars():
+    import numpy as np
+    reg = ParamRegistry(_defs())
+    assert reg.set("RATE_RLL_P", np.float32(42.5)) is SetResult.OK
+    assert reg.set("MOT_MIN_ARM_US", np.int64(1160)) is SetResult.OK
+    assert reg.get("MOT_MIN_ARM_US") == 1160 and type(reg.get("MOT_MIN_ARM_US")) is int
+    assert type(reg.get("RATE_RLL_P")) is float
