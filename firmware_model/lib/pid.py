@@ -150,14 +150,16 @@ def update_pid(state: PidState, gains: PidGains, target: float, measurement: flo
     return gains.p * error + gains.i * state.integrated_error + d_term
 
 
-def zero_integral(state: PidState, now_us: int | None = None) -> None:
+def zero_integral(state: PidState, now_us: int | None = None,
+                  float32_timestamps: bool = False) -> None:
     """AeroQuad ``zeroIntegralError()`` for one PID.
 
     Resets the integral and, when ``now_us`` is given, restarts the timestamp
     so the next ``dt`` is measured from now (the board sets
     ``previousPIDTime = currentTime``).  Which PIDs to zero (0–4 only) is the
-    caller's business.
+    caller's business.  ``float32_timestamps`` as in :func:`update_pid`.
     """
     state.integrated_error = 0.0
     if now_us is not None:
-        state.previous_time_us = float(now_us)
+        now = float(now_us)
+        state.previous_time_us = _to_float32(now) if float32_timestamps else now

@@ -69,6 +69,8 @@ def test_pid_zero_integral_resets_integral_and_restarts_timestamp():
     assert s.integrated_error == 0.0 and s.previous_time_us == 1_000_000
     zero_integral(s)
     assert s.previous_time_us == 1_000_000
+    zero_integral(s, now_us=2**24 + 1, float32_timestamps=True)
+    assert s.previous_time_us == 2**24  # float32 has a 24-bit mantissa
 
 
 def test_pid_float32_timestamps_quantise_dt_after_long_uptime():
