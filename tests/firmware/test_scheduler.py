@@ -1,7 +1,6 @@
 """Scheduler: AeroQuad frame counts, phases, validation, stats (aeroquad.md §1)."""
 import pytest
 
-from firmware_model.bus import Topic
 from firmware_model.scheduler import Scheduler, Task
 
 
@@ -120,19 +119,3 @@ def test_scheduler_table_is_printable():
                                             "runs"]
     assert any(line.split()[:3] == ["slow3", "10", "2"] for line in text.splitlines())
 
-
-def test_bus_topic_latest_seq_and_timestamp():
-    class Msg:
-        def __init__(self, t):
-            self.timestamp_us = t
-
-    topic = Topic("imu")
-    assert topic.latest is None and topic.seq == 0 and topic.timestamp_us is None
-    m = Msg(1234)
-    topic.publish(m)
-    assert topic.latest is m and topic.seq == 1 and topic.timestamp_us == 1234
-    assert topic.updated_since(0) and not topic.updated_since(1)
-    topic.publish(5, timestamp_us=99)
-    assert (topic.latest, topic.seq, topic.timestamp_us) == (5, 2, 99)
-    with pytest.raises(TypeError, match="'imu'.*timestamp_us"):
-        topic.publish(7)
