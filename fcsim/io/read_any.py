@@ -103,7 +103,8 @@ def read_any(path: str | os.PathLike, vehicle=None):
         ``channel_of_motor`` (0-based output channel per vehicle motor). The name fills
         ``meta["vehicle"]`` when the log names none (contract: "a reader that finds no
         sidecar uses the command line's vehicle"); ``channel_of_motor`` is applied with
-        :func:`assign_motor_commands` when the log has ``out*`` columns but no cmd1..cmd4.
+        :func:`assign_motor_commands` when the log has µs ``out*`` columns but no
+        cmd1..cmd4 (Crazyflie 0-65535 PWM is left in ``out*``).
     """
     fmt = detect_format(path)
     log = _reader(fmt)(path)
@@ -113,6 +114,8 @@ def read_any(path: str | os.PathLike, vehicle=None):
     if name and not log.meta.get("vehicle"):
         log = replace(log, meta={**log.meta, "vehicle": name})
     chans = getattr(vehicle, "channel_of_motor", None)
-    if chans is not None and "out1" in log.columns and "cmd1" not in log.columns:
+    # Only µs outputs become cmd (contract unit); Crazyflie PWM stays in out1..out4.
+    if (chans is not None and "out1" in log.columns and "cmd1" not in log.columns
+            and log.meta.get("cmd_units", "us") == "us"):
         log = assign_motor_commands(log, chans)
     return log

@@ -68,3 +68,36 @@ def test_read_crazypad_truncated_file_is_crc_error(tmp_path):
     p.write_bytes(NORMAL.read_bytes()[:5000])
     with pytest.raises(LogError, match=r"short: corrupt or truncated"):
         read_crazypad(p)
+
+
+def _cfusdlog(variables, rows, version=2):
+    """A minimal cfusdlog with one fixedFrequency event type (id 0xFFFF), float vars."""
+    import struct
+    import zlib
+    head = bytes([0xBC]) + struct.pack("<HH", version, 1) + struct.pack("<H", 0xFFFF)
+    head += b"fixedFrequency\x00" + struct.pack("<H", len(variables))
+    head += b"".join(f"{v}(f)".encode() + b"\x00" for v in variables)
+    body = b"".join(struct.pack("<HQ", 0xFFFF, t_us) + struct.pack(f"<{len(vals)}f", *vals)
+                    for t_us, vals in rows)
+    data = head + body
+    return data + struct.pack("<I", zlib.crc32(data) & 0xFFFFFFFF)
+
+
+def test_read_crazypad_full_attitude_gives_frd_specific_force_and_gyro(tmp_path):
+    names = ["stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw",
+             "stateEstimate.ax", "stateEstimate.ay", "stateEstimate.az",
+             "controller.r_roll", "controller.r_pitch", "controller.r_yaw"]
+    # hovering still, nose up 10 deg (legacy CF pitch, positive nose up), yaw 30 deg left
+    rows = [(10_000 * i, (0.0, 10.0, 30.0, 0.0, 0.0, 0.0, 0.1, 0.2, 0.3)) for i in range(50)]
+    p = tmp_path / "synthetic"
+    p.write_bytes(_cfusdlog(names, rows))
+    log = read_crazypad(p)
+    assert log.columns["pitch"][0] == pytest.approx(np.radians(10.0), rel=1e-6)
+    assert log.columns["yaw"][0] == pytest.approx(np.radians(-30.0), rel=1e-6)
+    # specific force (reaction to gravity, "up") seen by a nose-up body: +x component
+    assert log.columns["ax"][0] == pytest.approx(9.81 * np.sin(np.radians(10.0)), rel=1e-5)
+    assert log.columns["ay"][0] == pytest.approx(0.0, abs=1e-6)
+    assert log.columns["az"][0] == pytest.approx(-9.81 * np.cos(np.radians(10.0)), rel=1e-5)
+    np.testing.assert_allclose([log.columns[c][0] for c in ("gx", "gy", "gz")],
+                               [0.1, 0.2, -0.3], rtol=1e-6)
+    assert log.quality.sample_rate_hz["gx"] == pytest.approx(100.0)

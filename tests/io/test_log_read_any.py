@@ -77,3 +77,9 @@ def test_read_any_refuses_unknown_format_naming_file(tmp_path):
 def test_read_any_refuses_missing_file_naming_it(tmp_path):
     with pytest.raises(LogError, match=r"nothere\.csv: unreadable"):
         read_any(tmp_path / "nothere.csv")
+
+
+def test_read_any_leaves_crazyflie_pwm_in_outputs():
+    vehicle = types.SimpleNamespace(name="cf21", channel_of_motor=[0, 1, 2, 3])
+    log = read_any(CRAZYPAD, vehicle=vehicle)
+    assert log.meta["vehicle"] == "cf21" and "cmd1" not in log.columns and log.has("out1")
