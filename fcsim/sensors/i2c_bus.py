@@ -1,0 +1,179 @@
+"""A simulated two-wire bus and the register-file helper the emulated chips share.
+
+:class:`SimI2cBus` implements :class:`firmware_model.hal.I2cBus`: devices are
+attached by 7-bit address, a transaction to an absent (or NACK-forced)
+device returns ``False`` / ``None`` and never raises, exactly as the Arduino
+``Wire`` library reports a NACK (``endTransmission() != 0``, ``requestFrom``
+returning no bytes).  Per-device fault injection (:meth:`SimI2cBus.set_nack`)
+and transaction / NACK counters are there for the commander's dead-device
+handling.
+
+:class:`RegisterFile` holds one chip's 256-byte register space with the sets
+of readable / writable addresses and the chip's auto-increment rule; the
+chips build on it (docs/sensors.md, "Unknown registers").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping, Protocol, runtime_checkable
+
+
+@runtime_checkable
+class I2cDevice(Protocol):
+    """One slave on the bus, register-addressed as all three IMU chips are."""
+
+    address: int
+
+    def write_registers(self, register: int, data: bytes) -> bool:
+        """Write ``data`` from ``register`` on (auto-increment); ``False`` = NACK."""
+        ...
+
+    def read_registers(self, register: int, count: int) -> bytes | None:
+        """Burst-read ``count`` bytes from ``register``; ``None`` = NACK."""
+        ...
+
+
+@dataclass(slots=True)
+class DeviceStats:
+    """Transaction counters of one address (mutable, owned by the bus)."""
+
+    transactions: int = 0
+    nacks: int = 0
+
+
+class SimI2cBus:
+    """The simulated I2C master (``Wire``) with attachable devices.
+
+    Examples
+    --------
+    >>> bus = SimI2cBus()
+    >>> bus.read(0x53, 0x00, 1) is None      # nobody there: NACK, no exception
+    True
+    """
+
+    def __init__(self) -> None:
+        self._devices: dict[int, I2cDevice] = {}
+        self._forced_nack: set[int] = set()
+        self._stats: dict[int, DeviceStats] = {}
+        self.transactions = 0
+        self.nacks = 0
+
+    # -- wiring ------------------------------------------------------------
+    def attach(self, device: I2cDevice) -> None:
+        """Connect ``device`` at its ``address`` (7-bit, not already taken)."""
+        address = device.address
+        if not 0x08 <= address <= 0x77:
+            raise ValueError(f"SimI2cBus.attach: address 0x{address:02X} is not a 7-bit slave address")
+        if address in self._devices:
+            raise ValueError(f"SimI2cBus.attach: address 0x{address:02X} is already taken")
+        self._devices[address] = device
+
+    def detach(self, address: int) -> None:
+        """Disconnect whatever sits at ``address`` (a pulled wire)."""
+        self._devices.pop(address, None)
+
+    def device(self, address: int) -> I2cDevice | None:
+        """The device attached at ``address``, if any."""
+        return self._devices.get(address)
+
+    def set_nack(self, address: int, nack: bool) -> None:
+        """Make a present device NACK every transaction (fault injection)."""
+        if nack:
+            self._forced_nack.add(address)
+        else:
+            self._forced_nack.discard(address)
+
+    def stats(self, address: int) -> DeviceStats:
+        """Counters of the transactions addressed to ``address``."""
+        return self._stats.setdefault(address, DeviceStats())
+
+    # -- firmware_model.hal.I2cBus ------------------------------------------
+    def write(self, address: int, register: int, data: bytes) -> bool:
+        """Write ``data`` from ``register``; ``False`` on NACK (absent, forced, refused)."""
+        dev = self._begin(address)
+        ok = dev is not None and 0 <= register <= 0xFF and dev.write_registers(register, bytes(data))
+        if not ok:
+            self._nack(address)
+        return ok
+
+    def read(self, address: int, register: int, count: int) -> bytes | None:
+        """Burst-read ``count`` bytes from ``register``; ``None`` on NACK."""
+        dev = self._begin(address)
+        out = None
+        if dev is not None and 0 <= register <= 0xFF and count > 0:
+            out = dev.read_registers(register, count)
+        if out is None:
+            self._nack(address)
+        return out
+
+    def _begin(self, address: int) -> I2cDevice | None:
+        self.transactions += 1
+        self.stats(address).transactions += 1
+        if address in self._forced_nack:
+            return None
+        return self._devices.get(address)
+
+    def _nack(self, address: int) -> None:
+        self.nacks += 1
+        self.stats(address).nacks += 1
+
+
+class RegisterFile:
+    """A chip's 8-bit register space with access sets and an auto-increment rule.
+
+    Parameters
+    ----------
+    reset : mapping of register → power-on value
+        Every register the chip has; absent addresses read as 0x00 when a
+        burst runs over them.
+    readable, writable : sets of register addresses
+        A transaction whose *first* register is not in the set is refused
+        (NACK) -- the emulator's strict choice, see docs/sensors.md.
+    next_address : callable, optional
+        The chip's pointer increment (default ``(r + 1) & 0xFF``); the
+        HMC5883L wraps, for example.
+    """
+
+    def __init__(self, reset: Mapping[int, int], readable: frozenset[int], writable: frozenset[int],
+                 next_address: Callable[[int], int] | None = None) -> None:
+        self._reset = dict(reset)
+        self.readable = readable
+        self.writable = writable
+        self._next = next_address or (lambda r: (r + 1) & 0xFF)
+        self.regs = bytearray(256)
+        self.reset()
+
+    def reset(self) -> None:
+        """Load the power-on values."""
+        self.regs[:] = bytes(256)
+        for reg, value in self._reset.items():
+            self.regs[reg] = value
+
+    def addresses(self, register: int, count: int) -> list[int]:
+        """The register addresses a burst of ``count`` starting at ``register`` touches."""
+        out = [register]
+        for _ in range(count - 1):
+            out.append(self._next(out[-1]))
+        return out
+
+    def read(self, register: int, count: int) -> bytes | None:
+        """Burst read; ``None`` if the first register is not readable."""
+        if register not in self.readable:
+            return None
+        if count == 1:
+            return bytes((self.regs[register],))
+        regs = self.regs
+        readable = self.readable
+        return bytes(regs[a] if a in readable else 0 for a in self.addresses(register, count))
+
+    def write(self, register: int, data: bytes) -> list[int] | None:
+        """Store ``data``; returns the addresses written, ``None`` (NACK) if any is read-only."""
+        if not data:
+            # A bare pointer write ("send 0x3C 0x0A", HMC5883L datasheet) is ACKed.
+            return [] if register in self.readable or register in self.writable else None
+        addrs = self.addresses(register, len(data))
+        if any(a not in self.writable for a in addrs):
+            return None
+        for a, value in zip(addrs, data):
+            self.regs[a] = value
+        return addrs

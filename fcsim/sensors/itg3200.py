@@ -1,0 +1,164 @@
+"""Emulated InvenSense ITG-3200 gyro, register level (I2C 0x68 on the SparkFun 9DOF stick).
+
+Register map (ITG-3200 product specification rev 1.4, section 8):
+
+====  ============  =====  ====================================================
+reg   name          reset  behaviour here
+====  ============  =====  ====================================================
+0x00  WHO_AM_I      0x68   R/W; bits 6:1 are the address (``& 0x7E == 0x68``)
+0x15  SMPLRT_DIV    0x00   F_sample = F_internal / (div + 1)
+0x16  DLPF_FS       0x00   bits 4:3 FS_SEL (only 3 = ±2000 °/s is a datasheet
+                           mode; with any other value the data read 0),
+                           bits 2:0 DLPF_CFG → 256/188/98/42/20/10/5 Hz
+                           (F_internal 8 kHz for 0, 1 kHz otherwise; 7 = reserved,
+                           treated as 256 Hz)
+0x17  INT_CFG       0x00   stored only
+0x1A  INT_STATUS    0x00   read-only; bit 0 RAW_DATA_RDY set per sample, cleared
+                           when INT_STATUS is read
+0x1B  TEMP_OUT_H/L         read-only, big-endian; 280 LSB/°C, −13200 at 35 °C
+0x1D  GYRO_X..Z H/L 0x00   read-only, big-endian int16 X, Y, Z, 14.375 LSB/(°/s)
+0x3E  PWR_MGM       0x00   bit 7 H_RESET: all registers to reset values, filter and
+                           data cleared (the bit self-clears); bit 6 SLEEP: no new
+                           samples; STBY_x / CLK_SEL stored only
+====  ============  =====  ====================================================
+
+Any other start register is NACKed (the real part ACKs and returns undefined
+data); a burst that runs over an absent register reads 0x00.  The internal
+low-pass is :class:`~fcsim.sensors.chip_signal.FirstOrderLowPass3` at the DLPF
+corner (the real filter is higher order; the first-order stand-in has the same
+−3 dB point and DC gain -- docs/sensors.md).
+"""
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from fcsim.sensors.chip_signal import FirstOrderLowPass3, GaussianBlock, quantise
+from fcsim.sensors.i2c_bus import RegisterFile
+
+ADDRESS = 0x68
+REG_WHO_AM_I, REG_SMPLRT_DIV, REG_DLPF_FS, REG_INT_STATUS = 0x00, 0x15, 0x16, 0x1A
+REG_TEMP_OUT_H, REG_GYRO_XOUT_H, REG_PWR_MGM = 0x1B, 0x1D, 0x3E
+H_RESET_BIT, SLEEP_BIT, RAW_DATA_RDY_BIT = 0x80, 0x40, 0x01
+FS_SEL_2000DPS = 3
+LSB_PER_DEG_S = 14.375
+LSB_PER_RAD_S = LSB_PER_DEG_S * 180.0 / math.pi
+#: DLPF_CFG → (corner Hz, internal sample rate Hz); index 7 is reserved
+DLPF_TABLE = ((256.0, 8000.0), (188.0, 1000.0), (98.0, 1000.0), (42.0, 1000.0),
+              (20.0, 1000.0), (10.0, 1000.0), (5.0, 1000.0), (256.0, 8000.0))
+TEMP_LSB_PER_C, TEMP_OFFSET_LSB, TEMP_OFFSET_C = 280.0, -13200.0, 35.0
+
+_RESET = {REG_WHO_AM_I: 0x68}
+_READABLE = frozenset([0x00, 0x15, 0x16, 0x17, 0x1A, *range(0x1B, 0x23), 0x3E])
+_WRITABLE = frozenset([0x00, 0x15, 0x16, 0x17, 0x3E])
+_BE3 = struct.Struct(">hhh")
+_BE1 = struct.Struct(">h")
+
+
+class Itg3200Chip:
+    """The ITG-3200 as the firmware sees it over I2C.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of the additive white noise.
+    noise_rad_s : float
+        1-sigma noise per output sample, rad/s (``cfg.sensors.gyro.noise_rad_s``).
+    temperature_c : float
+        Die temperature reported in TEMP_OUT (a constant; no thermal model).
+    address : int
+        0x68 (AD0 low, the 9DOF stick) or 0x69.
+    """
+
+    def __init__(self, rng: np.random.Generator, noise_rad_s: float = 0.0,
+                 temperature_c: float = 25.0, address: int = ADDRESS) -> None:
+        self.address = address
+        self.noise_rad_s = float(noise_rad_s)
+        self.temperature_c = float(temperature_c)
+        self._noise = GaussianBlock(rng)
+        self._file = RegisterFile(_RESET, _READABLE, _WRITABLE)
+        self._lpf = FirstOrderLowPass3(None)
+        self._power_on()
+
+    def _power_on(self) -> None:
+        self._file.reset()
+        self._lpf.reset()
+        self._next_sample_us: int | None = None
+        self._write_temperature()
+        self._configure()
+
+    # -- I2cDevice ----------------------------------------------------------
+    def write_registers(self, register: int, data: bytes) -> bool:
+        addrs = self._file.write(register, data)
+        if addrs is None:
+            return False
+        regs = self._file.regs
+        if REG_PWR_MGM in addrs and regs[REG_PWR_MGM] & H_RESET_BIT:
+            self._power_on()
+        elif REG_DLPF_FS in addrs or REG_SMPLRT_DIV in addrs:
+            self._configure()
+        return True
+
+    def read_registers(self, register: int, count: int) -> bytes | None:
+        out = self._file.read(register, count)
+        if out is not None and REG_INT_STATUS in self._file.addresses(register, count):
+            self._file.regs[REG_INT_STATUS] &= ~RAW_DATA_RDY_BIT & 0xFF
+        return out
+
+    # -- physics side ---------------------------------------------------------
+    def set_input(self, value_si: tuple[float, float, float], t_us: int) -> None:
+        """Apply angular rate ``value_si`` (rad/s, chip axes, right-handed) at ``t_us``."""
+        y = self._lpf.step(value_si, t_us)
+        regs = self._file.regs
+        if regs[REG_PWR_MGM] & SLEEP_BIT:
+            self._next_sample_us = None
+            return
+        nxt = self._next_sample_us
+        if nxt is not None and t_us < nxt:
+            return
+        nxt = t_us if nxt is None else nxt
+        self._next_sample_us = nxt + self._period_us if nxt + self._period_us > t_us else t_us + self._period_us
+        if not self._fs_ok:
+            _BE3.pack_into(regs, REG_GYRO_XOUT_H, 0, 0, 0)
+        else:
+            sigma = self.noise_rad_s
+            n = self._noise.next3() if sigma > 0.0 else (0.0, 0.0, 0.0)
+            k = LSB_PER_RAD_S
+            _BE3.pack_into(regs, REG_GYRO_XOUT_H,
+                           quantise(y[0] + sigma * n[0], k, -32768, 32767),
+                           quantise(y[1] + sigma * n[1], k, -32768, 32767),
+                           quantise(y[2] + sigma * n[2], k, -32768, 32767))
+        regs[REG_INT_STATUS] |= RAW_DATA_RDY_BIT
+
+    def set_temperature_c(self, temperature_c: float) -> None:
+        """Change the reported die temperature."""
+        self.temperature_c = float(temperature_c)
+        self._write_temperature()
+
+    @property
+    def dlpf_cutoff_hz(self) -> float:
+        """Corner of the internal low-pass selected by DLPF_CFG."""
+        return DLPF_TABLE[self._file.regs[REG_DLPF_FS] & 0x07][0]
+
+    @property
+    def sample_period_us(self) -> int:
+        """Output sample period from DLPF_CFG and SMPLRT_DIV."""
+        return self._period_us
+
+    @property
+    def register_file(self) -> bytearray:
+        """The raw 256-byte register space (for inspection in tests)."""
+        return self._file.regs
+
+    def _write_temperature(self) -> None:
+        counts = quantise(self.temperature_c - TEMP_OFFSET_C, TEMP_LSB_PER_C, -32768, 32767)
+        _BE1.pack_into(self._file.regs, REG_TEMP_OUT_H, max(-32768, min(32767, counts + int(TEMP_OFFSET_LSB))))
+
+    def _configure(self) -> None:
+        regs = self._file.regs
+        cutoff_hz, internal_hz = DLPF_TABLE[regs[REG_DLPF_FS] & 0x07]
+        self._fs_ok = (regs[REG_DLPF_FS] >> 3) & 0x03 == FS_SEL_2000DPS
+        self._period_us = max(1, round(1e6 * (regs[REG_SMPLRT_DIV] + 1) / internal_hz))
+        self._lpf.set_cutoff(cutoff_hz)
