@@ -93,14 +93,15 @@ def read_csv_log(path: str | os.PathLike) -> FlightLog:
     side_units = dict(side.get("units", {}))
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
+            reader = csv.reader(fh)
+            # keep each row's file line number: blank lines are skipped, not renumbered
+            rows = [(reader.line_num, r) for r in reader if r and any(c.strip() for c in r)]
     except (OSError, UnicodeDecodeError) as exc:
         raise LogError(f"{path}: unreadable CSV ({exc})") from None
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
         raise LogError(f"{path}: empty file, no header")
     names, scales = [], []
-    for cell in rows[0]:
+    for cell in rows[0][1]:
         m = _HEADER.match(cell)
         name = m.group(1).strip() if m else cell.strip()
         unit = m.group(2) if m and m.group(2) is not None else side_units.get(name)
@@ -108,13 +109,14 @@ def read_csv_log(path: str | os.PathLike) -> FlightLog:
         scales.append(_scale_for(path, name, unit))
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
-        raise LogError(f"{path}: column {dup}: appears twice in the header (line 1)")
+        raise LogError(f"{path}: column {dup}: appears twice in the header (line {rows[0][0]})")
     for req in REQUIRED:
         if req not in names:
-            raise LogError(f"{path}: column {req}: missing required column (header line 1)")
+            raise LogError(f"{path}: column {req}: missing required column "
+                           f"(header line {rows[0][0]})")
     data = np.full((len(rows) - 1, len(names)), np.nan)
-    for i, row in enumerate(rows[1:]):
-        line = i + 2
+    lines = np.array([ln for ln, _ in rows[1:]], dtype=int)
+    for i, (line, row) in enumerate(rows[1:]):
         if len(row) != len(names):
             raise LogError(f"{path}: row {line}: {len(row)} cells, header has {len(names)}")
         for j, cell in enumerate(row):
@@ -131,16 +133,17 @@ def read_csv_log(path: str | os.PathLike) -> FlightLog:
     if len(t) == 0:
         raise LogError(f"{path}: no data rows")
     if not np.isfinite(t).all():
-        line = int(np.flatnonzero(~np.isfinite(t))[0]) + 2
+        line = lines[int(np.flatnonzero(~np.isfinite(t))[0])]
         raise LogError(f"{path}: column t, row {line}: empty time cell")
     bad = np.flatnonzero(~(np.diff(t) > 0))
     if len(bad):
-        line = int(bad[0]) + 3
+        line = lines[int(bad[0]) + 1]
         raise LogError(f"{path}: column t, row {line}: time not increasing "
                        f"({t[bad[0]]!r} -> {t[bad[0] + 1]!r})")
     for req in REQUIRED[1:]:
         if not np.isfinite(cols[req]).any():
-            raise LogError(f"{path}: column {req}: NaN-only required column (rows 2-{len(t) + 1})")
+            raise LogError(f"{path}: column {req}: NaN-only required column "
+                           f"(rows {lines[0]}-{lines[-1]})")
     motor_ok = {}
     for grp in (CMD, W):
         missing = [c for c in grp if c not in cols or not np.isfinite(cols[c]).any()]

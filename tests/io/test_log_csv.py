@@ -139,3 +139,11 @@ def test_write_csv_log_refuses_log_without_gyro(tmp_path):
     log = finish("x", "recording", np.array([0.0, 1.0]), {"ax": np.zeros(2)}, {})
     with pytest.raises(LogError, match="column gx"):
         write_csv_log(log, tmp_path / "bad.csv")
+
+
+def test_read_csv_log_row_numbers_are_file_lines_despite_blank_lines(tmp_path):
+    rows = _rows()
+    rows[7] = rows[7].replace("0.07,", "0.05,", 1)
+    text = "\n".join([HEADER, "", *rows[:3], "", *rows[3:]])  # two blank lines before it
+    with pytest.raises(LogError, match=r"column t, row 11: time not increasing"):
+        read_csv_log(_write(tmp_path, text))

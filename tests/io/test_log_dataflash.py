@@ -31,7 +31,8 @@ def test_read_dataflash_converts_degrees_and_keeps_instance_zero(bin_path):
     assert np.nanmax(log.columns["gx"]) < 1.0
     assert np.nanmean(log.columns["roll"]) == pytest.approx(math.radians(10.0))
     assert np.nanmean(log.columns["yaw"]) == pytest.approx(math.radians(90.0))
-    assert np.nanmean(log.columns["qz"]) == pytest.approx(math.cos(math.radians(5)) * math.sqrt(0.5))
+    qz = math.cos(math.radians(5)) * math.sqrt(0.5)  # roll 10 deg, yaw 90 deg
+    assert np.nanmean(log.columns["qz"]) == pytest.approx(qz)
     assert np.nanmean(log.columns["out3"]) == pytest.approx(1530.0)
     assert np.nanmean(log.columns["wout2"]) == pytest.approx(20200 * 2 * math.pi / 60)
     assert np.nanmean(log.columns["vbat"]) == pytest.approx(15.5)
