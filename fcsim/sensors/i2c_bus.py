@@ -141,6 +141,8 @@ class RegisterFile:
         self.writable = writable
         self._next = next_address or (lambda r: (r + 1) & 0xFF)
         self.regs = bytearray(256)
+        # (register, count) -> (addresses, contiguous): bursts repeat every loop pass
+        self._bursts: dict[tuple[int, int], tuple[tuple[int, ...], bool]] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -149,22 +151,33 @@ class RegisterFile:
         for reg, value in self._reset.items():
             self.regs[reg] = value
 
-    def addresses(self, register: int, count: int) -> list[int]:
+    def _burst(self, register: int, count: int) -> tuple[tuple[int, ...], bool]:
+        key = (register, count)
+        hit = self._bursts.get(key)
+        if hit is None:
+            out = [register]
+            for _ in range(count - 1):
+                out.append(self._next(out[-1]))
+            contiguous = all(out[i] == register + i and out[i] in self.readable for i in range(count))
+            hit = (tuple(out), contiguous)
+            if count <= 32:  # Wire's buffer; longer bursts are not worth remembering
+                self._bursts[key] = hit
+        return hit
+
+    def addresses(self, register: int, count: int) -> tuple[int, ...]:
         """The register addresses a burst of ``count`` starting at ``register`` touches."""
-        out = [register]
-        for _ in range(count - 1):
-            out.append(self._next(out[-1]))
-        return out
+        return self._burst(register, count)[0]
 
     def read(self, register: int, count: int) -> bytes | None:
         """Burst read; ``None`` if the first register is not readable."""
         if register not in self.readable:
             return None
-        if count == 1:
-            return bytes((self.regs[register],))
+        addrs, contiguous = self._burst(register, count)
         regs = self.regs
+        if contiguous:
+            return bytes(regs[register:register + count])
         readable = self.readable
-        return bytes(regs[a] if a in readable else 0 for a in self.addresses(register, count))
+        return bytes(regs[a] if a in readable else 0 for a in addrs)
 
     def write(self, register: int, data: bytes) -> list[int] | None:
         """Store ``data``; returns the addresses written, ``None`` (NACK) if any is read-only."""

@@ -183,3 +183,30 @@ class ThesisImuSketch:
     def pending_bytes(self) -> int:
         """Bytes printed but not yet on the wire."""
         return sum(len(s[1]) for s in self._pending)
+
+
+class PtyPort:
+    """The master side of a pseudo-terminal as a :class:`ByteSink`, for bench runs.
+
+    Open the reader with pyserial on :attr:`slave_path` (``serial.Serial(path)``
+    puts the slave in raw mode, so the sketch's ``\\r\\n`` survives); a serial
+    terminal or a real-stick tool can attach there instead.
+    """
+
+    def __init__(self) -> None:
+        import os
+
+        self._os = os
+        self.master_fd, self._slave_fd = os.openpty()
+        self.slave_path = os.ttyname(self._slave_fd)
+
+    def write(self, data: bytes) -> int:
+        return self._os.write(self.master_fd, data)
+
+    def close(self) -> None:
+        """Close both ends."""
+        for fd in (self.master_fd, self._slave_fd):
+            try:
+                self._os.close(fd)
+            except OSError:
+                pass
