@@ -76,10 +76,16 @@ def battery_state(x, p):
     Shaft power Σ kt·ω³ over the motor efficiency plus the avionics draw; the
     loaded voltage solves V = V_oc − R·P/V (R is the battery_sag resistance).
     """
+    return _battery_at(x, p, x[X_ROTOR:X_ROTOR + int(p[P_NMOT])], 1.0)
+
+
+@jit
+def _battery_at(x, p, speeds, scale):
+    """Loaded voltage and current with rotor speeds ``scale·speeds`` (rad/s)."""
     n = int(p[P_NMOT])
     shaft_w = 0.0
     for i in range(n):
-        w = x[X_ROTOR + i]
+        w = scale * speeds[i]
         shaft_w += p[P_KT] * p[P_YAW_SCALE] * w * w * abs(w)
     voc = open_circuit_v(x, p)
     power_w = shaft_w / p[P_ETA] + p[P_I_AVIONICS] * voc
@@ -357,12 +363,31 @@ def ground_contact(x, p, dt, y):
 
 @jit
 def effective_command(wc_in, x, p, wc_out):
-    """Apply battery_sag to the ESC's commanded speeds (ω ∝ V_loaded / V_full)."""
+    """Apply battery_sag to the ESC's commanded speeds (ω ∝ V_loaded / V_full).
+
+    With a motor lag the voltage follows the rotor state.  With ideal motors
+    the rotor speed and the voltage it draws are one algebraic loop, so the
+    scale s solves s = V(s·ω_c)/V_full (bisection: the right side falls with
+    s); taking V from the previous step instead oscillates step to step once
+    3·R·P/V² > 1 (e.g. R = 0.3 Ω at hover).
+    """
     n = int(p[P_NMOT])
     scale = 1.0
     if p[P_SAG_ON] > 0.0:
-        v, _ = battery_state(x, p)
-        scale = v / (p[P_CELLS] * p[P_CELL_FULL])
+        v_full = p[P_CELLS] * p[P_CELL_FULL]
+        if p[P_TAU] > 0.0:
+            v, _ = battery_state(x, p)
+            scale = v / v_full
+        else:
+            lo, hi = 0.0, 1.0
+            for _ in range(48):
+                mid = 0.5 * (lo + hi)
+                v, _ = _battery_at(x, p, wc_in, mid)
+                if mid * v_full < v:
+                    lo = mid
+                else:
+                    hi = mid
+            scale = 0.5 * (lo + hi)
     for i in range(n):
         wc_out[i] = wc_in[i] * scale
 
