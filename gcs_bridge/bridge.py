@@ -1,0 +1,304 @@
+"""MavlinkBridge: the vehicle's MAVLink 2 face, run *inside* the lockstep as
+firmware tasks (architecture.md §2.2, §3.8; ArduPilot ``GCS::update_receive /
+update_send``).
+
+* One packing ``MAVLink`` object (sysid/compid, one sequence counter): every
+  outgoing message is packed once and the bytes go to every endpoint and the
+  tlog.  Each endpoint has its own parser (``robust_parsing``: garbage becomes
+  BAD_DATA, counted; any parser exception resets that parser, counted).
+* Incoming messages are dispatched through one dict ``type → handler``.  A
+  handler that raises is counted and never stops the loop
+  (mavlink-clients.md §6).  Unknown types are counted, not logged.
+* Tasks (``TASKS``, a data table): rx at the loop rate before control,
+  telemetry at the loop rate after control, heartbeat at 1 Hz on its own row
+  (never starved by telemetry), parameter stream at 50 Hz.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping, Sequence
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_model.scheduler import Task
+from firmware_model.vehicle_api import VehicleApi
+from gcs_bridge import identity
+from gcs_bridge.codec import ParamEncoding, encode_text
+from gcs_bridge.command_protocol import CommandProtocol
+from gcs_bridge.heartbeat import build_heartbeat, heartbeat_key
+from gcs_bridge.link_protocol import LinkProtocol
+from gcs_bridge.mission_protocol import MissionProtocol
+from gcs_bridge.param_protocol import ParamProtocol
+from gcs_bridge.setpoint_protocol import SetpointProtocol
+from gcs_bridge.streams import STREAMS, StreamScheduler
+from gcs_bridge.telemetry import TelemetryContext
+from gcs_bridge.tlog import TlogWriter
+from gcs_bridge.transport import Transport
+
+STATUSTEXT_LEN = 50
+LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
+
+# name, method, rate_hz (LOOP = loop rate), budget_us, priority.  Priorities put rx
+# before every firmware task (which use small non-negative numbers) and the senders
+# after them; the composition root may override them with ``tasks(priorities=...)``.
+TASKS: tuple[tuple[str, str, int, int, int], ...] = (
+    ("gcs_rx",        "rx_task",           LOOP, 500, -100),
+    ("gcs_telemetry", "telemetry_task",    LOOP, 500, 1000),
+    ("gcs_heartbeat", "heartbeat_task",       1, 100, 1001),
+    ("gcs_params",    "param_stream_task",   50, 300, 1002),
+)
+
+
+@dataclass(frozen=True, slots=True)
+class BridgeStats:
+    """Counters since construction (copies; safe to keep)."""
+
+    rx: Mapping[str, int]            # messages in per type (valid packets)
+    tx: Mapping[str, int]            # messages out per type
+    bad_packets: int                 # BAD_DATA from the parsers + parser exceptions
+    unknown: Mapping[str, int]       # received types without a handler
+    handler_errors: int              # handler/builder exceptions caught
+    dropped: int                     # packets a transport could not send, poll errors
+
+
+class _Link:
+    __slots__ = ("transport", "parser")
+
+    def __init__(self, transport: Transport, parser: mavlink.MAVLink) -> None:
+        self.transport = transport
+        self.parser = parser
+
+
+class MavlinkBridge:
+    """See the module docstring.
+
+    Parameters
+    ----------
+    api : VehicleApi
+        The flight software (all times come from ``api.now_us()``).
+    endpoints : list of Transport
+    sysid, compid : int
+        1/1 (MAV_COMP_ID_AUTOPILOT1) by default; sysid N+1 for instance N.
+    tlog : TlogWriter, optional
+        Receives every packet in and out.
+    persist : callable
+        Called after every accepted PARAM_SET and on PREFLIGHT_STORAGE write.
+    loop_rate_hz : int
+        The scheduler's base rate (rx/telemetry tasks run at it).
+    param_encoding : ParamEncoding
+        C_CAST (default, architecture.md §3.7) or BYTEWISE; advertised in AUTOPILOT_VERSION.
+    reload : callable, optional
+        PREFLIGHT_STORAGE read (p1 = 0); UNSUPPORTED without it.
+    epoch_us : int
+        Unix µs at boot for SYSTEM_TIME (0 = unknown, the common.xml convention).
+    """
+
+    def __init__(self, api: VehicleApi, endpoints: Sequence[Transport], *, sysid: int = 1,
+                 compid: int = mavlink.MAV_COMP_ID_AUTOPILOT1, tlog: TlogWriter | None = None,
+                 persist: Callable[[], object] = lambda: None, loop_rate_hz: int = 100,
+                 param_encoding: ParamEncoding = ParamEncoding.C_CAST,
+                 reload: Callable[[], object] | None = None, epoch_us: int = 0) -> None:
+        if not 1 <= sysid <= 255 or not 1 <= compid <= 255:
+            raise ValueError(f"MavlinkBridge: sysid {sysid} / compid {compid} must be in 1..255")
+        if isinstance(loop_rate_hz, bool) or not isinstance(loop_rate_hz, int) or loop_rate_hz <= 0:
+            raise ValueError(f"MavlinkBridge: loop_rate_hz must be a positive int, got "
+                             f"{loop_rate_hz!r}")
+        self._api = api
+        self.sysid, self.compid = sysid, compid
+        self.loop_rate_hz = loop_rate_hz
+        self._mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._links = [_Link(t, self._new_parser()) for t in endpoints]
+        self._tlog = tlog
+        self._rx: dict[str, int] = {}
+        self._tx: dict[str, int] = {}
+        self._unknown: dict[str, int] = {}
+        self._bad = 0
+        self._errors = 0
+        self._dropped = 0
+        self._text_id = 0
+        self._hb_key: tuple | None = None
+        self._home_key: tuple | None = None
+        self.ctx = TelemetryContext(api, self._mav, sysid=sysid, compid=compid,
+                                    capabilities=identity.capabilities(param_encoding),
+                                    epoch_us=epoch_us)
+        self.streams = StreamScheduler(STREAMS, api.now_us())
+        send, say = self.send, self.statustext
+        self.commands = CommandProtocol(api, self.ctx, self.streams, send, say,
+                                        persist=persist, reload=reload)
+        self.params = ParamProtocol(api.params, self._mav, send, say, sysid=sysid,
+                                    compid=compid, persist=persist, encoding=param_encoding)
+        self.mission = MissionProtocol(api, self.ctx, send, say)
+        self.setpoints = SetpointProtocol(api, sysid=sysid, compid=compid)
+        self.link = LinkProtocol(api, self._mav, self.streams, send, sysid=sysid, compid=compid)
+        self._handlers: dict[str, Callable[[object], None]] = {
+            "HEARTBEAT": self.link.handle_heartbeat,
+            "TIMESYNC": self.link.handle_timesync,
+            "PING": self.link.handle_ping,
+            "REQUEST_DATA_STREAM": self.link.handle_request_data_stream,
+            "FILE_TRANSFER_PROTOCOL": self.link.handle_ftp,
+            "COMMAND_LONG": self.commands.handle_command_long,
+            "COMMAND_INT": self.commands.handle_command_int,
+            "PARAM_REQUEST_LIST": self.params.handle_request_list,
+            "PARAM_REQUEST_READ": self.params.handle_request_read,
+            "PARAM_SET": self.params.handle_set,
+            "SET_ATTITUDE_TARGET": self.setpoints.handle_set_attitude_target,
+            "MANUAL_CONTROL": self.setpoints.handle_manual_control,
+            "RC_CHANNELS_OVERRIDE": self.setpoints.handle_rc_override,
+            **self.mission.handlers,
+        }
+
+    def _new_parser(self) -> mavlink.MAVLink:
+        p = mavlink.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        p.robust_parsing = True
+        return p
+
+    # -- output -------------------------------------------------------------------------
+    def send(self, msg) -> None:
+        """Pack ``msg`` once; send the bytes to every endpoint and the tlog."""
+        mav = self._mav
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        for link in self._links:
+            try:
+                link.transport.send(buf)
+            except Exception:
+                self._dropped += 1
+        if self._tlog is not None:
+            self._tlog.write(self._api.now_us(), buf)
+        t = msg.get_type()
+        self._tx[t] = self._tx.get(t, 0) + 1
+
+    def statustext(self, severity: int, text: str) -> None:
+        """STATUSTEXT, split into 50-char chunks with an id when longer (common.xml)."""
+        raw = encode_text(text)
+        if len(raw) <= STATUSTEXT_LEN:
+            self.send(self._mav.statustext_encode(severity, raw))
+            return
+        self._text_id = self._text_id % 65535 + 1
+        chunks = [raw[i:i + STATUSTEXT_LEN] for i in range(0, len(raw), STATUSTEXT_LEN)]
+        if len(chunks[-1]) == STATUSTEXT_LEN:
+            chunks.append(b"")       # the last chunk must carry the terminator
+        for seq, c in enumerate(chunks):
+            self.send(self._mav.statustext_encode(severity, c, self._text_id, seq))
+
+    # -- tasks --------------------------------------------------------------------------
+    def tasks(self, priorities: Mapping[str, int] | None = None) -> tuple[Task, ...]:
+        """Task rows for the firmware scheduler (rates divide ``loop_rate_hz``)."""
+        rows = []
+        for name, method, rate, budget, prio in TASKS:
+            r = self.loop_rate_hz if rate == LOOP else rate
+            if self.loop_rate_hz % r:
+                r = self.loop_rate_hz  # e.g. a 40 Hz loop: stream params every tick
+            if priorities and name in priorities:
+                prio = priorities[name]
+            rows.append(Task(name, getattr(self, method), r, budget, prio))
+        return tuple(rows)
+
+    def rx_task(self) -> None:
+        """Drain every endpoint and dispatch; then the mission retry timer."""
+        for link in self._links:
+            try:
+                chunks = link.transport.poll()
+            except Exception:
+                self._dropped += 1
+                continue
+            for chunk in chunks:
+                try:
+                    msgs = link.parser.parse_buffer(chunk)
+                except Exception:
+                    self._bad += 1
+                    link.parser = self._new_parser()
+                    continue
+                if msgs:
+                    for m in msgs:
+                        self._dispatch(m)
+        try:
+            self.mission.poll()
+        except Exception:
+            self._errors += 1
+
+    def _dispatch(self, m) -> None:
+        t = m.get_type()
+        if t == "BAD_DATA":
+            self._bad += 1
+            return
+        if self._tlog is not None:
+            self._tlog.write(self._api.now_us(), m.get_msgbuf())
+        self._rx[t] = self._rx.get(t, 0) + 1
+        if m.get_srcSystem() == self.sysid and m.get_srcComponent() == self.compid:
+            return                   # our own packet reflected back (shared UDP port)
+        handler = self._handlers.get(t)
+        if handler is None:
+            self._unknown[t] = self._unknown.get(t, 0) + 1
+            return
+        try:
+            handler(m)
+        except Exception:
+            self._errors += 1
+
+    def telemetry_task(self) -> None:
+        """Heartbeat on change, home on change, operator text, due streams, mission progress."""
+        api = self._api
+        try:
+            st = api.status()
+            key = heartbeat_key(st)
+            if key != self._hb_key:
+                self._hb_key = key
+                self.send(build_heartbeat(self._mav, st))
+            home = api.home()
+            hk = None if home is None else (home.latitude_deg, home.longitude_deg,
+                                            home.altitude_msl_m)
+            if hk != self._home_key:
+                self._home_key = hk
+                m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
+                if m is not None:
+                    self.send(m)
+            for s in api.drain_status_text():
+                self.statustext(s.severity, s.text)
+        except Exception:
+            self._errors += 1
+        for sd in self.streams.due(api.now_us()):
+            try:
+                m = sd.builder(self.ctx)
+            except Exception:
+                self._errors += 1
+                continue
+            if m is not None:
+                self.send(m)
+        try:
+            self.mission.report()
+        except Exception:
+            self._errors += 1
+        if self._tlog is not None:
+            self._tlog.flush()
+
+    def heartbeat_task(self) -> None:
+        """1 Hz HEARTBEAT on its own task row."""
+        try:
+            st = self._api.status()
+            self.send(build_heartbeat(self._mav, st))
+            self._hb_key = heartbeat_key(st)
+        except Exception:
+            self._errors += 1
+
+    def param_stream_task(self) -> None:
+        try:
+            self.params.stream_task()
+        except Exception:
+            self._errors += 1
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def stats(self) -> BridgeStats:
+        dropped = self._dropped + sum(getattr(l.transport, "dropped", 0) for l in self._links)
+        return BridgeStats(dict(self._rx), dict(self._tx), self._bad, dict(self._unknown),
+                           self._errors, dropped)
+
+    def close(self) -> None:
+        """Flush and close the tlog and every transport (idempotent)."""
+        if self._tlog is not None:
+            self._tlog.close()
+        for link in self._links:
+            try:
+                link.transport.close()
+            except Exception:
+                pass

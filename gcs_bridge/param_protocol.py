@@ -1,0 +1,102 @@
+"""Parameter protocol over the shared ``ParamRegistry`` (mavlink-clients.md §2.2.5, §8.1 item 4).
+
+* PARAM_REQUEST_LIST → every parameter as PARAM_VALUE with ``param_count``
+  and its stable (name-sorted) ``param_index``, *paced*: :meth:`stream_task`
+  runs at 50 Hz and sends ``PARAMS_PER_TICK`` per run (250/s), never one
+  burst that overflows a UDP socket or a 57600-baud radio.  A new request
+  restarts the list (QGC retries after 5 s).
+* PARAM_REQUEST_READ by name (``param_index == -1``) or by index (QGC re-requests
+  missing indices that way).  Unknown names/indices are silently ignored, as
+  PX4 does; the GCS times out.
+* PARAM_SET → ``registry.set`` (type and range checked) → PARAM_VALUE with the
+  stored value (the new one, or the unchanged one plus a STATUSTEXT why), then
+  the ``persist`` callback (the firmware owns storage).
+Accepts ``target_component`` 0 and ours.  Values are encoded by :mod:`codec`.
+"""
+from __future__ import annotations
+
+from collections import deque
+from typing import Callable
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_model.params import ParamHandle, ParamRegistry, SetResult
+from gcs_bridge.codec import (
+    ParamEncoding, decode_param_id, decode_param_value, encode_param_id, encode_param_value,
+)
+
+PARAMS_PER_TICK = 5
+
+
+class ParamProtocol:
+    """PARAM_* handlers and the paced list sender."""
+
+    def __init__(self, params: ParamRegistry, mav: mavlink.MAVLink, send: Callable[[object], None],
+                 say: Callable[[int, str], None], *, sysid: int, compid: int,
+                 persist: Callable[[], object], encoding: ParamEncoding = ParamEncoding.C_CAST,
+                 per_tick: int = PARAMS_PER_TICK) -> None:
+        self._params = params
+        self._mav = mav
+        self._send = send
+        self._say = say
+        self._sysid = sysid
+        self._compid = compid
+        self._persist = persist
+        self._encoding = encoding
+        self._per_tick = per_tick
+        self._queue: deque[int] = deque()
+
+    @property
+    def pending(self) -> int:
+        """PARAM_VALUEs still to be sent for a running list request."""
+        return len(self._queue)
+
+    def _for_us(self, msg) -> bool:
+        return msg.target_system == self._sysid and msg.target_component in (0, self._compid)
+
+    def value_message(self, h: ParamHandle):
+        d = h.definition
+        return self._mav.param_value_encode(
+            encode_param_id(d.name), encode_param_value(d.type, h.value, self._encoding),
+            int(d.type), self._params.count, h.index)
+
+    # -- handlers ------------------------------------------------------------------------
+    def handle_request_list(self, msg) -> None:
+        if self._for_us(msg):
+            self._queue = deque(range(self._params.count))
+
+    def handle_request_read(self, msg) -> None:
+        if not self._for_us(msg):
+            return
+        if msg.param_index == -1:
+            h = self._params.find(decode_param_id(msg.param_id))
+        else:
+            h = self._params.by_index(msg.param_index)
+        if h is not None:
+            self._send(self.value_message(h))
+
+    def handle_set(self, msg) -> None:
+        if not self._for_us(msg):
+            return
+        name = decode_param_id(msg.param_id)
+        h = self._params.find(name)
+        if h is None:
+            self._say(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET {name}: unknown parameter")
+            return
+        value = decode_param_value(h.definition.type, msg.param_value, self._encoding)
+        result = self._params.set(name, value)
+        self._send(self.value_message(h))
+        if result is SetResult.OK:
+            self._persist()
+        else:
+            d = h.definition
+            self._say(mavlink.MAV_SEVERITY_WARNING,
+                      f"{name}: {result.value} ({value!r}; range {d.min:g}..{d.max:g})")
+
+    # -- 50 Hz task ---------------------------------------------------------------------
+    def stream_task(self) -> None:
+        q = self._queue
+        for _ in range(min(self._per_tick, len(q))):
+            h = self._params.by_index(q.popleft())
+            if h is not None:
+                self._send(self.value_message(h))

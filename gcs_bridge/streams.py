@@ -1,0 +1,157 @@
+"""The telemetry streams table and the per-message interval scheduler.
+
+``STREAMS`` is the one data table: message name → builder, default rate and
+the legacy REQUEST_DATA_STREAM group it belongs to.  Rates 0 are
+"on request only" (REQUEST_MESSAGE, or SET_MESSAGE_INTERVAL to stream them).
+:class:`StreamScheduler` keeps one integer interval and next-due time per
+message; ``due(now_us)`` is one integer compare when nothing is due, and only
+due messages are built (mavlink-clients.md §8.1 item 6).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from gcs_bridge import identity as idn
+from gcs_bridge import telemetry as tm
+
+Builder = Callable[[tm.TelemetryContext], "mavlink.MAVLink_message | None"]
+
+# MAV_DATA_STREAM groups (MAVProxy still sends REQUEST_DATA_STREAM)
+ALL, RAW_SENSORS, EXTENDED_STATUS, RC_CHANNELS, POSITION, EXTRA1, EXTRA2, EXTRA3 = \
+    0, 1, 2, 3, 6, 10, 11, 12
+NO_GROUP = -1
+DISABLED = -1            # MESSAGE_INTERVAL.interval_us: stream disabled
+NOT_AVAILABLE = 0        # MESSAGE_INTERVAL.interval_us: no such stream
+
+
+@dataclass(frozen=True, slots=True)
+class StreamDef:
+    name: str
+    msg_id: int
+    builder: Builder
+    default_rate_hz: float
+    group: int = NO_GROUP
+
+
+STREAMS: tuple[StreamDef, ...] = (
+    #          name                   msg id  builder                 Hz   legacy group
+    StreamDef("ATTITUDE",              30, tm.attitude,            10.0, EXTRA1),
+    StreamDef("ATTITUDE_QUATERNION",   31, tm.attitude_quaternion, 10.0, EXTRA1),
+    StreamDef("HIGHRES_IMU",          105, tm.highres_imu,         10.0, RAW_SENSORS),
+    StreamDef("RAW_IMU",               27, tm.raw_imu,              5.0, RAW_SENSORS),
+    StreamDef("SCALED_IMU",            26, tm.scaled_imu,           5.0, RAW_SENSORS),
+    StreamDef("SYS_STATUS",             1, tm.sys_status,           2.0, EXTENDED_STATUS),
+    StreamDef("BATTERY_STATUS",       147, tm.battery_status,       1.0, EXTENDED_STATUS),
+    StreamDef("EXTENDED_SYS_STATE",   245, tm.extended_sys_state,   1.0, EXTENDED_STATUS),
+    StreamDef("MISSION_CURRENT",       42, tm.mission_current,      1.0, EXTENDED_STATUS),
+    StreamDef("LOCAL_POSITION_NED",    32, tm.local_position_ned,   5.0, POSITION),
+    StreamDef("GLOBAL_POSITION_INT",   33, tm.global_position_int,  5.0, POSITION),
+    StreamDef("GPS_RAW_INT",           24, tm.gps_raw_int,          2.0, EXTENDED_STATUS),
+    StreamDef("HOME_POSITION",        242, tm.home_position,        0.5),
+    StreamDef("VFR_HUD",               74, tm.vfr_hud,              4.0, EXTRA2),
+    StreamDef("SERVO_OUTPUT_RAW",      36, tm.servo_output_raw,     5.0, RC_CHANNELS),
+    StreamDef("RC_CHANNELS",           65, tm.rc_channels,          2.0, RC_CHANNELS),
+    StreamDef("ATTITUDE_TARGET",       83, tm.attitude_target,     10.0, EXTRA1),
+    StreamDef("SYSTEM_TIME",            2, tm.system_time,          1.0, EXTRA3),
+    StreamDef("HEARTBEAT",              0, tm.heartbeat,            0.0),
+    StreamDef("AUTOPILOT_VERSION",    148, idn.autopilot_version,   0.0),
+    StreamDef("PROTOCOL_VERSION",     300, idn.protocol_version,    0.0),
+)
+
+
+def _interval_us(rate_hz: float) -> int:
+    return int(round(1e6 / rate_hz)) if rate_hz > 0 else DISABLED
+
+
+class StreamScheduler:
+    """Per-message intervals (µs) and due times, all integers."""
+
+    __slots__ = ("_defs", "_index", "_default", "_interval", "_next", "_next_any", "_fixed")
+
+    def __init__(self, streams: tuple[StreamDef, ...] = STREAMS, start_us: int = 0,
+                 fixed: frozenset[int] = frozenset({0})) -> None:
+        ids = [s.msg_id for s in streams]
+        if len(set(ids)) != len(ids):
+            raise ValueError("StreamScheduler: duplicate message id in the streams table")
+        self._defs = streams
+        self._index = {s.msg_id: i for i, s in enumerate(streams)}
+        self._default = [_interval_us(s.default_rate_hz) for s in streams]
+        self._interval = list(self._default)
+        self._next = [start_us] * len(streams)
+        self._fixed = fixed       # ids whose rate is owned elsewhere (HEARTBEAT task)
+        self._next_any = start_us
+
+    def builder(self, msg_id: int) -> Builder | None:
+        i = self._index.get(msg_id)
+        return None if i is None else self._defs[i].builder
+
+    def interval_us(self, msg_id: int) -> int:
+        """MESSAGE_INTERVAL semantics: −1 disabled, 0 not available, else µs."""
+        i = self._index.get(msg_id)
+        if i is None:
+            return NOT_AVAILABLE
+        if msg_id in self._fixed:
+            return 1_000_000
+        return self._interval[i]
+
+    def set_interval(self, msg_id: int, interval_us: int, now_us: int) -> bool:
+        """SET_MESSAGE_INTERVAL: −1 disable, 0 default, > 0 µs.  ``False`` if unknown/fixed."""
+        i = self._index.get(msg_id)
+        if i is None or msg_id in self._fixed or interval_us < -1:
+            return False
+        self._interval[i] = self._default[i] if interval_us == 0 else interval_us
+        self._next[i] = now_us
+        self._next_any = min(self._next_any, now_us)
+        return True
+
+    def set_group_rate(self, group: int, rate_hz: int, start: bool, now_us: int) -> int:
+        """REQUEST_DATA_STREAM, roughly: set every stream of ``group`` (ALL = every
+        grouped stream) to ``rate_hz``, or disable them when ``start`` is false.
+
+        For ALL a start only ever *raises* rates: MAVProxy asks for ALL at 4 Hz on
+        connect, which would otherwise drop ATTITUDE below MAVSDK's 10 Hz when
+        both are attached.  Returns the number of streams changed.
+        """
+        changed = 0
+        for i, s in enumerate(self._defs):
+            if s.group == NO_GROUP or (group != ALL and s.group != group):
+                continue
+            if not start or rate_hz <= 0:
+                new = DISABLED
+            else:
+                new = _interval_us(float(rate_hz))
+                cur = self._interval[i]
+                if group == ALL and cur > 0:
+                    new = min(cur, new)
+            if new != self._interval[i]:
+                self._interval[i] = new
+                self._next[i] = now_us
+                changed += 1
+        self._next_any = min(self._next_any, now_us)
+        return changed
+
+    def due(self, now_us: int) -> list[StreamDef]:
+        """Streams due at ``now_us``; advances their next-due time without drift."""
+        if now_us < self._next_any:
+            return []
+        out: list[StreamDef] = []
+        nxt, ivl = self._next, self._interval
+        soonest = now_us + 3_600_000_000
+        for i in range(len(nxt)):
+            iv = ivl[i]
+            if iv <= 0 or self._defs[i].msg_id in self._fixed:
+                continue
+            t = nxt[i]
+            if now_us >= t:
+                out.append(self._defs[i])
+                t += iv
+                if t <= now_us:          # fell behind (a long tick): restart the phase
+                    t = now_us + iv
+                nxt[i] = t
+            if t < soonest:
+                soonest = t
+        self._next_any = soonest
+        return out

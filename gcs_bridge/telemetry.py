@@ -1,0 +1,306 @@
+"""Message builders: vehicle state → one MAVLink message (or ``None`` when the
+source has nothing to say, e.g. no GPS fix for GLOBAL_POSITION_INT).
+
+Each builder is ``fn(ctx: TelemetryContext) -> MAVLink_message | None`` and
+is referenced from the streams table (:mod:`gcs_bridge.streams`), which is
+also what REQUEST_MESSAGE looks up.  Units follow common.xml: mm, cm/s,
+cdeg, degE7, mG, mrad/s, mgauss, mV, cA.  All times from ``api.now_us()``.
+One-shot identity messages (AUTOPILOT_VERSION, PROTOCOL_VERSION) live in
+:mod:`gcs_bridge.identity`.
+"""
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_model.messages import FlightMode, GpsFix
+from firmware_model.vehicle_api import VehicleApi
+from gcs_bridge.codec import UINT32_MASK, time_boot_ms
+from gcs_bridge.heartbeat import build_heartbeat
+
+G_M_S2 = 9.80665
+EARTH_RADIUS_M = 6378137.0          # WGS-84 equatorial; flat-earth offsets near home
+UINT16_MAX = 65535
+INT16_MIN, INT16_MAX = -32768, 32767
+RC_CHANNELS_MAX = 18
+
+_S = mavlink  # MAV_SYS_STATUS_SENSOR_* live in the dialect module
+SENSOR_BITS: tuple[tuple[str, int], ...] = (
+    ("gyro", _S.MAV_SYS_STATUS_SENSOR_3D_GYRO),
+    ("accel", _S.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
+    ("mag", _S.MAV_SYS_STATUS_SENSOR_3D_MAG),
+    ("baro", _S.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
+    ("gps", _S.MAV_SYS_STATUS_SENSOR_GPS),
+    ("rangefinder", _S.MAV_SYS_STATUS_SENSOR_LASER_POSITION),
+    ("rc", _S.MAV_SYS_STATUS_SENSOR_RC_RECEIVER),
+    ("battery", _S.MAV_SYS_STATUS_SENSOR_BATTERY),
+    ("motors", _S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS),
+)
+# The controllers always exist and work; "enabled" while armed (PX4 does the same).
+CONTROL_BITS = (_S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+                | _S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION)
+PREARM_CHECK_BIT = _S.MAV_SYS_STATUS_PREARM_CHECK   # 0x10000000, QGC "Ready to fly"
+
+
+class TelemetryContext:
+    """What builders need: the vehicle, an encoder and identity constants."""
+
+    __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us")
+
+    def __init__(self, api: VehicleApi, mav: mavlink.MAVLink, *, sysid: int, compid: int,
+                 capabilities: int, epoch_us: int = 0) -> None:
+        self.api = api
+        self.mav = mav
+        self.sysid = sysid
+        self.compid = compid
+        self.capabilities = capabilities
+        self.epoch_us = epoch_us
+
+
+def _clamp(v: float, lo: int, hi: int) -> int:
+    if v != v:  # NaN
+        return 0
+    return lo if v < lo else hi if v > hi else int(round(v))
+
+
+def heartbeat(ctx: TelemetryContext):
+    return build_heartbeat(ctx.mav, ctx.api.status())
+
+
+def sensor_bits(ctx: TelemetryContext) -> tuple[int, int, int]:
+    """``(present, enabled, health)`` SYS_STATUS masks from ``status.present/healthy``."""
+    st = ctx.api.status()
+    present = health = 0
+    for name, bit in SENSOR_BITS:
+        if getattr(st.present, name):
+            present |= bit
+        if getattr(st.healthy, name):
+            health |= bit
+    health &= present
+    enabled = present | PREARM_CHECK_BIT
+    present |= CONTROL_BITS | PREARM_CHECK_BIT
+    health |= CONTROL_BITS
+    if st.armed:
+        enabled |= CONTROL_BITS
+    if st.prearm_ok:
+        health |= PREARM_CHECK_BIT
+    return present, enabled, health
+
+
+def sys_status(ctx: TelemetryContext):
+    present, enabled, health = sensor_bits(ctx)
+    b = ctx.api.battery()
+    mv = _clamp(b.voltage_v * 1000.0, 0, UINT16_MAX - 1) if b.voltage_v > 0 else UINT16_MAX
+    ca = _clamp(b.current_a * 100.0, -1, INT16_MAX) if b.current_a == b.current_a else -1
+    return ctx.mav.sys_status_encode(present, enabled, health, 0, mv, ca,
+                                     _clamp(b.remaining_pct, -1, 100), 0, 0, 0, 0, 0, 0)
+
+
+def battery_status(ctx: TelemetryContext):
+    b = ctx.api.battery()
+    # Whole-pack voltage in cell 0 (MAVSDK sums cells until UINT16_MAX).
+    cells = [UINT16_MAX] * 10
+    cells[0] = _clamp(b.voltage_v * 1000.0, 0, UINT16_MAX - 1)
+    ca = _clamp(b.current_a * 100.0, -1, INT16_MAX) if b.current_a == b.current_a else -1
+    charge = (mavlink.MAV_BATTERY_CHARGE_STATE_CRITICAL if b.critical
+              else mavlink.MAV_BATTERY_CHARGE_STATE_LOW if b.warning
+              else mavlink.MAV_BATTERY_CHARGE_STATE_OK)
+    return ctx.mav.battery_status_encode(
+        0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, INT16_MAX, cells, ca,
+        _clamp(b.consumed_mah, -1, 2**31 - 1), -1, _clamp(b.remaining_pct, -1, 100), 0, charge)
+
+
+def extended_sys_state(ctx: TelemetryContext):
+    return ctx.mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED,
+                                             int(ctx.api.status().landed_state))
+
+
+def attitude(ctx: TelemetryContext):
+    a = ctx.api.attitude()
+    r, p, y = a.euler_rad
+    wr, wp, wy = a.rates_rad_s
+    return ctx.mav.attitude_encode(time_boot_ms(ctx.api.now_us()), r, p, y, wr, wp, wy)
+
+
+def attitude_quaternion(ctx: TelemetryContext):
+    a = ctx.api.attitude()
+    w, x, y, z = a.q_ned_frd
+    wr, wp, wy = a.rates_rad_s
+    return ctx.mav.attitude_quaternion_encode(time_boot_ms(ctx.api.now_us()), w, x, y, z,
+                                              wr, wp, wy)
+
+
+def attitude_target(ctx: TelemetryContext):
+    t = ctx.api.attitude_target()
+    if t is None:
+        return None
+    mask = 0
+    q = t.q_ned_frd
+    if q is None:
+        mask |= mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
+        q = (1.0, 0.0, 0.0, 0.0)
+    rates = t.body_rates_rad_s
+    if rates is None:
+        mask |= 7
+        rates = (0.0, 0.0, 0.0)
+    thrust = t.thrust_norm
+    if thrust is None:
+        mask |= mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
+        thrust = 0.0
+    return ctx.mav.attitude_target_encode(time_boot_ms(ctx.api.now_us()), mask, list(q),
+                                          rates[0], rates[1], rates[2], thrust)
+
+
+def highres_imu(ctx: TelemetryContext):
+    imu = ctx.api.imu()
+    if imu is None:
+        return None
+    ax, ay, az = imu.accel_m_s2
+    gx, gy, gz = imu.gyro_rad_s
+    mag = ctx.api.mag()
+    mx, my, mz = mag.field_gauss if mag is not None else (0.0, 0.0, 0.0)
+    fields = 0x3F | (0x1C0 if mag is not None else 0)   # HIGHRES_IMU_UPDATED_* acc, gyro, mag
+    return ctx.mav.highres_imu_encode(ctx.api.now_us(), ax, ay, az, gx, gy, gz, mx, my, mz,
+                                      0.0, 0.0, 0.0, 0.0, fields)
+
+
+def raw_imu(ctx: TelemetryContext):
+    imu = ctx.api.imu()
+    if imu is None:
+        return None
+    a, g = imu.accel_raw, imu.gyro_raw
+    mag = ctx.api.mag()
+    m = mag.raw if mag is not None else (0, 0, 0)
+    c = lambda v: _clamp(v, INT16_MIN, INT16_MAX)  # noqa: E731
+    return ctx.mav.raw_imu_encode(ctx.api.now_us(), c(a[0]), c(a[1]), c(a[2]),
+                                  c(g[0]), c(g[1]), c(g[2]), c(m[0]), c(m[1]), c(m[2]))
+
+
+def scaled_imu(ctx: TelemetryContext):
+    imu = ctx.api.imu()
+    if imu is None:
+        return None
+    mg = 1000.0 / G_M_S2
+    c = lambda v: _clamp(v, INT16_MIN, INT16_MAX)  # noqa: E731
+    ax, ay, az = imu.accel_m_s2
+    gx, gy, gz = imu.gyro_rad_s
+    mag = ctx.api.mag()
+    mx, my, mz = mag.field_gauss if mag is not None else (0.0, 0.0, 0.0)
+    return ctx.mav.scaled_imu_encode(time_boot_ms(ctx.api.now_us()), c(ax * mg), c(ay * mg),
+                                     c(az * mg), c(gx * 1e3), c(gy * 1e3), c(gz * 1e3),
+                                     c(mx * 1e3), c(my * 1e3), c(mz * 1e3))
+
+
+def ned_offset_m(fix: GpsFix, home: GpsFix) -> tuple[float, float]:
+    """North/east of ``fix`` from ``home`` (flat earth; fine within a few km)."""
+    north = math.radians(fix.latitude_deg - home.latitude_deg) * EARTH_RADIUS_M
+    east = (math.radians(fix.longitude_deg - home.longitude_deg) * EARTH_RADIUS_M
+            * math.cos(math.radians(home.latitude_deg)))
+    return north, east
+
+
+def _height_m(ctx: TelemetryContext, fix: GpsFix, home: GpsFix | None) -> float:
+    alt = ctx.api.altitude()
+    if alt.valid:
+        return alt.height_m
+    return fix.altitude_msl_m - home.altitude_msl_m if home is not None else 0.0
+
+
+def local_position_ned(ctx: TelemetryContext):
+    fix, home = ctx.api.gps(), ctx.api.home()
+    if fix is None or home is None or fix.fix_type < 2:
+        return None
+    n, e = ned_offset_m(fix, home)
+    vn, ve, vd = fix.velocity_ned_m_s
+    return ctx.mav.local_position_ned_encode(time_boot_ms(ctx.api.now_us()), n, e,
+                                             -_height_m(ctx, fix, home), vn, ve, vd)
+
+
+def _heading_cdeg(ctx: TelemetryContext) -> int:
+    yaw = ctx.api.attitude().euler_rad[2]
+    return int(round(math.degrees(yaw) * 100.0)) % 36000
+
+
+def global_position_int(ctx: TelemetryContext):
+    fix = ctx.api.gps()
+    if fix is None or fix.fix_type < 2:
+        return None
+    home = ctx.api.home()
+    vn, ve, vd = fix.velocity_ned_m_s
+    c = lambda v: _clamp(v * 100.0, INT16_MIN, INT16_MAX)  # noqa: E731
+    return ctx.mav.global_position_int_encode(
+        time_boot_ms(ctx.api.now_us()), int(round(fix.latitude_deg * 1e7)),
+        int(round(fix.longitude_deg * 1e7)), int(round(fix.altitude_msl_m * 1000.0)),
+        int(round(_height_m(ctx, fix, home) * 1000.0)), c(vn), c(ve), c(vd), _heading_cdeg(ctx))
+
+
+def gps_raw_int(ctx: TelemetryContext):
+    fix = ctx.api.gps()
+    if fix is None:
+        return None
+    vn, ve, _ = fix.velocity_ned_m_s
+    speed = math.hypot(vn, ve)
+    cog = int(round(math.degrees(math.atan2(ve, vn)) * 100.0)) % 36000 if speed > 0.1 \
+        else UINT16_MAX
+    # eph/epv are HDOP/VDOP ×100 on the wire; we only know accuracies, so send "unknown"
+    return ctx.mav.gps_raw_int_encode(
+        ctx.api.now_us(), int(fix.fix_type), int(round(fix.latitude_deg * 1e7)),
+        int(round(fix.longitude_deg * 1e7)), int(round(fix.altitude_msl_m * 1000.0)),
+        UINT16_MAX, UINT16_MAX, _clamp(speed * 100.0, 0, UINT16_MAX - 1), cog,
+        _clamp(fix.satellites, 0, 254), 0, _clamp(fix.eph_m * 1000.0, 0, 2**32 - 1),
+        _clamp(fix.epv_m * 1000.0, 0, 2**32 - 1))
+
+
+def home_position(ctx: TelemetryContext):
+    h = ctx.api.home()
+    if h is None:
+        return None
+    return ctx.mav.home_position_encode(
+        int(round(h.latitude_deg * 1e7)), int(round(h.longitude_deg * 1e7)),
+        int(round(h.altitude_msl_m * 1000.0)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+        0.0, 0.0, 0.0, ctx.api.now_us())
+
+
+def vfr_hud(ctx: TelemetryContext):
+    api = ctx.api
+    fix = api.gps()
+    speed = math.hypot(*fix.velocity_ned_m_s[:2]) if fix is not None else 0.0
+    servos = api.servo_outputs_us()
+    throttle = (_clamp((sum(servos) / len(servos) - 1000.0) / 10.0, 0, 100)
+                if servos else 0)
+    alt = api.altitude()
+    alt_m = fix.altitude_msl_m if fix is not None else (alt.height_m if alt.valid else 0.0)
+    return ctx.mav.vfr_hud_encode(speed, speed, _heading_cdeg(ctx) // 100, throttle, alt_m,
+                                  alt.climb_m_s if alt.valid else 0.0)
+
+
+def servo_output_raw(ctx: TelemetryContext):
+    out = list(ctx.api.servo_outputs_us()[:16])
+    out += [0] * (16 - len(out))
+    return ctx.mav.servo_output_raw_encode(ctx.api.now_us() & UINT32_MASK, 0,
+                                           *(_clamp(v, 0, UINT16_MAX) for v in out))
+
+
+def rc_channels(ctx: TelemetryContext):
+    ch = list(ctx.api.rc_channels_us()[:RC_CHANNELS_MAX])
+    n = len(ch)
+    ch = [_clamp(v, 0, UINT16_MAX - 1) for v in ch] + [UINT16_MAX] * (RC_CHANNELS_MAX - n)
+    return ctx.mav.rc_channels_encode(time_boot_ms(ctx.api.now_us()), n, *ch, 255)
+
+
+def system_time(ctx: TelemetryContext):
+    now = ctx.api.now_us()
+    unix_us = ctx.epoch_us + now if ctx.epoch_us else 0   # 0 = "no time" per common.xml
+    return ctx.mav.system_time_encode(unix_us, time_boot_ms(now))
+
+
+def mission_current(ctx: TelemetryContext):
+    api = ctx.api
+    total = len(api.mission_items())
+    in_mission = api.status().mode is FlightMode.AUTO_MISSION
+    state = (mavlink.MISSION_STATE_NO_MISSION if total == 0
+             else mavlink.MISSION_STATE_ACTIVE if in_mission
+             else mavlink.MISSION_STATE_NOT_STARTED)
+    return ctx.mav.mission_current_encode(api.mission_current(), total, state,
+                                          1 if in_mission else 2)

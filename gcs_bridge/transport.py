@@ -1,0 +1,313 @@
+"""Byte transports: the only code in fcsim that touches sockets (architecture.md §2.9).
+
+Every transport is non-blocking: :meth:`Transport.poll` drains whatever has
+arrived (UDP datagrams or TCP/serial chunks) and returns at once, and
+:meth:`Transport.send` never waits; bytes that cannot be written now are
+dropped and counted (a GCS link is lossy anyway; the lockstep must never
+stall on I/O, the pymavlink #610 / dronekit #864 complaints).
+
+Serial and pty transports live in :mod:`gcs_bridge.serial_transport`.
+"""
+from __future__ import annotations
+
+import errno
+import socket
+from typing import Protocol, runtime_checkable
+
+_RECV_SIZE = 65535
+_MAX_READS_PER_POLL = 256          # bound the work per tick under a flood
+_TCP_RETRY_POLLS = 100             # reconnect attempt every N polls (1 s at 100 Hz)
+_SOFT_ERRNOS = {errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED, errno.EINTR,
+                errno.ENOBUFS, errno.EHOSTUNREACH, errno.ENETUNREACH}
+
+
+@runtime_checkable
+class Transport(Protocol):
+    """A non-blocking byte link to one or more ground stations."""
+
+    description: str
+    dropped: int
+
+    def poll(self) -> list[bytes]:
+        """Everything received since the last call (datagrams or stream chunks); never blocks."""
+        ...
+
+    def send(self, data: bytes) -> None:
+        """Queue ``data`` for sending; never blocks, never raises on a soft error."""
+        ...
+
+    def close(self) -> None:
+        ...
+
+
+class LoopbackTransport:
+    """In-memory endpoint; :meth:`pair` makes two connected ends (tests, no sockets)."""
+
+    __slots__ = ("description", "dropped", "_inbox", "_peer", "sent")
+
+    def __init__(self, description: str = "loopback") -> None:
+        self.description = description
+        self.dropped = 0
+        self._inbox: list[bytes] = []
+        self._peer: LoopbackTransport | None = None
+        self.sent = 0
+
+    @classmethod
+    def pair(cls) -> tuple["LoopbackTransport", "LoopbackTransport"]:
+        a, b = cls("loopback:a"), cls("loopback:b")
+        a._peer, b._peer = b, a
+        return a, b
+
+    def poll(self) -> list[bytes]:
+        out, self._inbox = self._inbox, []
+        return out
+
+    def send(self, data: bytes) -> None:
+        if self._peer is None:
+            self.dropped += 1
+            return
+        self._peer._inbox.append(bytes(data))
+        self.sent += 1
+
+    def close(self) -> None:
+        self._peer = None
+
+
+def _udp_socket() -> socket.socket:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.setblocking(False)
+    return s
+
+
+def _drain_udp(sock: socket.socket) -> tuple[list[bytes], tuple[str, int] | None]:
+    out: list[bytes] = []
+    last = None
+    for _ in range(_MAX_READS_PER_POLL):
+        try:
+            data, addr = sock.recvfrom(_RECV_SIZE)
+        except BlockingIOError:
+            break
+        except OSError as e:
+            # Linux reports an earlier ICMP port-unreachable on the next recv
+            if e.errno in _SOFT_ERRNOS:
+                continue
+            raise
+        out.append(data)
+        last = addr
+    return out, last
+
+
+class UdpOutTransport:
+    """Sends to ``host:port`` (a GCS listening, e.g. QGC on 14550), from an
+    ephemeral local port, and switches to the address a GCS actually sends
+    from once one does (PX4 SITL behaviour)."""
+
+    __slots__ = ("description", "dropped", "_sock", "peer")
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 14550,
+                 bind: tuple[str, int] = ("0.0.0.0", 0)) -> None:
+        self.description = f"udpout:{host}:{port}"
+        self.dropped = 0
+        self._sock = _udp_socket()
+        self._sock.bind(bind)
+        self.peer: tuple[str, int] = (host, port)
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self._sock.getsockname()
+
+    def poll(self) -> list[bytes]:
+        out, last = _drain_udp(self._sock)
+        if last is not None:
+            self.peer = last
+        return out
+
+    def send(self, data: bytes) -> None:
+        try:
+            self._sock.sendto(data, self.peer)
+        except OSError:
+            self.dropped += 1
+
+    def close(self) -> None:
+        self._sock.close()
+
+
+class UdpInTransport:
+    """Binds ``host:port`` and replies to the last sender (a GCS in udpout mode)."""
+
+    __slots__ = ("description", "dropped", "_sock", "peer")
+
+    def __init__(self, host: str = "0.0.0.0", port: int = 14550) -> None:
+        self.description = f"udpin:{host}:{port}"
+        self.dropped = 0
+        self._sock = _udp_socket()
+        self._sock.bind((host, port))
+        self.peer: tuple[str, int] | None = None
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self._sock.getsockname()
+
+    def poll(self) -> list[bytes]:
+        out, last = _drain_udp(self._sock)
+        if last is not None:
+            self.peer = last
+        return out
+
+    def send(self, data: bytes) -> None:
+        if self.peer is None:
+            self.dropped += 1
+            return
+        try:
+            self._sock.sendto(data, self.peer)
+        except OSError:
+            self.dropped += 1
+
+    def close(self) -> None:
+        self._sock.close()
+
+
+def _recv_stream(sock: socket.socket) -> tuple[list[bytes], bool]:
+    """Drain a non-blocking stream socket; ``(chunks, still_open)``."""
+    out: list[bytes] = []
+    for _ in range(_MAX_READS_PER_POLL):
+        try:
+            data = sock.recv(_RECV_SIZE)
+        except BlockingIOError:
+            return out, True
+        except OSError:
+            return out, False
+        if not data:
+            return out, False
+        out.append(data)
+    return out, True
+
+
+def _send_stream(sock: socket.socket, data: bytes) -> bool:
+    """Best-effort non-blocking send of a whole packet; ``False`` if not all of it went."""
+    try:
+        return sock.send(data) == len(data)
+    except OSError:
+        return False
+
+
+class TcpClientTransport:
+    """Connects to a GCS listening on TCP (``tcp:HOST:PORT``); reconnects when the
+    link drops, one non-blocking attempt every ``_TCP_RETRY_POLLS`` polls."""
+
+    __slots__ = ("description", "dropped", "_addr", "_sock", "_connected", "_polls")
+
+    def __init__(self, host: str, port: int) -> None:
+        self.description = f"tcp:{host}:{port}"
+        self.dropped = 0
+        self._addr = (host, port)
+        self._sock: socket.socket | None = None
+        self._connected = False
+        self._polls = 0
+        self._start_connect()
+
+    def _start_connect(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        s.setblocking(False)
+        s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        s.connect_ex(self._addr)
+        self._sock, self._connected = s, False
+
+    @property
+    def connected(self) -> bool:
+        return self._connected
+
+    def poll(self) -> list[bytes]:
+        self._polls += 1
+        s = self._sock
+        if s is None:
+            return []
+        if not self._connected:
+            err = s.getsockopt(socket.SOL_SOCKET, socket.SO_ERROR)
+            if err == 0:
+                try:
+                    s.getpeername()
+                    self._connected = True
+                except OSError:
+                    pass
+            if not self._connected:
+                if (err != 0 and err not in (errno.EINPROGRESS, errno.EALREADY)) \
+                        or self._polls % _TCP_RETRY_POLLS == 0:
+                    self._start_connect()
+                return []
+        chunks, alive = _recv_stream(s)
+        if not alive:
+            self._start_connect()
+        return chunks
+
+    def send(self, data: bytes) -> None:
+        if self._sock is None or not self._connected or not _send_stream(self._sock, data):
+            self.dropped += 1
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
+
+
+class TcpServerTransport:
+    """Listens on ``host:port`` (``tcpin:``, ArduPilot SITL's 5760 style); any number
+    of clients, each receives every outgoing packet."""
+
+    __slots__ = ("description", "dropped", "_listener", "_clients")
+
+    def __init__(self, host: str = "0.0.0.0", port: int = 5760) -> None:
+        self.description = f"tcpin:{host}:{port}"
+        self.dropped = 0
+        ls = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        ls.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        ls.bind((host, port))
+        ls.listen(4)
+        ls.setblocking(False)
+        self._listener = ls
+        self._clients: list[socket.socket] = []
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self._listener.getsockname()
+
+    @property
+    def client_count(self) -> int:
+        return len(self._clients)
+
+    def poll(self) -> list[bytes]:
+        while True:
+            try:
+                c, _ = self._listener.accept()
+            except (BlockingIOError, OSError):
+                break
+            c.setblocking(False)
+            c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self._clients.append(c)
+        out: list[bytes] = []
+        alive: list[socket.socket] = []
+        for c in self._clients:
+            chunks, ok = _recv_stream(c)
+            out.extend(chunks)
+            if ok:
+                alive.append(c)
+            else:
+                c.close()
+        self._clients = alive
+        return out
+
+    def send(self, data: bytes) -> None:
+        if not self._clients:
+            self.dropped += 1
+            return
+        for c in self._clients:
+            if not _send_stream(c, data):
+                self.dropped += 1
+
+    def close(self) -> None:
+        for c in self._clients:
+            c.close()
+        self._clients = []
+        self._listener.close()
