@@ -22,7 +22,10 @@ Conventions
 """
 from __future__ import annotations
 
-from typing import Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
+
+if TYPE_CHECKING:
+    from firmware_model.messages import GpsFix
 
 
 @runtime_checkable
@@ -105,6 +108,21 @@ class ParamStorage(Protocol):
         ...
 
 
+@runtime_checkable
+class GpsReceiver(Protocol):
+    """A GPS module's decoded navigation solution (what a UBX/NMEA driver yields)."""
+
+    def latest(self) -> "GpsFix | None":
+        """The most recent fix, or None before the first one."""
+        ...
+
+
+#: analog pins of the emulated board (AeroQuad battery monitor + MaxSonar range finder)
+PIN_BATTERY_V = 0
+PIN_BATTERY_A = 1
+PIN_RANGEFINDER = 2
+
+
 class Hal(Protocol):
     """Everything the firmware can touch, bundled for the composition root."""
 
@@ -114,3 +132,4 @@ class Hal(Protocol):
     rc: RcInput
     analog: AnalogInput
     storage: ParamStorage
+    gps: GpsReceiver

@@ -1,0 +1,239 @@
+"""The lockstep runner: plant + simulated HAL + firmware on one integer-µs clock.
+
+One frame of the firmware (10 ms at AeroQuad's 100 Hz) is split into
+``spins_per_frame`` main-loop passes; before each pass the plant advances to
+that instant and the IMU chips are shown its truth, then the firmware
+oversamples (``spin``).  At the frame boundary the slow devices update, the
+firmware runs its task table (``tick``) and its PWM outputs go to the plant.
+Nothing here reads the wall clock: real-time pacing is an optional
+``WallPacer``, and the same seed gives an identical recording.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from typing import Callable, Iterable
+
+import numpy as np
+
+from fcsim.clock import SimClock
+from fcsim.config import VehicleConfig
+from fcsim.hal_sim import SimHal
+from fcsim.plant import Plant
+from fcsim.recorder import Recorder
+from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
+from firmware_model.firmware import Firmware
+from firmware_model.messages import FlightMode
+from firmware_model.param_defs import FIRMWARE_PARAMS
+from firmware_model.params import ParamDef, ParamRegistry
+from firmware_model.scheduler import Task
+
+
+class SimOutcome(enum.Enum):
+    RUNNING = "running"
+    COMPLETE = "complete"
+    CRASHED = "crashed"
+    NAN = "nan"
+    STOPPED = "stopped"        # a predicate asked to stop
+
+
+class Simulation:
+    """One vehicle in lockstep.
+
+    Parameters
+    ----------
+    vehicle : VehicleConfig
+    seed : int
+        Root of every random stream (sensor noise per chip, GPS, range finder).
+    loop_rate_hz : int
+        Firmware base rate (100 = AeroQuad; 400 as later firmwares).
+    spins_per_frame : int
+        Main-loop passes (IMU oversamples) per frame.
+    params : dict, optional
+        Parameter overrides (name → value) applied after storage is loaded.
+    storage : ParamStorage, optional
+        Where parameters persist (default: in memory).
+    extra_params : iterable of ParamDef
+        Parameters owned outside the firmware (the simulator's SIM_* set).
+    extra_tasks : callable(Simulation) -> iterable of Task, optional
+        Built after the firmware API exists (the MAVLink bridge).
+    recorder : Recorder, optional
+    """
+
+    def __init__(self, vehicle: VehicleConfig, *, seed: int = 1, loop_rate_hz: int = 100,
+                 spins_per_frame: int = 5, params: dict | None = None, storage=None,
+                 extra_params: Iterable[ParamDef] = (),
+                 extra_tasks: Callable[["Simulation"], Iterable[Task]] | None = None,
+                 recorder: Recorder | None = None, scenario: Scenario | None = None,
+                 stopwatch=None) -> None:
+        self.vehicle = vehicle
+        self.seed = seed
+        self.clock = SimClock()
+        self.plant = Plant(vehicle)
+        ss = np.random.SeedSequence(seed)
+        self.hal = SimHal(self.plant, self.clock, vehicle, np.random.default_rng(ss), storage)
+        self.params = ParamRegistry(tuple(FIRMWARE_PARAMS) + tuple(extra_params))
+        self.load_report = self.params.load(self.hal.storage) if self.hal.storage.load() else None
+        if params:
+            self.params.apply_overrides(params, "overrides")
+        self.frame_us = 1_000_000 // loop_rate_hz
+        if self.frame_us * loop_rate_hz != 1_000_000:
+            raise ValueError(f"loop_rate_hz {loop_rate_hz} must divide 1 s in whole µs")
+        self.spins_per_frame = max(1, int(spins_per_frame))
+        self._extra_tasks_factory = extra_tasks
+        self._pending_extra: list[Task] = []
+        self.firmware = Firmware(self.hal, self.params, loop_rate_hz, stopwatch=stopwatch,
+                                 extra_tasks=self._late_tasks())
+        self.api = self.firmware.api
+        if hasattr(self, "_late_api"):
+            self._late_api.target = self.api
+        self.recorder = recorder
+        self.scenario = scenario or Scenario.empty(math.inf)
+        self._step_index = 0
+        self._ramps: list[tuple[int, int, int, int, int]] = []  # channel, from, to, t0, t1
+        self._gesture_end_us: int | None = None
+        self.outcome = SimOutcome.RUNNING
+        self.frames = 0
+        self.hal.update_slow()
+        self.hal.update_sensors()
+        self.firmware.boot()
+        if recorder is not None:
+            recorder.meta.update({"vehicle": vehicle.name, "seed": seed, "loop_rate_hz": loop_rate_hz})
+
+    def _late_tasks(self) -> list[Task]:
+        """Extra tasks need the API, which exists only after Firmware() — two-phase build."""
+        if self._extra_tasks_factory is None:
+            return []
+        shim = _LateApi()
+        self._late_api = shim
+        tasks = list(self._extra_tasks_factory(_SimView(self, shim)))
+        return tasks
+
+    # -- stepping ------------------------------------------------------------------------
+    def step_frame(self) -> SimOutcome:
+        """Advance one firmware frame."""
+        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        self._apply_scenario()
+        start = clock.now_us()
+        for k in range(1, self.spins_per_frame + 1):
+            target = start + self.frame_us * k // self.spins_per_frame
+            n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
+            if n > 0:
+                pl.advance(n)
+            clock.advance(target - clock.now_us())
+            hal.update_sensors()
+            fw.spin()
+        hal.update_slow()
+        fw.tick()
+        pl.set_pwm_channels(hal.pwm.pulses_us)
+        self.frames += 1
+        if self.recorder is not None:
+            self.recorder.record(self)
+        if pl.crashed:
+            self.outcome = SimOutcome.CRASHED
+        elif not math.isfinite(pl.x.sum()):
+            self.outcome = SimOutcome.NAN
+        return self.outcome
+
+    def run(self, duration_s: float | None = None, until: Callable[["Simulation"], bool] | None = None,
+            pacer=None, stop_on_crash: bool = True) -> SimOutcome:
+        """Run for ``duration_s`` of sim time (default: the scenario's), or until ``until``."""
+        dur = self.scenario.duration_s if duration_s is None else duration_s
+        end_us = self.clock.now_us() + int(round(dur * 1e6)) if math.isfinite(dur) else None
+        self.outcome = SimOutcome.RUNNING
+        while end_us is None or self.clock.now_us() < end_us:
+            out = self.step_frame()
+            if out in (SimOutcome.NAN,) or (out is SimOutcome.CRASHED and stop_on_crash):
+                return out
+            if until is not None and until(self):
+                self.outcome = SimOutcome.STOPPED
+                return self.outcome
+            if pacer is not None:
+                pacer.wait_until(self.clock.now_us())
+        self.outcome = SimOutcome.COMPLETE if not self.plant.crashed else SimOutcome.CRASHED
+        return self.outcome
+
+    def run_until(self, predicate: Callable[["Simulation"], bool], timeout_s: float) -> bool:
+        """Run until ``predicate`` holds; False if ``timeout_s`` of sim time passed first."""
+        out = self.run(timeout_s, until=predicate)
+        return out is SimOutcome.STOPPED
+
+    @property
+    def time_s(self) -> float:
+        return self.clock.now_us() * 1e-6
+
+    # -- pilot inputs ---------------------------------------------------------------------
+    def set_rc(self, **channels_us: int) -> None:
+        """Set receiver pulses by name (roll, pitch, yaw, throttle, mode, aux1..aux3)."""
+        from fcsim.scenario import CHANNELS
+        for name, v in channels_us.items():
+            self.hal.rc.set(CHANNELS[name], v)
+
+    def _apply_scenario(self) -> None:
+        now = self.clock.now_us()
+        steps = self.scenario.steps
+        while self._step_index < len(steps) and steps[self._step_index].t_us <= now:
+            self._apply_step(steps[self._step_index], now)
+            self._step_index += 1
+        rc = self.hal.rc
+        if self._gesture_end_us is not None and now >= self._gesture_end_us:
+            rc.set(2, 1500)
+            self._gesture_end_us = None
+        keep = []
+        for ch, a, b, t0, t1 in self._ramps:
+            f = min(1.0, (now - t0) / (t1 - t0))
+            rc.set(ch, round(a + (b - a) * f))
+            if f < 1.0:
+                keep.append((ch, a, b, t0, t1))
+        self._ramps = keep
+
+    def _apply_step(self, s: Step, now: int) -> None:
+        rc = self.hal.rc
+        for ch, v in s.rc:
+            if s.ramp_us > 0:
+                self._ramps.append((ch, rc.pulses_us[ch], v, now, now + s.ramp_us))
+            else:
+                rc.set(ch, v)
+        if s.gesture is not None:
+            rc.set(3, 1000)
+            rc.set(2, 2000 if s.gesture == "arm" else 1000)
+            self._gesture_end_us = now + GESTURE_HOLD_US
+        if s.rc_lost is not None:
+            rc.lost = s.rc_lost
+        if s.command is not None:
+            api = self.firmware.api
+            if s.command == "arm":
+                api.arm()
+            elif s.command == "force_arm":
+                api.arm(force=True)
+            elif s.command == "disarm":
+                api.disarm(force=True)
+            elif s.command == "mode":
+                api.set_mode(FlightMode[str(s.value)])
+            elif s.command == "takeoff":
+                api.takeoff(float(s.value) if s.value is not None else float("nan"))
+            elif s.command == "land":
+                api.land()
+
+
+class _LateApi:
+    """Forwards to the firmware API once it exists (extra tasks are built before it)."""
+
+    def __init__(self) -> None:
+        self.target = None
+
+    def __getattr__(self, name):
+        if self.target is None:
+            raise RuntimeError("firmware API used before the firmware was built")
+        return getattr(self.target, name)
+
+
+class _SimView:
+    """What an extra-task factory may use while the simulation is being built."""
+
+    def __init__(self, sim: Simulation, api: _LateApi) -> None:
+        self.api = api
+        self.params = sim.params
+        self.clock = sim.clock
+        self.vehicle = sim.vehicle
+        self.hal = sim.hal

@@ -1,0 +1,112 @@
+"""Scenario files: pilot inputs scripted over simulated time (``configs/scenarios/*.toml``).
+
+Schema ``fcsim.scenario/1``::
+
+    schema = "fcsim.scenario/1"
+    name = "takeoff-hover"
+    duration_s = 30.0
+
+    [[steps]]
+    t_s = 2.0
+    gesture = "arm"                # AeroQuad stick gestures: arm, disarm
+    [[steps]]
+    t_s = 4.0
+    rc = { throttle = 1450 }       # channels: roll pitch yaw throttle mode aux1 aux2 aux3 (µs)
+    ramp_s = 1.0                   # optional linear ramp from the current pulses
+    [[steps]]
+    t_s = 6.0
+    command = "mode"               # arm | disarm | mode | takeoff | land (through the VehicleApi)
+    value = "ALT_HOLD"
+    [[steps]]
+    t_s = 9.0
+    rc_lost = true                 # the receiver stops sending frames
+
+Steps are applied in time order; each holds until a later step changes it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from fcsim.config_schema import ConfigError, load_toml
+
+CHANNELS = {"roll": 0, "pitch": 1, "yaw": 2, "throttle": 3, "mode": 4, "aux1": 5, "aux2": 6, "aux3": 7}
+GESTURES = ("arm", "disarm")
+COMMANDS = ("arm", "disarm", "force_arm", "mode", "takeoff", "land")
+GESTURE_HOLD_US = 600_000
+_STEP_KEYS = {"t_s", "rc", "ramp_s", "gesture", "command", "value", "rc_lost"}
+
+
+@dataclass(frozen=True)
+class Step:
+    t_us: int
+    rc: tuple[tuple[int, int], ...] = ()
+    ramp_us: int = 0
+    gesture: str | None = None
+    command: str | None = None
+    value: object = None
+    rc_lost: bool | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    duration_s: float
+    steps: tuple[Step, ...]
+
+    @staticmethod
+    def empty(duration_s: float) -> "Scenario":
+        return Scenario("none", duration_s, ())
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    file = str(path)
+    t = load_toml(path)
+    for key in t:
+        if key not in ("schema", "name", "duration_s", "description", "steps"):
+            raise ConfigError(f"{file}: unknown key '{key}'")
+    if t.get("schema") != "fcsim.scenario/1":
+        raise ConfigError(f"{file}: 'schema' must be \"fcsim.scenario/1\"")
+    dur = t.get("duration_s")
+    if isinstance(dur, bool) or not isinstance(dur, (int, float)) or dur <= 0:
+        raise ConfigError(f"{file}: 'duration_s' must be a number > 0")
+    steps = []
+    raw_steps = t.get("steps", [])
+    if not isinstance(raw_steps, list):
+        raise ConfigError(f"{file}: 'steps' must be an array of tables ([[steps]])")
+    for i, s in enumerate(raw_steps):
+        steps.append(_step(s, file, i))
+    steps.sort(key=lambda s: s.t_us)
+    return Scenario(str(t.get("name", Path(file).stem)), float(dur), tuple(steps))
+
+
+def _step(s: object, file: str, i: int) -> Step:
+    where = f"steps[{i}]"
+    if not isinstance(s, dict):
+        raise ConfigError(f"{file}: '{where}' must be a table")
+    for k in s:
+        if k not in _STEP_KEYS:
+            raise ConfigError(f"{file}: unknown key '{where}.{k}'")
+    t = s.get("t_s")
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or t < 0:
+        raise ConfigError(f"{file}: '{where}.t_s' must be a number >= 0")
+    rc = []
+    for name, v in (s.get("rc") or {}).items():
+        if name not in CHANNELS:
+            raise ConfigError(f"{file}: unknown channel '{where}.rc.{name}' (known: {', '.join(CHANNELS)})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 800 <= v <= 2200:
+            raise ConfigError(f"{file}: '{where}.rc.{name}' = {v!r} must be a pulse in 800..2200 us")
+        rc.append((CHANNELS[name], int(v)))
+    ramp = s.get("ramp_s", 0.0)
+    if isinstance(ramp, bool) or not isinstance(ramp, (int, float)) or ramp < 0:
+        raise ConfigError(f"{file}: '{where}.ramp_s' must be a number >= 0")
+    gesture = s.get("gesture")
+    if gesture is not None and gesture not in GESTURES:
+        raise ConfigError(f"{file}: '{where}.gesture' = {gesture!r} must be one of {', '.join(GESTURES)}")
+    command = s.get("command")
+    if command is not None and command not in COMMANDS:
+        raise ConfigError(f"{file}: '{where}.command' = {command!r} must be one of {', '.join(COMMANDS)}")
+    lost = s.get("rc_lost")
+    if lost is not None and not isinstance(lost, bool):
+        raise ConfigError(f"{file}: '{where}.rc_lost' must be true or false")
+    return Step(int(round(t * 1e6)), tuple(rc), int(round(ramp * 1e6)), gesture, command, s.get("value"), lost)

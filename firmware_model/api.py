@@ -1,0 +1,137 @@
+"""The firmware's implementation of :class:`firmware_model.vehicle_api.VehicleApi`.
+
+Every request goes through the commander (arming, modes) or the modules'
+public setters (setpoints, overrides); getters return the latest messages.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+from firmware_model.messages import (
+    AltitudeEstimate, AttitudeEstimate, AttitudeTarget, BatteryStatus, CommandOutcome,
+    FlightMode, GpsFix, ImuSample, MagSample, ManualControl, MissionItem, StatusText,
+    VehicleStatus,
+)
+
+if TYPE_CHECKING:
+    from firmware_model.firmware import Firmware
+
+_IDENTITY = (1.0, 0.0, 0.0, 0.0)
+MAX_MISSION_ITEMS = 512
+
+
+class FirmwareApi:
+    def __init__(self, fw: "Firmware") -> None:
+        self._fw = fw
+        self.params = fw.params
+
+    def now_us(self) -> int:
+        return self._fw.hal.clock.now_us()
+
+    # -- telemetry ---------------------------------------------------------------------
+    def status(self) -> VehicleStatus:
+        return self._fw.status()
+
+    def attitude(self) -> AttitudeEstimate:
+        a = self._fw.attitude_topic.latest
+        return a if a is not None else AttitudeEstimate(self.now_us(), _IDENTITY, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    def imu(self) -> ImuSample | None:
+        return self._fw.imu_topic.latest
+
+    def mag(self) -> MagSample | None:
+        return self._fw.mag_topic.latest
+
+    def altitude(self) -> AltitudeEstimate:
+        a = self._fw.altitude_topic.latest
+        return a if a is not None else AltitudeEstimate(self.now_us(), 0.0, 0.0, "none", False)
+
+    def gps(self) -> GpsFix | None:
+        return self._fw.hal.gps.latest()
+
+    def home(self) -> GpsFix | None:
+        return self._fw.home if self._fw.home is not None else self._fw.hal.gps.latest()
+
+    def battery(self) -> BatteryStatus:
+        return self._fw.battery.status
+
+    def servo_outputs_us(self) -> tuple[int, ...]:
+        return tuple(self._fw.control.motors_us)
+
+    def rc_channels_us(self) -> tuple[int, ...]:
+        return tuple(self._fw.receiver.commands_us)
+
+    def attitude_target(self) -> AttitudeTarget | None:
+        return self._fw.offboard_target if self._fw.commander.mode is FlightMode.OFFBOARD else None
+
+    def drain_status_text(self) -> list[StatusText]:
+        q = self._fw.commander.texts
+        out = list(q)
+        q.clear()
+        return out
+
+    # -- commands ----------------------------------------------------------------------
+    def arm(self, force: bool = False) -> CommandOutcome:
+        return self._fw.commander.arm(force=force, source="gcs")
+
+    def disarm(self, force: bool = False) -> CommandOutcome:
+        fw = self._fw
+        flying = fw.control.in_flight and fw.altitude_topic.latest is not None \
+            and fw.altitude_topic.latest.height_m > 0.1
+        return fw.commander.disarm(force=force, in_flight=flying, source="gcs")
+
+    def set_mode(self, mode: FlightMode) -> CommandOutcome:
+        return self._fw.commander.set_mode(mode, source="gcs")
+
+    def calibrate(self, gyro: bool, accel: bool) -> CommandOutcome:
+        if self._fw.commander.armed:
+            return CommandOutcome(False, "Calibration denied: armed", temporarily=True)
+        self._fw.imu.start_calibration(gyro, accel)
+        self._fw.commander.say(6, "Calibrating: keep the vehicle still and level")
+        return CommandOutcome(True)
+
+    def takeoff(self, altitude_m: float) -> CommandOutcome:
+        fw = self._fw
+        out = fw.commander.set_mode(FlightMode.AUTO_TAKEOFF, source="gcs")
+        if out.accepted and altitude_m == altitude_m and altitude_m > 0:  # NaN → default
+            fw.navigator.set_takeoff_altitude(altitude_m)
+        return out
+
+    def land(self) -> CommandOutcome:
+        return self._fw.commander.set_mode(FlightMode.AUTO_LAND, source="gcs")
+
+    # -- setpoints ---------------------------------------------------------------------
+    def set_attitude_target(self, target: AttitudeTarget) -> None:
+        self._fw.offboard_target = target
+
+    def set_manual_control(self, control: ManualControl) -> None:
+        self._fw.receiver.set_manual(control)
+
+    def set_rc_override(self, channels_us: Sequence[int]) -> None:
+        self._fw.receiver.set_override(channels_us)
+
+    def gcs_heartbeat(self) -> None:
+        self._fw.commander.gcs_heartbeat()
+
+    # -- mission -----------------------------------------------------------------------
+    def mission_items(self) -> tuple[MissionItem, ...]:
+        return self._fw.navigator.items
+
+    def set_mission(self, items: Sequence[MissionItem]) -> CommandOutcome:
+        if len(items) > MAX_MISSION_ITEMS:
+            return CommandOutcome(False, f"Mission too long ({len(items)} > {MAX_MISSION_ITEMS})")
+        if self._fw.commander.mode is FlightMode.AUTO_MISSION and self._fw.commander.armed:
+            return CommandOutcome(False, "Mission upload denied: mission running", temporarily=True)
+        self._fw.navigator.set_items(items)
+        return CommandOutcome(True)
+
+    def clear_mission(self) -> None:
+        self._fw.navigator.set_items(())
+
+    def mission_current(self) -> int:
+        return self._fw.navigator.current
+
+    def start_mission(self) -> CommandOutcome:
+        if not self._fw.navigator.items:
+            return CommandOutcome(False, "Mission start denied: no mission")
+        return self._fw.commander.set_mode(FlightMode.AUTO_MISSION, source="gcs")

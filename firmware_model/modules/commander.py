@@ -1,0 +1,204 @@
+"""Arming, modes, pre-arm checks and failsafes (a state machine, 50 Hz).
+
+AeroQuad arms by stick gesture only and checks nothing (aeroquad.md §6.1):
+throttle low + yaw right arms once ``safetyCheck`` has seen the yaw stick leave
+the disarm corner; throttle low + yaw left disarms.  This commander keeps those
+gestures and adds what AeroQuad lacks (``ARM_CHECKS``): pre-arm checks with
+reasons, arming by command from the ground station, and failsafes for
+receiver loss, ground-station loss, offboard-setpoint timeout, low battery
+and a sensor dying in flight.  Every refusal carries a reason the bridge
+reports (COMMAND_ACK DENIED + STATUSTEXT).
+"""
+from __future__ import annotations
+
+import collections
+import math
+from typing import Callable
+
+from firmware_model.lib import quat
+from firmware_model.lib.rc import MAXCHECK_US, MINCHECK_US, Channel
+from firmware_model.messages import CommandOutcome, FlightMode, StatusText
+from firmware_model.params import ParamRegistry
+
+SEV_EMERGENCY, SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 0, 2, 4, 5, 6
+#: modes the pilot can select with the sticks/switches
+RC_MODES = (FlightMode.RATE, FlightMode.ATTITUDE, FlightMode.ALT_HOLD)
+AUTO_MODES = (FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_LOITER, FlightMode.AUTO_MISSION, FlightMode.AUTO_LAND)
+
+
+class Commander:
+    """Owns ``armed``, the flight mode and the failsafe state.
+
+    The firmware wires it to the other modules with small callables so the
+    commander never reaches into their internals.
+    """
+
+    def __init__(self, params: ParamRegistry, now_us: Callable[[], int]) -> None:
+        self._params = params
+        self._now = now_us
+        self.armed = False
+        self.mode = FlightMode.ATTITUDE
+        self.mode_from_gcs = False
+        self.failsafe: str | None = None
+        self._safety_check = False
+        self._last_switch_mode: FlightMode | None = None
+        self._gcs_seen_us: int | None = None
+        self.texts: collections.deque[StatusText] = collections.deque(maxlen=64)
+        # hooks set by the composition root
+        self.prearm_inputs: Callable[[], dict] = lambda: {}
+        self.on_arm: Callable[[], None] = lambda: None
+        self.on_disarm: Callable[[], None] = lambda: None
+        self.on_mode: Callable[[FlightMode], None] = lambda m: None
+
+    # -- operator messages ---------------------------------------------------------
+    def say(self, severity: int, text: str) -> None:
+        self.texts.append(StatusText(self._now(), severity, text[:50]))
+
+    # -- pre-arm -------------------------------------------------------------------
+    def prearm_failures(self) -> tuple[str, ...]:
+        """Why arming would be refused now (empty when ready)."""
+        s = self.prearm_inputs()
+        reasons = []
+        if s.get("calibrating"):
+            reasons.append("sensors calibrating")
+        if not s.get("gyro_calibrated", False):
+            reasons.append("gyro not calibrated")
+        if not s.get("gyro_ok", False):
+            reasons.append("gyro not healthy")
+        if not s.get("accel_ok", False):
+            reasons.append("accelerometer not healthy")
+        if not self._params.get("ARM_CHECKS"):
+            return tuple(reasons)  # AeroQuad behaviour: nothing else is checked
+        q = s.get("q_ned_frd")
+        if q is None:
+            reasons.append("no attitude estimate")
+        else:
+            r = quat.to_matrix(q)
+            tilt_deg = math.degrees(math.acos(max(-1.0, min(1.0, r[8]))))
+            if tilt_deg > self._params.get("ARM_MAX_TILT"):
+                reasons.append(f"not level ({tilt_deg:.0f} deg)")
+        if s.get("throttle_us", 1000) >= MINCHECK_US and self.mode in RC_MODES:
+            reasons.append("throttle not low")
+        if s.get("battery_critical"):
+            reasons.append("battery low")
+        if s.get("battery_v", 0.0) < 3.0:
+            reasons.append("no battery voltage")
+        if s.get("rc_lost"):
+            reasons.append("receiver lost")
+        if self.mode is FlightMode.OFFBOARD and not s.get("offboard_fresh"):
+            reasons.append("no offboard setpoint")
+        return tuple(reasons)
+
+    # -- arming --------------------------------------------------------------------
+    def arm(self, force: bool = False, source: str = "gcs") -> CommandOutcome:
+        if self.armed:
+            return CommandOutcome(True)
+        failures = () if force else self.prearm_failures()
+        if failures:
+            reason = f"Arming denied: {failures[0]}"
+            self.say(SEV_CRITICAL, reason)
+            return CommandOutcome(False, reason, temporarily="calibrating" in failures[0])
+        self.armed = True
+        self.failsafe = None
+        self.on_arm()
+        self.say(SEV_INFO, f"Armed ({source})")
+        return CommandOutcome(True)
+
+    def disarm(self, force: bool = False, in_flight: bool = False, source: str = "gcs") -> CommandOutcome:
+        if not self.armed:
+            return CommandOutcome(True)
+        if in_flight and not force:
+            reason = "Disarm denied: in flight (force to override)"
+            self.say(SEV_WARNING, reason)
+            return CommandOutcome(False, reason)
+        self.armed = False
+        self.on_disarm()
+        self.say(SEV_INFO, f"Disarmed ({source})")
+        return CommandOutcome(True)
+
+    def set_mode(self, mode: FlightMode, source: str = "gcs") -> CommandOutcome:
+        if mode is FlightMode.OFFBOARD and not self.prearm_inputs().get("offboard_fresh"):
+            return CommandOutcome(False, "Offboard denied: no setpoint stream")
+        if mode is FlightMode.ALT_HOLD and not self.prearm_inputs().get("altitude_ok"):
+            return CommandOutcome(False, "Altitude hold denied: no altitude estimate")
+        if mode in AUTO_MODES and not self.prearm_inputs().get("altitude_ok"):
+            return CommandOutcome(False, f"{mode.name} denied: no altitude estimate")
+        if mode is not self.mode:
+            self.mode = mode
+            self.on_mode(mode)
+            self.say(SEV_INFO, f"Mode {mode.name} ({source})")
+        self.mode_from_gcs = source != "rc"
+        if source != "failsafe" and self.failsafe != "battery":
+            self.failsafe = None  # an explicit mode choice ends a failsafe (the battery one latches)
+        return CommandOutcome(True)
+
+    # -- 50 Hz: sticks, switches, failsafes --------------------------------------------
+    def run_sticks(self, commands_us, in_flight: bool) -> None:
+        """AeroQuad ``readPilotCommands`` gestures, mode switch and AUX1 altitude hold."""
+        throttle = commands_us[Channel.THROTTLE]
+        yaw = commands_us[Channel.YAW]
+        if throttle < MINCHECK_US:
+            if yaw < MINCHECK_US and self.armed:
+                self.disarm(force=True, source="rc")
+            elif yaw > MAXCHECK_US and not self.armed and self._safety_check:
+                self.arm(source="rc")
+            elif yaw > MINCHECK_US:
+                self._safety_check = True
+        switch_mode = FlightMode.ATTITUDE if commands_us[Channel.MODE] > 1500 else FlightMode.RATE
+        if switch_mode is FlightMode.ATTITUDE and commands_us[Channel.AUX1] > 1500:
+            switch_mode = FlightMode.ALT_HOLD
+        if switch_mode is not self._last_switch_mode:
+            first = self._last_switch_mode is None
+            self._last_switch_mode = switch_mode
+            # the pilot takes over when the switch moves (or at boot, unless a GCS chose a mode)
+            if (not first or not self.mode_from_gcs) and self.failsafe in (None, "battery"):
+                out = self.set_mode(switch_mode, source="rc")
+                if not out.accepted:
+                    self.say(SEV_WARNING, out.reason)
+
+    def gcs_heartbeat(self) -> None:
+        self._gcs_seen_us = self._now()
+        if self.failsafe == "gcs_loss":
+            self.failsafe = None
+            self.say(SEV_NOTICE, "Ground station link regained")
+
+    def check_failsafes(self, rc_lost: bool, rc_in_control: bool, offboard_age_s: float | None,
+                        battery_alarm: bool, gyro_ok: bool, accel_ok: bool, in_flight: bool) -> None:
+        """Decide the failsafe of this frame; the first that triggers wins."""
+        p = self._params.get
+        if not self.armed:
+            return
+        if in_flight and not gyro_ok:
+            self.say(SEV_EMERGENCY, "Gyro failed in flight: motors stopped")
+            self.failsafe = "gyro_failure"
+            self.disarm(force=True, source="failsafe")
+            return
+        if in_flight and not accel_ok and self.failsafe != "accel_failure":
+            self._trigger("accel_failure", FlightMode.AUTO_LAND, "Accelerometer failed: landing")
+        if rc_lost and rc_in_control and p("FS_RC_ENABLE") and self.failsafe != "rc_loss":
+            if in_flight:
+                self._trigger("rc_loss", FlightMode.AUTO_LAND, "Receiver lost: level and descend")
+            else:
+                self.disarm(force=True, source="failsafe")
+        gcs_action = int(p("FS_GCS_ENABLE"))
+        if (gcs_action and self._gcs_seen_us is not None and self.failsafe != "gcs_loss"
+                and self._now() - self._gcs_seen_us > p("FS_GCS_TIMEOUT") * 1e6 and in_flight):
+            self._trigger("gcs_loss", FlightMode.AUTO_LAND if gcs_action == 1 else FlightMode.AUTO_LOITER,
+                          "Ground station lost")
+        if (self.mode is FlightMode.OFFBOARD and offboard_age_s is not None
+                and offboard_age_s > p("FS_OFFB_TIMEOUT")):
+            action = FlightMode.AUTO_LAND if int(p("FS_OFFB_ACTION")) == 1 else FlightMode.AUTO_LOITER
+            self._trigger("offboard_timeout", action, "Offboard setpoints stopped")
+        if battery_alarm and self.failsafe is None and int(p("FS_BAT_ACTION")):
+            if int(p("FS_BAT_ACTION")) == 2:
+                self._trigger("battery", FlightMode.AUTO_LAND, "Battery low: landing")
+            else:
+                self.failsafe = "battery"
+                self.say(SEV_CRITICAL, "Battery low: auto-descent")
+
+    def _trigger(self, name: str, mode: FlightMode, text: str) -> None:
+        self.failsafe = name
+        self.say(SEV_CRITICAL, f"Failsafe: {text}")
+        self.mode = mode
+        self.mode_from_gcs = True
+        self.on_mode(mode)

@@ -1,0 +1,90 @@
+"""Attitude estimation shell: DCM (default), ARG or MARG on each new IMU frame.
+
+AeroQuad's ``calculateKinematics`` gets the global ``G_Dt`` of the 100 Hz task;
+here dt comes from the IMU sample timestamps and is clamped to
+[0.2 ms, 50 ms] (PX4 style), so the first frame after boot does not integrate
+"time since boot" (aeroquad.md §1 quirk, deliberately not copied).
+"""
+from __future__ import annotations
+
+import math
+
+from firmware_model.bus import Topic
+from firmware_model.lib import quat
+from firmware_model.lib.dcm import DcmEstimator, DcmGains, heading_vector
+from firmware_model.lib.mahony import ArgEstimator, MargEstimator
+from firmware_model.messages import AttitudeEstimate, ImuSample, MagSample
+from firmware_model.params import ParamRegistry
+
+DT_MIN_S, DT_MAX_S = 0.0002, 0.05
+#: EST_TYPE values
+DCM, ARG, MARG = 0, 1, 2
+
+
+class EstimatorModule:
+    def __init__(self, params: ParamRegistry, imu: Topic[ImuSample], mag: Topic[MagSample],
+                 out: Topic[AttitudeEstimate]) -> None:
+        self._params = params
+        self._imu = imu
+        self._mag = mag
+        self._out = out
+        self.kind = int(params.get("EST_TYPE"))
+        self._use_mag = bool(params.get("EST_USE_MAG"))
+        self._version = -1
+        self._filter = self._make()
+        self._last_imu_seq = 0
+        self._last_us: int | None = None
+        self._initialised = False
+
+    def _make(self):
+        if self.kind == ARG:
+            return ArgEstimator()
+        if self.kind == MARG:
+            return MargEstimator()
+        return DcmEstimator(self._gains())
+
+    def _gains(self) -> DcmGains:
+        p = self._params
+        return DcmGains(p.get("EST_KP_RP"), p.get("EST_KI_RP"), p.get("EST_KP_YAW"), p.get("EST_KI_YAW"))
+
+    def run(self) -> None:
+        p = self._params
+        if p.version != self._version:
+            self._version = p.version
+            self._use_mag = bool(p.get("EST_USE_MAG"))
+            if self.kind == DCM:
+                self._filter.gains = self._gains()
+        if not self._imu.updated_since(self._last_imu_seq):
+            return
+        self._last_imu_seq = self._imu.seq
+        s = self._imu.latest
+        mag = self._mag.latest if self._use_mag else None
+        f = self._filter
+        if not self._initialised:
+            # initializeKinematics: start level with the magnetometer's heading
+            if self.kind == DCM and mag is not None:
+                f.reset(heading_vector(mag.field_gauss, 0.0, 0.0))
+            elif mag is not None:
+                hx, hy = heading_vector(mag.field_gauss, 0.0, 0.0)
+                f.reset(quat.from_euler(0.0, 0.0, math.atan2(hy, hx)))
+            self._initialised = True
+            self._last_us = s.timestamp_us
+            self._publish(s)
+            return
+        dt = min(max((s.timestamp_us - self._last_us) * 1e-6, DT_MIN_S), DT_MAX_S)
+        self._last_us = s.timestamp_us
+        if self.kind == DCM:
+            hdg = None
+            if mag is not None:
+                roll, pitch, _ = f.euler_rad
+                hdg = heading_vector(mag.field_gauss, roll, pitch)
+            f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
+        elif self.kind == MARG:
+            f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, mag.field_gauss if mag else None)
+        else:
+            f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt)
+        self._publish(s)
+
+    def _publish(self, s: ImuSample) -> None:
+        f = self._filter
+        self._out.publish(AttitudeEstimate(s.timestamp_us, f.q_ned_frd, f.euler_rad, s.gyro_rad_s))

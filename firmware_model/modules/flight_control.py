@@ -1,0 +1,225 @@
+"""AeroQuad's ``processFlightControl`` (100 Hz): setpoints → PID cascade → mixer → PWM.
+
+The cascade is AeroQuad's (aeroquad.md §4.4): rate mode PIDs on the gyro;
+attitude mode angle PIDs feeding inner "attitude gyro" PIDs; yaw is a rate
+loop with heading hold on top.  The control pitch axis is nose-down positive
+(AeroQuad negates pitch and gyro y), which the mixer table expects.
+
+Where the setpoint comes from depends on the mode: the sticks (RATE,
+ATTITUDE, ALT_HOLD), an offboard target (OFFBOARD) or the navigator (AUTO_*
+and failsafe descents); the altitude controller replaces the throttle stick in
+ALT_HOLD and AUTO modes.
+"""
+from __future__ import annotations
+
+import math
+
+from firmware_model.hal import Hal
+from firmware_model.lib import quat
+from firmware_model.lib.mixer import MotorLimits, motor_outputs
+from firmware_model.lib.pid import PidGains, PidState, update_pid, zero_integral
+from firmware_model.lib.rc import Channel, stick_to_angle_rad, stick_to_rate_rad_s
+from firmware_model.messages import AttitudeEstimate, FlightMode
+from firmware_model.params import ParamRegistry
+
+#: PIDs zeroed by AeroQuad's zeroIntegralError (not heading, not the inner attitude-gyro loops)
+ZEROED_ON_ARM = ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "alt")
+ALT_MODES = (FlightMode.ALT_HOLD, FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_LOITER,
+             FlightMode.AUTO_MISSION, FlightMode.AUTO_LAND)
+
+
+def wrap_pi(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Setpoint:
+    """What the active source asks for this frame (mutable, reused every frame)."""
+
+    __slots__ = ("roll_rad", "pitch_rad", "yaw_rad", "yaw_rate_rad_s", "rates_rad_s",
+                 "throttle_us", "altitude_m", "climb_m_s", "rate_mode")
+
+    def __init__(self) -> None:
+        self.roll_rad = 0.0
+        self.pitch_rad = 0.0             # NED/FRD sign: nose up positive
+        self.yaw_rad: float | None = None    # heading target (None: rate only)
+        self.yaw_rate_rad_s = 0.0
+        self.rates_rad_s: tuple[float, float, float] | None = None  # body rates (rate mode)
+        self.throttle_us = 1000
+        self.altitude_m: float | None = None  # altitude target (None: throttle as given)
+        self.climb_m_s = 0.0
+        self.rate_mode = False
+
+
+class FlightControl:
+    def __init__(self, hal: Hal, params: ParamRegistry) -> None:
+        self._hal = hal
+        self._params = params
+        self._version = -1
+        self.pid = {name: PidState() for name in
+                    ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "att_gyro_roll",
+                     "att_gyro_pitch", "heading", "alt", "zdamp")}
+        self.gains: dict[str, PidGains] = {}
+        self.limits = MotorLimits()
+        self.in_flight = False
+        self.motors_us: list[int] = [1000, 1000, 1000, 1000]
+        self.axis_cmd = (0.0, 0.0, 0.0)
+        self.throttle_us = 1000
+        self.hold_heading_rad: float | None = None
+        self.altitude_target_m: float | None = None
+
+    def _refresh(self) -> None:
+        p = self._params
+        self._version = p.version
+        g = p.get
+        rw, aw = g("RATE_WINDUP"), g("ATT_WINDUP")
+        self.gains = {
+            "rate_roll": PidGains(g("RATE_RLL_P"), g("RATE_RLL_I"), g("RATE_RLL_D"), rw),
+            "rate_pitch": PidGains(g("RATE_PIT_P"), g("RATE_PIT_I"), g("RATE_PIT_D"), rw),
+            "yaw": PidGains(g("RATE_YAW_P"), g("RATE_YAW_I"), 0.0, rw),
+            "att_roll": PidGains(g("ATT_RLL_P"), g("ATT_RLL_I"), 0.0, aw),
+            "att_pitch": PidGains(g("ATT_PIT_P"), g("ATT_PIT_I"), 0.0, aw),
+            "att_gyro_roll": PidGains(g("ATT_GYR_RLL_P"), 0.0, g("ATT_GYR_RLL_D"), rw),
+            "att_gyro_pitch": PidGains(g("ATT_GYR_PIT_P"), 0.0, g("ATT_GYR_PIT_D"), rw),
+            "heading": PidGains(g("HDG_P"), g("HDG_I"), 0.0, 1000.0),
+            "alt": PidGains(g("ALT_P"), g("ALT_I"), 0.0, g("ALT_WINDUP")),
+            "zdamp": PidGains(g("ALT_ZDAMP_P"), 0.0, 0.0, 1000.0),
+        }
+        self.limits = MotorLimits(min_armed_us=int(g("MOT_MIN_ARMED")), max_us=int(g("MOT_MAX")))
+
+    def zero_integrals(self) -> None:
+        now = self._hal.clock.now_us()
+        for name in ZEROED_ON_ARM:
+            zero_integral(self.pid[name], now)
+
+    def reset_flight(self) -> None:
+        """On disarm: AeroQuad clears inFlight."""
+        self.in_flight = False
+        self.hold_heading_rad = None
+        self.altitude_target_m = None
+
+    def _pid(self, name: str, target: float, measured: float, now: int) -> float:
+        return update_pid(self.pid[name], self.gains[name], target, measured, now, self.in_flight)
+
+    def run(self, armed: bool, sp: Setpoint, att: AttitudeEstimate | None,
+            height_m: float, climb_m_s: float, stick_us: int | None = None) -> list[int]:
+        """One frame: returns (and writes) the motor pulses in output-channel order.
+
+        ``stick_us`` is the pilot's throttle for AeroQuad's low-stick rule (motors
+        pinned to idle below 1100 µs); default: the throttle being flown.
+        """
+        if self._params.version != self._version:
+            self._refresh()
+        now = self._hal.clock.now_us()
+        if att is None or not armed:
+            self.motors_us = motor_outputs(1000, 0, 0, 0, armed=False, throttle_stick_us=1000,
+                                           in_flight=False, rate_mode=sp.rate_mode, limits=self.limits)
+            self._hal.pwm.write_us(self.motors_us)
+            return self.motors_us
+        roll, pitch, yaw = att.euler_rad
+        gx, gy, gz = att.rates_rad_s
+        throttle = self._throttle(sp, height_m, climb_m_s, now)
+        if sp.rates_rad_s is not None:
+            # rate mode: AeroQuad PID 0/1 on the gyro, control pitch nose-down positive
+            r_sp, p_sp, y_sp = sp.rates_rad_s
+            roll_cmd = self._pid("rate_roll", r_sp, gx, now)
+            pitch_cmd = self._pid("rate_pitch", -p_sp, -gy, now)
+            yaw_rate = y_sp
+        else:
+            roll_rate = self._pid("att_roll", sp.roll_rad, roll, now)
+            pitch_rate = self._pid("att_pitch", -sp.pitch_rad, -pitch, now)
+            roll_cmd = self._pid("att_gyro_roll", roll_rate, gx, now)
+            pitch_cmd = self._pid("att_gyro_pitch", pitch_rate, -gy, now)
+            yaw_rate = sp.yaw_rate_rad_s
+        yaw_rate += self._heading_hold(sp, yaw, throttle, now)
+        yaw_rate = max(-math.pi, min(math.pi, yaw_rate))
+        yaw_cmd = self._pid("yaw", yaw_rate, gz, now)
+        if armed and throttle > self.limits.min_armed_us:
+            self.in_flight = True  # AeroQuad: stays true until disarm
+        self.axis_cmd = (roll_cmd, pitch_cmd, yaw_cmd)
+        self.throttle_us = throttle
+        self.motors_us = motor_outputs(
+            throttle, roll_cmd, pitch_cmd, yaw_cmd, armed=True,
+            throttle_stick_us=throttle if stick_us is None else stick_us,
+            in_flight=self.in_flight, rate_mode=sp.rate_mode,
+            yaw_direction=int(self._params.get("MOT_YAW_DIR")), limits=self.limits)
+        self._hal.pwm.write_us(self.motors_us)
+        return self.motors_us
+
+    def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:
+        thr_max = int(self._params.get("THR_MAX"))
+        if sp.altitude_m is None:
+            self.altitude_target_m = None
+            return min(int(sp.throttle_us), thr_max)
+        g = self._params.get
+        lim = g("ALT_LIMIT_US")
+        self.altitude_target_m = sp.altitude_m
+        alt = self._pid("alt", sp.altitude_m, height_m, now)
+        damp = self._pid("zdamp", sp.climb_m_s, climb_m_s, now)
+        thr = g("ALT_HOVER_US") + max(-lim, min(lim, alt)) + max(-lim, min(lim, damp))
+        return int(max(1000, min(thr_max, thr)))
+
+    def _heading_hold(self, sp: Setpoint, yaw: float, throttle: int, now: int) -> float:
+        """Yaw-rate correction (rad/s) holding ``sp.yaw_rad`` or the captured heading."""
+        if not self._params.get("HDG_HOLD"):
+            return 0.0
+        target = sp.yaw_rad
+        if target is None:
+            # AeroQuad: low throttle or a yaw stick outside the dead band re-captures the heading
+            if throttle <= 1100 or abs(sp.yaw_rate_rad_s) > 25 * 0.005:
+                self.hold_heading_rad = yaw
+                zero_integral(self.pid["heading"], now)
+                return 0.0
+            if self.hold_heading_rad is None:
+                self.hold_heading_rad = yaw
+            target = self.hold_heading_rad
+        else:
+            self.hold_heading_rad = target
+        err_deg = math.degrees(wrap_pi(target - yaw))
+        if abs(err_deg) < 0.25:
+            return 0.0
+        return math.radians(self._pid("heading", 0.0, -err_deg, now))
+
+
+def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: float) -> None:
+    """Fill ``sp`` from the receiver commands (AeroQuad stick scaling, §4.3)."""
+    roll_us = commands_us[Channel.ROLL]
+    pitch_us = commands_us[Channel.PITCH]
+    sp.yaw_rate_rad_s = stick_to_rate_rad_s(commands_us[Channel.YAW])
+    sp.yaw_rad = None
+    sp.throttle_us = commands_us[Channel.THROTTLE]
+    sp.altitude_m = None
+    sp.climb_m_s = 0.0
+    if mode is FlightMode.RATE:
+        # stick > 1500 on pitch is nose down (AeroQuad); FRD pitch rate is nose up
+        sp.rates_rad_s = (stick_to_rate_rad_s(roll_us), -stick_to_rate_rad_s(pitch_us), sp.yaw_rate_rad_s)
+        sp.rate_mode = True
+    else:
+        clamp = lambda a: max(-max_tilt_rad, min(max_tilt_rad, a))  # noqa: E731
+        sp.rates_rad_s = None
+        sp.roll_rad = clamp(stick_to_angle_rad(roll_us))
+        sp.pitch_rad = clamp(-stick_to_angle_rad(pitch_us))
+        sp.rate_mode = False
+
+
+def level_setpoint(sp: Setpoint, yaw_rad: float | None) -> None:
+    sp.rates_rad_s = None
+    sp.roll_rad = 0.0
+    sp.pitch_rad = 0.0
+    sp.yaw_rad = yaw_rad
+    sp.yaw_rate_rad_s = 0.0
+    sp.rate_mode = False
+
+
+def target_setpoint(sp: Setpoint, q_ned_frd, rates, thrust: float | None, fallback_thr_us: int) -> None:
+    """Offboard SET_ATTITUDE_TARGET: attitude (+ yaw) or body rates, thrust 0..1."""
+    if q_ned_frd is not None:
+        roll, pitch, yaw = quat.to_euler(q_ned_frd)
+        level_setpoint(sp, yaw)
+        sp.roll_rad, sp.pitch_rad = roll, pitch
+    elif rates is not None:
+        sp.rates_rad_s = tuple(rates)
+        sp.yaw_rate_rad_s = rates[2]
+        sp.yaw_rad = None
+        sp.rate_mode = True
+    sp.altitude_m = None
+    sp.throttle_us = int(1000 + 1000 * thrust) if thrust is not None else fallback_thr_us

@@ -1,0 +1,91 @@
+"""Receiver input at 50 Hz: capture, ground-station overrides, loss detection.
+
+The pilot's sticks arrive as pulse widths (HAL ``RcInput``).  A ground station
+may stand in for them: RC_CHANNELS_OVERRIDE replaces individual channels,
+MANUAL_CONTROL replaces roll/pitch/yaw/throttle; either expires after
+``OVERRIDE_TIMEOUT_US`` without a refresh.  AeroQuad v3.2 has no receiver-loss
+detection (it holds the last pulses); here a loss is "no valid frame for
+FS_RC_TIMEOUT" and the commander decides what to do about it.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+from firmware_model.hal import Hal
+from firmware_model.lib.rc import Channel, ChannelCal, ReceiverProcessor, default_cals
+from firmware_model.messages import ManualControl
+from firmware_model.params import ParamRegistry
+
+CHANNELS = 8
+OVERRIDE_TIMEOUT_US = 1_000_000
+#: what the firmware uses for a channel that never saw a pulse, µs
+NEUTRAL_US = (1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000)
+
+
+class ReceiverModule:
+    def __init__(self, hal: Hal, params: ParamRegistry) -> None:
+        self._hal = hal
+        self._params = params
+        self._version = -1
+        self._proc = ReceiverProcessor(default_cals(CHANNELS))
+        self.commands_us: list[int] = list(NEUTRAL_US)
+        self.raw_us: list[int] = [0] * CHANNELS
+        self._override: list[int] = [0] * CHANNELS
+        self._override_us = -OVERRIDE_TIMEOUT_US
+        self._manual: ManualControl | None = None
+        self.rc_seen = False
+        self.rc_lost = False
+
+    def set_override(self, channels_us: Sequence[int]) -> None:
+        vals = [int(c) if 800 <= c <= 2200 else 0 for c in list(channels_us)[:CHANNELS]]
+        self._override[:len(vals)] = vals
+        self._override_us = self._hal.clock.now_us()
+
+    def set_manual(self, control: ManualControl) -> None:
+        self._manual = control
+
+    def _refresh_params(self) -> None:
+        p = self._params
+        self._version = p.version
+        cals = list(default_cals(CHANNELS))
+        cals[Channel.YAW] = ChannelCal(smooth_factor=p.get("RC_YAW_SMOOTH"))
+        self._proc.cals = tuple(cals)
+        self._proc.xmit_factor = p.get("RC_XMIT_FACTOR")
+
+    def run(self) -> None:
+        """50 Hz ``readPilotCommands`` front half: read, merge overrides, smooth."""
+        if self._params.version != self._version:
+            self._refresh_params()
+        now = self._hal.clock.now_us()
+        raw = list(self._hal.rc.channels_us())[:CHANNELS]
+        raw += [0] * (CHANNELS - len(raw))
+        last = self._hal.rc.last_frame_us()
+        timeout_us = int(self._params.get("FS_RC_TIMEOUT") * 1e6)
+        self.rc_seen = self.rc_seen or last > 0
+        self.rc_lost = self.rc_seen and now - last > timeout_us
+        merged = [r if 900 <= r <= 2100 else n for r, n in zip(raw, NEUTRAL_US)]
+        if self.rc_lost:
+            merged = list(self.commands_us)  # hold the last pulses, like AeroQuad
+        gcs = False
+        if now - self._override_us <= OVERRIDE_TIMEOUT_US:
+            merged = [o if o else m for o, m in zip(self._override, merged)]
+            gcs = True
+        mc = self._manual
+        if mc is not None and now - mc.timestamp_us <= OVERRIDE_TIMEOUT_US:
+            merged[Channel.ROLL] = 1500 + max(-1000, min(1000, mc.y)) // 2
+            merged[Channel.PITCH] = 1500 + max(-1000, min(1000, mc.x)) // 2
+            merged[Channel.YAW] = 1500 + max(-1000, min(1000, mc.r)) // 2
+            merged[Channel.THROTTLE] = 1000 + max(0, min(1000, mc.z))
+            gcs = True
+        self.gcs_controlled = gcs
+        self.raw_us = raw
+        self.commands_us = self._proc.process(merged)
+
+    gcs_controlled = False
+
+    @property
+    def throttle_us(self) -> int:
+        return self.commands_us[Channel.THROTTLE]
+
+    def channel(self, ch: int) -> int:
+        return self.commands_us[ch]

@@ -1,0 +1,140 @@
+"""IMU and magnetometer acquisition: AeroQuad's measureCriticalSensors and friends.
+
+``spin()`` runs on every pass of the main loop between frames (AeroQuad
+oversamples the I2C IMU: one gyro and one accel burst per pass, summed);
+``run_frame()`` is the 100 Hz ``evaluateGyroRate`` / ``evaluateMetersPerSec``
+plus the 4th-order accel filter; ``run_mag()`` is the 10 Hz magnetometer read.
+Calibration is non-blocking (the board blocks in ``while(!calibrateGyro())``;
+a lockstep firmware cannot): until the gyro zero is known the IMU publishes
+nothing and the commander refuses to arm.
+"""
+from __future__ import annotations
+
+from firmware_model.bus import Topic
+from firmware_model.drivers.adxl345 import Adxl345
+from firmware_model.drivers.calibration import AccelCalibration, GyroCalibration
+from firmware_model.drivers.hmc5883l import Hmc5883l
+from firmware_model.drivers.itg3200 import RAD_S_PER_LSB as GYRO_LSB
+from firmware_model.drivers.itg3200 import SIGN as GYRO_SIGN
+from firmware_model.drivers.itg3200 import Itg3200
+from firmware_model.hal import Hal
+from firmware_model.lib.filters import AccelFilter
+from firmware_model.messages import ImuSample, MagSample
+from firmware_model.params import ParamRegistry
+
+#: consecutive failed transactions after which a device counts as dead
+DEAD_AFTER_FAILURES = 10
+
+
+class ImuModule:
+    """Gyro + accelerometer over I2C, oversampled, calibrated, filtered."""
+
+    def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[ImuSample]) -> None:
+        self._hal = hal
+        self._params = params
+        self._topic = topic
+        self.gyro = Itg3200(hal.i2c)
+        self.accel = Adxl345(hal.i2c)
+        self.gyro_cal: GyroCalibration | None = GyroCalibration()
+        self.accel_cal: AccelCalibration | None = None
+        self._filter = AccelFilter()
+        self._bias_version = -1
+        self._gyro_zero_known = False
+        self.present = False
+
+    def boot(self) -> None:
+        g = self.gyro.initialize()
+        a = self.accel.initialize()
+        self.present = g and a
+        self._load_bias()
+
+    def _load_bias(self) -> None:
+        p = self._params
+        self.accel.bias_m_s2 = (p.get("ACC_BIAS_X"), p.get("ACC_BIAS_Y"), p.get("ACC_BIAS_Z"))
+        self._bias_version = p.version
+
+    @property
+    def calibrating(self) -> bool:
+        return self.gyro_cal is not None or self.accel_cal is not None
+
+    @property
+    def gyro_calibrated(self) -> bool:
+        return self._gyro_zero_known
+
+    def healthy(self) -> tuple[bool, bool]:
+        """(gyro alive, accel alive): fewer than DEAD_AFTER_FAILURES failures in a row."""
+        return (self.gyro.detected and self.gyro.consecutive_failures < DEAD_AFTER_FAILURES,
+                self.accel.detected and self.accel.consecutive_failures < DEAD_AFTER_FAILURES)
+
+    def start_calibration(self, gyro: bool, accel: bool) -> None:
+        """The calibrate gesture / MAV_CMD_PREFLIGHT_CALIBRATION (vehicle at rest)."""
+        if gyro:
+            self.gyro_cal = GyroCalibration()
+        if accel:
+            self.accel_cal = AccelCalibration(self.accel.scale_m_s2_per_lsb)
+
+    def spin(self) -> None:
+        """One pass of the main loop: one burst per chip (or a calibration sample)."""
+        now = self._hal.clock.now_us()
+        if self.gyro_cal is not None:
+            raw = self.gyro.read_raw()
+            if raw is not None:
+                if self.gyro_cal.feed(raw, now):
+                    self.gyro.zero = self.gyro_cal.result
+                    self.gyro_cal = None
+                    self._gyro_zero_known = True
+        else:
+            self.gyro.measure()
+        if self.accel_cal is not None:
+            raw = self.accel.read_raw()
+            if raw is not None:
+                if self.accel_cal.feed(raw, now):
+                    bx, by, bz = self.accel_cal.result.bias_m_s2
+                    for name, v in (("ACC_BIAS_X", bx), ("ACC_BIAS_Y", by), ("ACC_BIAS_Z", bz)):
+                        self._params.set(name, v)
+                    self._load_bias()
+                    self._filter.reset()
+                    self.accel_cal = None
+        else:
+            self.accel.measure()
+
+    def run_frame(self) -> None:
+        """100 Hz: evaluate the sums, filter, publish (not while the gyro is uncalibrated)."""
+        if self._params.version != self._bias_version:
+            self._load_bias()
+        if self.gyro_cal is not None or self.accel_cal is not None:
+            return
+        gyro = self.gyro.evaluate()
+        accel = self.accel.evaluate()
+        filtered = self._filter.step(accel)
+        now = self._hal.clock.now_us()
+        # RAW_IMU carries the frame's mean counts in body-axis order
+        z, gs = self.gyro.zero, GYRO_SIGN
+        gyro_raw = tuple(int(round(gyro[i] / GYRO_LSB * gs[i])) + z[i] for i in range(3))
+        k, b = self.accel.scale_m_s2_per_lsb, self.accel.bias_m_s2
+        accel_raw = tuple(int(round((accel[i] - b[i]) / k[i])) for i in range(3))
+        self._topic.publish(ImuSample(now, gyro, accel, filtered, gyro_raw, accel_raw))
+
+
+class MagModule:
+    """HMC5883L single-shot reads at 10 Hz (AeroQuad 10 Hz task 1)."""
+
+    def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[MagSample]) -> None:
+        self._hal = hal
+        self._params = params
+        self._topic = topic
+        self.mag = Hmc5883l(hal.i2c)
+        self.present = False
+
+    def boot(self) -> None:
+        self.present = self.mag.initialize()
+
+    def healthy(self) -> bool:
+        return self.mag.detected and self.mag.consecutive_failures < DEAD_AFTER_FAILURES
+
+    def run(self) -> None:
+        p = self._params
+        self.mag.bias_counts = (p.get("MAG_BIAS_X"), p.get("MAG_BIAS_Y"), p.get("MAG_BIAS_Z"))
+        if self.mag.measure():
+            self._topic.publish(MagSample(self._hal.clock.now_us(), self.mag.field_gauss,
+                                          self.mag.raw_body))

@@ -1,0 +1,99 @@
+"""Every parameter of the flight software, declared once with its metadata.
+
+Defaults follow AeroQuad v3.2 (``reference/aeroquad.md`` §4.2, §6, §8) where
+AeroQuad has the parameter, except the PID gains, which are retuned for the
+238 g seed vehicle (AeroQuad's defaults are for a 1–2 kg frame; see
+``docs/tuning.md`` for the derivation and the step responses).  Units: the
+inner loops output microseconds of ESC pulse (AeroQuad works in PWM µs).
+"""
+from __future__ import annotations
+
+from firmware_model.params import ParamDef, ParamType
+
+R, I = ParamType.REAL32, ParamType.INT32
+
+
+def _p(name: str, default: float, lo: float, hi: float, unit: str, description: str,
+       ptype: ParamType = R, reboot: bool = False) -> ParamDef:
+    return ParamDef(name=name, type=ptype, default=default, min=lo, max=hi, unit=unit,
+                    description=description, group=name.split("_", 1)[0], reboot_required=reboot)
+
+
+FIRMWARE_PARAMS: tuple[ParamDef, ...] = (
+    # -- rate loops (AeroQuad PID 0, 1, 2): rad/s in, µs out; D on the measurement, negative
+    _p("RATE_RLL_P", 22.0, 0.0, 500.0, "us/(rad/s)", "Roll rate P (AeroQuad PID.h; default 100 on 1-2 kg frames)"),
+    _p("RATE_RLL_I", 30.0, 0.0, 500.0, "us/rad", "Roll rate I, integrated only in flight"),
+    _p("RATE_RLL_D", -60.0, -1000.0, 0.0, "us/(rad/s)/100", "Roll rate D on the measurement, /(dt*100)"),
+    _p("RATE_PIT_P", 22.0, 0.0, 500.0, "us/(rad/s)", "Pitch rate P"),
+    _p("RATE_PIT_I", 30.0, 0.0, 500.0, "us/rad", "Pitch rate I"),
+    _p("RATE_PIT_D", -60.0, -1000.0, 0.0, "us/(rad/s)/100", "Pitch rate D on the measurement"),
+    _p("RATE_YAW_P", 60.0, 0.0, 1000.0, "us/(rad/s)", "Yaw rate P (AeroQuad default 200)"),
+    _p("RATE_YAW_I", 20.0, 0.0, 500.0, "us/rad", "Yaw rate I"),
+    _p("RATE_WINDUP", 1000.0, 0.0, 10000.0, "rad*s", "Rate integrator windup guard (AeroQuad 1000)"),
+    # -- attitude loops (AeroQuad PID 3, 4 outer; 6, 7 inner 'attitude gyro')
+    _p("ATT_RLL_P", 6.0, 0.0, 50.0, "(rad/s)/rad", "Roll angle P (AeroQuad 3.5)"),
+    _p("ATT_RLL_I", 2.0, 0.0, 50.0, "(rad/s)/(rad*s)", "Roll angle I (AeroQuad 0; trims CoM and weak-motor offsets)"),
+    _p("ATT_PIT_P", 6.0, 0.0, 50.0, "(rad/s)/rad", "Pitch angle P"),
+    _p("ATT_PIT_I", 2.0, 0.0, 50.0, "(rad/s)/(rad*s)", "Pitch angle I"),
+    _p("ATT_WINDUP", 0.375, 0.0, 10.0, "rad*s", "Attitude integrator windup (AeroQuad forces 0.375)"),
+    _p("ATT_GYR_RLL_P", 22.0, 0.0, 500.0, "us/(rad/s)", "Inner roll rate P in attitude mode (AeroQuad PID 6)"),
+    _p("ATT_GYR_RLL_D", -60.0, -1000.0, 0.0, "us/(rad/s)/100", "Inner roll rate D (AeroQuad -350)"),
+    _p("ATT_GYR_PIT_P", 22.0, 0.0, 500.0, "us/(rad/s)", "Inner pitch rate P (AeroQuad PID 7)"),
+    _p("ATT_GYR_PIT_D", -60.0, -1000.0, 0.0, "us/(rad/s)/100", "Inner pitch rate D"),
+    _p("ATT_MAX_DEG", 43.0, 5.0, 60.0, "deg", "Largest commanded tilt (AeroQuad: 0.0015 rad/us x 500 us)"),
+    # -- heading hold (AeroQuad PID 5): deg in, deg/s out
+    _p("HDG_P", 3.0, 0.0, 20.0, "(deg/s)/deg", "Heading hold P (AeroQuad 3.0)"),
+    _p("HDG_I", 0.1, 0.0, 5.0, "(deg/s)/(deg*s)", "Heading hold I (AeroQuad 0.1)"),
+    _p("HDG_HOLD", 1, 0, 1, "", "Heading hold on (AeroQuad headingHoldConfig)", I),
+    # -- altitude hold (AeroQuad altitude + z-damping PIDs, on the range finder)
+    _p("ALT_P", 120.0, 0.0, 2000.0, "us/m", "Altitude P (AeroQuad sonar 50)"),
+    _p("ALT_I", 60.0, 0.0, 2000.0, "us/(m*s)", "Altitude I (AeroQuad 0.6)"),
+    _p("ALT_WINDUP", 1.5, 0.0, 100.0, "m*s", "Altitude integrator windup"),
+    _p("ALT_ZDAMP_P", 80.0, 0.0, 2000.0, "us/(m/s)", "Climb-rate damping P (AeroQuad z-dampening)"),
+    _p("ALT_LIMIT_US", 150.0, 0.0, 500.0, "us", "Clamp of each altitude term (AeroQuad +-50)"),
+    _p("ALT_HOVER_US", 1335.0, 1000.0, 2000.0, "us", "Throttle that hovers, the altitude hold's base"),
+    _p("ALT_RATE_M_S", 0.5, 0.05, 3.0, "m/s", "Climb rate for a full stick / take-off / landing"),
+    # -- motors and throttle (AeroQuad §5.2)
+    _p("MOT_MIN_ARMED", 1150, 1000, 1400, "us", "Armed idle pulse (AeroQuad minArmedThrottle)", I),
+    _p("MOT_MAX", 2000, 1500, 2000, "us", "Largest motor pulse", I),
+    _p("THR_MAX", 1850, 1200, 2000, "us", "Throttle ceiling (AeroQuad MAXCOMMAND - 150)", I),
+    _p("MOT_YAW_DIR", 1, -1, 1, "", "AeroQuad YAW_DIRECTION", I),
+    # -- estimator
+    _p("EST_TYPE", 0, 0, 2, "", "Attitude estimator: 0 DCM (AeroQuad 3.0), 1 ARG (3.2), 2 MARG", I, reboot=True),
+    _p("EST_KP_RP", 0.1, 0.0, 10.0, "", "DCM roll/pitch drift P per sample (AeroQuad 3.0)"),
+    _p("EST_KI_RP", 0.0002, 0.0, 1.0, "", "DCM roll/pitch drift I per sample"),
+    _p("EST_KP_YAW", -0.1, -10.0, 0.0, "", "DCM yaw drift P (negative: AeroQuad's errCourse sign)"),
+    _p("EST_KI_YAW", -0.0002, -1.0, 0.0, "", "DCM yaw drift I"),
+    _p("EST_USE_MAG", 1, 0, 1, "", "Correct yaw with the magnetometer", I),
+    # -- calibration results (stored; AeroQuad keeps them in EEPROM)
+    _p("ACC_BIAS_X", 0.0, -20.0, 20.0, "m/s^2", "Accelerometer bias X (computeAccelBias)"),
+    _p("ACC_BIAS_Y", 0.0, -20.0, 20.0, "m/s^2", "Accelerometer bias Y"),
+    _p("ACC_BIAS_Z", 0.0, -20.0, 20.0, "m/s^2", "Accelerometer bias Z"),
+    _p("MAG_BIAS_X", 0.0, -2000.0, 2000.0, "counts", "Magnetometer hard-iron bias X"),
+    _p("MAG_BIAS_Y", 0.0, -2000.0, 2000.0, "counts", "Magnetometer hard-iron bias Y"),
+    _p("MAG_BIAS_Z", 0.0, -2000.0, 2000.0, "counts", "Magnetometer hard-iron bias Z"),
+    # -- receiver
+    _p("RC_YAW_SMOOTH", 0.5, 0.01, 1.0, "", "Yaw stick smoothing factor (AeroQuad 0.5)"),
+    _p("RC_XMIT_FACTOR", 1.0, 0.1, 2.0, "", "Stick gain on roll, pitch, yaw (AeroQuad xmitFactor)"),
+    # -- battery (AeroQuad BatteryMonitor.h)
+    _p("BAT_CELLS", 0, 0, 6, "", "Cell count, 0 = auto (AeroQuad: <5 V 1, <8.6 V 2, else 3)", I),
+    _p("BAT_ALARM_CELL", 3.33, 2.5, 4.2, "V", "Alarm below cells x this (AeroQuad 3.33)"),
+    _p("BAT_CAPACITY", 950.0, 0.0, 100000.0, "mAh", "Pack capacity for the remaining estimate"),
+    # -- arming (AeroQuad has none of these checks; ARM_CHECKS = 0 reproduces it)
+    _p("ARM_CHECKS", 1, 0, 1, "", "Pre-arm checks on (gyro calibrated, level, throttle low, battery, sensors)", I),
+    _p("ARM_MAX_TILT", 10.0, 1.0, 90.0, "deg", "Largest tilt allowed at arming"),
+    # -- failsafes (AeroQuad v3.2 has no RC failsafe: the last pulses are held)
+    _p("FS_RC_ENABLE", 1, 0, 1, "", "Receiver loss failsafe: level and descend (0 = AeroQuad: hold last)", I),
+    _p("FS_RC_TIMEOUT", 0.5, 0.1, 10.0, "s", "No receiver frame for this long is a loss"),
+    _p("FS_GCS_ENABLE", 0, 0, 2, "", "Ground-station loss: 0 ignore, 1 land, 2 loiter", I),
+    _p("FS_GCS_TIMEOUT", 5.0, 1.0, 60.0, "s", "No GCS heartbeat for this long is a loss"),
+    _p("FS_OFFB_TIMEOUT", 0.5, 0.1, 10.0, "s", "Offboard setpoint older than this triggers the failsafe"),
+    _p("FS_OFFB_ACTION", 2, 1, 2, "", "Offboard timeout: 1 land, 2 loiter", I),
+    _p("FS_BAT_ACTION", 1, 0, 2, "", "Battery alarm: 0 warn, 1 AeroQuad auto-descent, 2 land", I),
+    _p("FS_DESCENT_M_S", 0.5, 0.1, 3.0, "m/s", "Descent rate of a failsafe landing"),
+    # -- navigator
+    _p("NAV_TKOFF_ALT", 1.0, 0.2, 4.0, "m", "Default take-off altitude"),
+    _p("NAV_ACC_RAD", 0.1, 0.02, 1.0, "m", "Altitude acceptance for take-off items"),
+    # -- system
+    _p("SYS_AUTOSAVE", 1, 0, 1, "", "Save changed parameters while disarmed", I),
+)
