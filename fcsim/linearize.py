@@ -85,7 +85,8 @@ def _xdot(cfg_p: np.ndarray, x12: np.ndarray, u: np.ndarray, minv: np.ndarray) -
     return np.concatenate((dx[0:3], euler_dot, dx[L.X_VN:L.X_VD + 1], dx[L.X_WX:L.X_WZ + 1]))
 
 
-_ENV = np.concatenate((np.zeros(3), np.ones(L.MAX_MOTORS)))
+_ENV = np.zeros(L.E_LEN)
+_ENV[L.E_MOTOR_MULT:L.E_MOTOR_MULT + L.MAX_MOTORS] = 1.0
 
 
 def linearize(cfg: VehicleConfig) -> Linearization:

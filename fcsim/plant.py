@@ -116,6 +116,15 @@ class Plant:
         """Wind added to any constant ``wind`` effect (turbulence, fault injection)."""
         self.e[L.E_WIND_N:L.E_WIND_D + 1] = wind_ned_m_s
 
+    def set_external_wrench(self, force_frd_n: Vec3, moment_frd_nm: Vec3) -> None:
+        """An extra force and moment on the body (FRD), held until changed.
+
+        For test truth models that are deliberately not in the effect library,
+        and for fault injection (a shove).
+        """
+        self.e[L.E_FX:L.E_FZ + 1] = force_frd_n
+        self.e[L.E_MX:L.E_MZ + 1] = moment_frd_nm
+
     def set_motor_multiplier(self, motor_index: int, multiplier: float) -> None:
         """Thrust and torque multiplier of one motor (0-based), e.g. a failed motor."""
         self.e[L.E_MOTOR_MULT + motor_index] = multiplier

@@ -27,7 +27,7 @@ import numpy as np
 
 from fcsim.jit import jit
 from fcsim.plant_layout import (
-    E_MOTOR_MULT, E_WIND_D, E_WIND_E, E_WIND_N, P_CAP_AS, P_CD_XY, P_CD_Z, P_CELL_EMPTY,
+    E_FX, E_FY, E_FZ, E_MX, E_MY, E_MZ, E_MOTOR_MULT, E_WIND_D, E_WIND_E, E_WIND_N, P_CAP_AS, P_CD_XY, P_CD_Z, P_CELL_EMPTY,
     P_CELL_FULL, P_CELLS, P_CG_HEIGHT, P_COM_X, P_COM_Y, P_CRASH_SPEED, P_ETA, P_G, P_GE_R,
     P_I_AVIONICS, P_IXX, P_IYY, P_IZZ, P_JR, P_KD_XY, P_KD_Z, P_KF, P_KFLAP, P_KT, P_MASS,
     P_MOTOR_EFF, P_MOTOR_X, P_MOTOR_Y, P_MOTOR_YAW, P_MU, P_NMOT, P_PWM_MAX, P_PWM_MIN,
@@ -182,12 +182,12 @@ def body_wrench(x, p, e, rm, w_dot, out):
     fz = -thrust - p[P_KD_Z] * az - p[P_CD_Z] * speed * az
     mx += -p[P_KFLAP] * ay
     my += p[P_KFLAP] * ax
-    out[0] = fx
-    out[1] = fy
-    out[2] = fz
-    out[3] = mx
-    out[4] = my
-    out[5] = mz - p[P_JR] * spin_wdot
+    out[0] = fx + e[E_FX]
+    out[1] = fy + e[E_FY]
+    out[2] = fz + e[E_FZ]
+    out[3] = mx + e[E_MX]
+    out[4] = my + e[E_MY]
+    out[5] = mz - p[P_JR] * spin_wdot + e[E_MZ]
     out[6] = thrust
     out[7] = p[P_JR] * spin_w  # rotor angular momentum about body z, kg·m²/s
 

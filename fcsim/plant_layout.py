@@ -51,7 +51,9 @@ P_LEN = P_MOTOR_EFF + MAX_MOTORS
 # -- environment e (changes at run time: fault injection, turbulence) ----------------
 E_WIND_N, E_WIND_E, E_WIND_D = 0, 1, 2   # added to the constant wind effect, m/s
 E_MOTOR_MULT = 3                          # per-motor thrust multiplier (motor failure), MAX_MOTORS slots
-E_LEN = E_MOTOR_MULT + MAX_MOTORS
+E_FX, E_FY, E_FZ = 11, 12, 13             # external force on the body, FRD, N (test truth models, shoves)
+E_MX, E_MY, E_MZ = 14, 15, 16             # external moment on the body, FRD, N·m
+E_LEN = 17
 
 # -- outputs y (after each step) -------------------------------------------------------
 Y_SF_X, Y_SF_Y, Y_SF_Z = 0, 1, 2          # specific force, body FRD, m/s² (what an ideal accelerometer reads)
