@@ -31,7 +31,7 @@ import numpy as np
 
 from fcsim import plant_layout as L
 from fcsim.config import VehicleConfig, load_vehicle
-from fcsim.plant import Plant
+from fcsim.plant import Plant, euler_to_quat
 
 FIGURE_NAME = "thesis_vs_newton_euler.png"
 VARIANTS = ("newton_euler", "thesis")
@@ -57,7 +57,7 @@ CASES = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Trace:
     """Samples of one run: time s, NED Euler rad, true FRD rates rad/s, world L (N·m·s), KE J."""
     variant: str
@@ -166,7 +166,6 @@ def attitude_gap_rad(a: Trace, b: Trace) -> np.ndarray:
 
 
 def _euler_matrix(e) -> np.ndarray:
-    from fcsim.plant import euler_to_quat
     return rotation_ned_frd(euler_to_quat(*e))
 
 
