@@ -66,6 +66,11 @@ class Simulation:
                  extra_tasks: Callable[["Simulation"], Iterable[Task]] | None = None,
                  recorder: Recorder | None = None, scenario: Scenario | None = None,
                  stopwatch=None) -> None:
+        #: callables ``hook(sim)`` run before every plant advance (each loop pass): truth
+        #: models outside the effect library, turbulence, fault injection
+        self.physics_hooks: list[Callable[["Simulation"], None]] = []
+        #: callables ``f(pulses_us) -> pulses_us`` between the PWM outputs and the ESCs
+        self.pwm_filters: list[Callable[[list[int]], list[int]]] = []
         self.vehicle = vehicle
         self.seed = seed
         self.clock = SimClock()
@@ -118,6 +123,8 @@ class Simulation:
         for k in range(1, self.spins_per_frame + 1):
             target = start + self.frame_us * k // self.spins_per_frame
             n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
+            for hook in self.physics_hooks:
+                hook(self)
             if n > 0:
                 pl.advance(n)
             clock.advance(target - clock.now_us())
@@ -125,7 +132,10 @@ class Simulation:
             fw.spin()
         hal.update_slow()
         fw.tick()
-        pl.set_pwm_channels(hal.pwm.pulses_us)
+        pulses = hal.pwm.pulses_us
+        for f in self.pwm_filters:
+            pulses = f(list(pulses))
+        pl.set_pwm_channels(pulses)
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)

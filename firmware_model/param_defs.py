@@ -31,9 +31,9 @@ FIRMWARE_PARAMS: tuple[ParamDef, ...] = (
     _p("RATE_YAW_I", 20.0, 0.0, 500.0, "us/rad", "Yaw rate I"),
     _p("RATE_WINDUP", 1000.0, 0.0, 10000.0, "rad*s", "Rate integrator windup guard (AeroQuad 1000)"),
     # -- attitude loops (AeroQuad PID 3, 4 outer; 6, 7 inner 'attitude gyro')
-    _p("ATT_RLL_P", 6.0, 0.0, 50.0, "(rad/s)/rad", "Roll angle P (AeroQuad 3.5)"),
+    _p("ATT_RLL_P", 8.0, 0.0, 50.0, "(rad/s)/rad", "Roll angle P (AeroQuad 3.5)"),
     _p("ATT_RLL_I", 2.0, 0.0, 50.0, "(rad/s)/(rad*s)", "Roll angle I (AeroQuad 0; trims CoM and weak-motor offsets)"),
-    _p("ATT_PIT_P", 6.0, 0.0, 50.0, "(rad/s)/rad", "Pitch angle P"),
+    _p("ATT_PIT_P", 8.0, 0.0, 50.0, "(rad/s)/rad", "Pitch angle P"),
     _p("ATT_PIT_I", 2.0, 0.0, 50.0, "(rad/s)/(rad*s)", "Pitch angle I"),
     _p("ATT_WINDUP", 0.375, 0.0, 10.0, "rad*s", "Attitude integrator windup (AeroQuad forces 0.375)"),
     _p("ATT_GYR_RLL_P", 22.0, 0.0, 500.0, "us/(rad/s)", "Inner roll rate P in attitude mode (AeroQuad PID 6)"),
@@ -60,8 +60,8 @@ FIRMWARE_PARAMS: tuple[ParamDef, ...] = (
     _p("MOT_YAW_DIR", 1, -1, 1, "", "AeroQuad YAW_DIRECTION", I),
     # -- estimator
     _p("EST_TYPE", 0, 0, 2, "", "Attitude estimator: 0 DCM (AeroQuad 3.0), 1 ARG (3.2), 2 MARG", I, reboot=True),
-    _p("EST_KP_RP", 0.1, 0.0, 10.0, "", "DCM roll/pitch drift P per sample (AeroQuad 3.0)"),
-    _p("EST_KI_RP", 0.0002, 0.0, 1.0, "", "DCM roll/pitch drift I per sample"),
+    _p("EST_KP_RP", 0.01, 0.0, 10.0, "", "DCM roll/pitch drift P (AeroQuad 3.0: 0.1; see docs/tuning.md)"),
+    _p("EST_KI_RP", 0.00002, 0.0, 1.0, "", "DCM roll/pitch drift I (AeroQuad 3.0: 0.0002)"),
     _p("EST_KP_YAW", -0.1, -10.0, 0.0, "", "DCM yaw drift P (negative: AeroQuad's errCourse sign)"),
     _p("EST_KI_YAW", -0.0002, -1.0, 0.0, "", "DCM yaw drift I"),
     _p("EST_USE_MAG", 1, 0, 1, "", "Correct yaw with the magnetometer", I),

@@ -43,6 +43,11 @@ class Navigator:
 
     # -- entering modes -------------------------------------------------------------
     def enter(self, mode: FlightMode, height_m: float, yaw_rad: float) -> None:
+        if mode is FlightMode.AUTO_LOITER and self._phase in ("takeoff", "hold", "mission"):
+            # after a take-off (or a mission) the hold keeps the altitude it was flying to
+            self._phase = "hold"
+            self.final_altitude_m = self.altitude_m = self.final_altitude_m
+            return
         self.yaw_rad = yaw_rad
         self.altitude_m = height_m
         self.final_altitude_m = height_m
