@@ -109,7 +109,7 @@ class Simulation:
         """Extra tasks need the API, which exists only after Firmware() — two-phase build."""
         if self._extra_tasks_factory is None:
             return []
-        shim = _LateApi()
+        shim = _LateApi(self.clock, self.params)
         self._late_api = shim
         tasks = list(self._extra_tasks_factory(_SimView(self, shim)))
         return tasks
@@ -227,10 +227,15 @@ class Simulation:
 
 
 class _LateApi:
-    """Forwards to the firmware API once it exists (extra tasks are built before it)."""
+    """Forwards to the firmware API once it exists (extra tasks are built before it).
 
-    def __init__(self) -> None:
+    The clock and the parameter registry exist earlier and are served directly.
+    """
+
+    def __init__(self, clock: SimClock, params: ParamRegistry) -> None:
         self.target = None
+        self.now_us = clock.now_us
+        self.params = params
 
     def __getattr__(self, name):
         if self.target is None:

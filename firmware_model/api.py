@@ -50,7 +50,7 @@ class FirmwareApi:
         return self._fw.hal.gps.latest()
 
     def home(self) -> GpsFix | None:
-        return self._fw.home if self._fw.home is not None else self._fw.hal.gps.latest()
+        return self._fw.home
 
     def battery(self) -> BatteryStatus:
         return self._fw.battery.status

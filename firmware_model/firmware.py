@@ -74,6 +74,7 @@ class Firmware:
             Task("control", self._control_task, fast, 120, 50),      # setpoints, PIDs, mixer, PWM
             Task("mag", self.mag.run, 10, 40, 60),                   # AeroQuad 10 Hz task 1
             Task("battery", self.battery.run, 10, 30, 70, 1),        # AeroQuad 10 Hz task 2 (staggered)
+            Task("home", self._capture_home, 10, 10, 75, 3),         # first GPS fix becomes home
             Task("storage", self._storage_task, 1, 500, 80, 2),      # save changed parameters
         ]
         self._frame_dt_s = 1.0 / fast
@@ -110,7 +111,7 @@ class Firmware:
     def _on_arm(self) -> None:
         self.control.zero_integrals()
         self.battery.reset_alarm()
-        self.home = self.hal.gps.latest()
+        self.home = self.hal.gps.latest() or self.home
         att = self.attitude_topic.latest
         self.control.hold_heading_rad = att.euler_rad[2] if att else None
         if self.commander.mode in AUTO_MODES:
@@ -210,6 +211,11 @@ class Firmware:
         else:
             sp.climb_m_s = 0.0
         sp.altitude_m = ctl.altitude_target_m + sp.climb_m_s * self._frame_dt_s
+
+    def _capture_home(self) -> None:
+        """Home is the first GPS fix after boot, then where the vehicle arms."""
+        if self.home is None:
+            self.home = self.hal.gps.latest()
 
     def _storage_task(self) -> None:
         if not self.commander.armed and self.params.get("SYS_AUTOSAVE"):

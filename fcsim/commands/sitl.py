@@ -1,0 +1,120 @@
+"""``fcsim sitl``: run the simulated vehicle (the main job)."""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+from pathlib import Path
+
+from fcsim.commands.common import add_vehicle_argument, vehicle_from_args
+from fcsim.config_schema import load_toml
+from fcsim.errors import InputError
+from fcsim.pacing import WallPacer
+from fcsim.scenario import load_scenario
+from fcsim.sitl_app import SitlApp, SitlOptions, default_endpoints
+
+NAME = "sitl"
+HELP = "run the software-in-the-loop vehicle (MAVLink to udp 127.0.0.1:14550 and :14540 by default)"
+
+CONNECT_HELP = """\
+fcsim SITL: vehicle '{vehicle}', sysid {sysid}, {rate} Hz AeroQuad loop, plant {plant} Hz RK4
+MAVLink endpoints: {endpoints}
+  QGroundControl : start it; it listens on UDP {gcs} and shows the vehicle (generic MAVLink autopilot)
+  MAVSDK-Python  : system address "udpin://0.0.0.0:{api}"
+  MAVProxy       : mavproxy.py --master=udpin:127.0.0.1:{gcs} --cmd="set param_ftp 0"
+  pymavlink      : mavutil.mavlink_connection("udpin:127.0.0.1:{gcs}")
+Speed-up {speed}; Ctrl-C stops cleanly (logs and parameters are saved).
+"""
+
+
+def _speedup(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise InputError(f"--speedup {text!r}: expected a number > 0 or 'max'") from None
+    if not v > 0 or not math.isfinite(v):
+        raise InputError(f"--speedup {text!r}: expected a number > 0 or 'max'")
+    return v
+
+
+def add_arguments(parser) -> None:
+    add_vehicle_argument(parser)
+    parser.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of sim time")
+    parser.add_argument("--speedup", default=None, metavar="X|max",
+                        help="sim time per wall time (default 1 with MAVLink, max when headless)")
+    parser.add_argument("--seed", type=int, default=1, help="root seed of every noise stream (default 1)")
+    parser.add_argument("--mavlink", action="append", metavar="URL", default=None,
+                        help="endpoint udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, "
+                             "serial:DEVICE:BAUD or pty:BAUD (repeatable; 'none' for headless)")
+    parser.add_argument("-I", "--instance", type=int, default=0, metavar="N",
+                        help="instance N: ports +10*N, sysid N+1")
+    parser.add_argument("--record", metavar="FILE", help="recording of truth and firmware state (.npz, or .csv "
+                                                        "in the flight-log contract)")
+    parser.add_argument("--tlog", metavar="FILE", help="MAVLink telemetry log of every message in and out")
+    parser.add_argument("--scenario", metavar="FILE", help="scripted pilot inputs (configs/scenarios/*.toml)")
+    parser.add_argument("--params", metavar="FILE", help="TOML table of parameter overrides (NAME = value)")
+    parser.add_argument("--state-dir", metavar="DIR", default=None,
+                        help="where parameters persist (default fcsim_state/I<N>; 'none' keeps them in memory)")
+    parser.add_argument("--loop-rate", type=int, default=100, choices=(100, 200, 400, 500),
+                        help="firmware base rate, Hz (AeroQuad 100)")
+
+
+def _options(args) -> SitlOptions:
+    if args.instance < 0 or args.instance > 24:
+        raise InputError(f"-I {args.instance}: instance must be 0..24")
+    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+        raise InputError(f"--duration {args.duration}: must be a number of seconds > 0")
+    vehicle = vehicle_from_args(args)
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    batch = args.duration is not None or scenario is not None
+    if args.mavlink is None:
+        endpoints = [] if batch else default_endpoints(args.instance)
+    else:
+        endpoints = [] if args.mavlink == ["none"] else list(args.mavlink)
+    params = {}
+    if args.params:
+        params = load_toml(args.params)
+        bad = [k for k, v in params.items() if isinstance(v, (dict, list))]
+        if bad:
+            raise InputError(f"{args.params}: '{bad[0]}' must be a number (NAME = value)")
+    state = args.state_dir
+    state_dir = None if state == "none" else Path(state or f"fcsim_state/I{args.instance}")
+    return SitlOptions(vehicle=vehicle, seed=args.seed, instance=args.instance, endpoints=endpoints,
+                       loop_rate_hz=args.loop_rate, state_dir=state_dir,
+                       tlog=Path(args.tlog) if args.tlog else None,
+                       record=Path(args.record) if args.record else None, scenario=scenario,
+                       params=params)
+
+
+def run(args) -> int:
+    opts = _options(args)
+    speed = _speedup(args.speedup) if args.speedup is not None else (1.0 if opts.endpoints else None)
+    try:
+        app = SitlApp(opts)
+    except ValueError as exc:  # parameter overrides out of range, unknown names
+        raise InputError(str(exc)) from None
+    off = 10 * opts.instance
+    print(CONNECT_HELP.format(vehicle=opts.vehicle.name, sysid=opts.instance + 1, rate=opts.loop_rate_hz,
+                              plant=opts.vehicle.plant.rate_hz,
+                              endpoints=", ".join(opts.endpoints) or "none (headless)",
+                              gcs=14550 + off, api=14540 + off,
+                              speed="max" if speed is None else f"{speed:g}x"), flush=True)
+    pacer = WallPacer(speed)
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+    old = signal.signal(signal.SIGTERM, _term)
+    duration = args.duration if args.duration is not None else (
+        opts.scenario.duration_s if opts.scenario else math.inf)
+    try:
+        outcome = app.sim.run(duration, pacer=pacer)
+        print(f"fcsim sitl: {outcome.value} at t = {app.sim.time_s:.2f} s "
+              f"({app.sim.frames} frames, {pacer.wall_elapsed_s():.2f} s wall)")
+    except KeyboardInterrupt:
+        print(f"\nfcsim sitl: stopped at t = {app.sim.time_s:.2f} s", file=sys.stderr)
+    finally:
+        app.close()
+        signal.signal(signal.SIGTERM, old)
+    return 0

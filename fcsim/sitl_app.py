@@ -1,0 +1,129 @@
+"""Assembly of a SITL vehicle: simulation + MAVLink bridge + storage + logs.
+
+Shared by ``fcsim sitl``, ``fcsim mission`` and the tests: ``SitlApp`` builds
+the lockstep simulation with the bridge's tasks inside the firmware's task
+table, a parameter file under the state directory, an optional tlog and an
+optional recording, and closes them all cleanly (``close()`` is idempotent and
+runs on Ctrl-C / SIGTERM too).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from fcsim.config import VehicleConfig
+from fcsim.errors import InputError
+from fcsim.param_file import FileParamStorage
+from fcsim.recorder import Recorder
+from fcsim.runner import Simulation
+from fcsim.scenario import Scenario
+
+DEFAULT_GCS_PORT = 14550   # QGroundControl, MAVProxy
+DEFAULT_API_PORT = 14540   # MAVSDK / offboard scripts (PX4 SITL convention)
+
+
+def default_endpoints(instance: int = 0) -> list[str]:
+    off = 10 * instance
+    return [f"udpout:127.0.0.1:{DEFAULT_GCS_PORT + off}", f"udpout:127.0.0.1:{DEFAULT_API_PORT + off}"]
+
+
+@dataclass
+class SitlOptions:
+    vehicle: VehicleConfig
+    seed: int = 1
+    instance: int = 0
+    endpoints: Sequence[str] = ()
+    loop_rate_hz: int = 100
+    state_dir: Path | None = None          # parameter storage; None = in memory
+    tlog: Path | None = None
+    record: Path | None = None
+    scenario: Scenario | None = None
+    params: dict = field(default_factory=dict)
+    epoch_us: int = 0
+
+
+class SitlApp:
+    """One simulated vehicle with its MAVLink endpoints."""
+
+    def __init__(self, opts: SitlOptions) -> None:
+        from gcs_bridge.bridge import MavlinkBridge
+        from gcs_bridge.endpoints import open_endpoint
+        from gcs_bridge.tlog import TlogWriter
+        self.opts = opts
+        storage = None
+        if opts.state_dir is not None:
+            try:
+                Path(opts.state_dir).mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise InputError(f"--state-dir {opts.state_dir}: {exc.strerror}") from None
+            storage = FileParamStorage(Path(opts.state_dir) / "params.json")
+        self.transports = []
+        try:
+            for spec in opts.endpoints:
+                try:
+                    self.transports.append(open_endpoint(spec))
+                except ValueError as exc:
+                    raise InputError(f"--mavlink {spec}: {exc}") from None
+                except OSError as exc:
+                    raise InputError(f"--mavlink {spec}: {exc.strerror or exc}") from None
+            self.tlog = None
+            if opts.tlog is not None:
+                try:
+                    self.tlog = TlogWriter(opts.tlog, epoch_us=opts.epoch_us, flush_every=64)
+                except ValueError as exc:
+                    raise InputError(f"--tlog: {exc}") from None
+        except Exception:
+            for t in self.transports:
+                t.close()
+            raise
+        self.recorder = Recorder() if opts.record is not None else None
+        self.bridge = None
+
+        def bridge_tasks(view):
+            self.bridge = MavlinkBridge(
+                view.api, self.transports, sysid=opts.instance + 1, tlog=self.tlog,
+                persist=self._persist, loop_rate_hz=opts.loop_rate_hz,
+                reload=self._reload, epoch_us=opts.epoch_us)
+            return self.bridge.tasks()
+
+        try:
+            self.sim = Simulation(opts.vehicle, seed=opts.seed, loop_rate_hz=opts.loop_rate_hz,
+                                  params=opts.params or None, storage=storage,
+                                  extra_tasks=bridge_tasks if self.transports or self.tlog else None,
+                                  recorder=self.recorder, scenario=opts.scenario)
+        except ValueError as exc:
+            self._close_io()
+            raise InputError(str(exc)) from None
+        self._closed = False
+
+    def _persist(self) -> None:
+        self.sim.params.save(self.sim.hal.storage)
+
+    def _reload(self) -> None:
+        self.sim.params.load(self.sim.hal.storage)
+
+    def _close_io(self) -> None:
+        if getattr(self, "bridge", None) is not None:
+            self.bridge.close()
+        else:
+            for t in self.transports:
+                t.close()
+            if self.tlog is not None:
+                self.tlog.close()
+
+    def close(self) -> None:
+        """Flush logs, save the recording and parameters; safe to call twice."""
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        try:
+            self.sim.params.save_if_dirty(self.sim.hal.storage)
+        finally:
+            self._close_io()
+            if self.recorder is not None and self.opts.record is not None:
+                if str(self.opts.record).endswith(".csv"):
+                    self.recorder.save_csv(self.opts.record)
+                else:
+                    self.recorder.save(self.opts.record)
