@@ -22,7 +22,7 @@ from gcs_bridge.telemetry import TelemetryContext
 
 FLIGHT_SW_VERSION = (0, 1, 0)                # fcsim 0.1.0 (pyproject)
 FIRMWARE_VERSION_TYPE = mavlink.FIRMWARE_VERSION_TYPE_DEV
-FLIGHT_CUSTOM_VERSION = b"fcsim\0\0\0"       # char[8]; a git hash in PX4
+FLIGHT_CUSTOM_VERSION = bytes(8)             # char[8] git hash in PX4; MAVSDK decodes it, so zeros
 VENDOR_ID = 0x1209                           # pid.codes: the open-source vendor id
 PRODUCT_ID = 0xFC51
 UID_BASE = 0xFC51_0000_0000_0000             # | sysid: unique per instance

@@ -41,6 +41,9 @@ SENSOR_BITS: tuple[tuple[str, int], ...] = (
 CONTROL_BITS = (_S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
                 | _S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION)
 PREARM_CHECK_BIT = _S.MAV_SYS_STATUS_PREARM_CHECK   # 0x10000000, QGC "Ready to fly"
+# "No fence breach": MAVProxy's fence module reads this health bit alone and prints
+# "fence breach" when it is clear, even though no fence is present.
+NO_BREACH_BITS = _S.MAV_SYS_STATUS_GEOFENCE
 
 
 class TelemetryContext:
@@ -80,7 +83,7 @@ def sensor_bits(ctx: TelemetryContext) -> tuple[int, int, int]:
     health &= present
     enabled = present | PREARM_CHECK_BIT
     present |= CONTROL_BITS | PREARM_CHECK_BIT
-    health |= CONTROL_BITS
+    health |= CONTROL_BITS | NO_BREACH_BITS
     if st.armed:
         enabled |= CONTROL_BITS
     if st.prearm_ok:
