@@ -8,6 +8,8 @@ offboard watchdog stays happy (§3.5).
 """
 from __future__ import annotations
 
+from types import MappingProxyType
+
 from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.messages import FlightMode, VehicleStatus
@@ -17,7 +19,7 @@ _STAB = mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
 _GUIDED = mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
 _AUTO = mavlink.MAV_MODE_FLAG_AUTO_ENABLED
 
-MODE_FLAGS: dict[FlightMode, int] = {
+MODE_FLAGS = MappingProxyType({
     FlightMode.RATE: _MANUAL,
     FlightMode.ATTITUDE: _MANUAL | _STAB,
     FlightMode.ALT_HOLD: _MANUAL | _STAB,
@@ -26,7 +28,7 @@ MODE_FLAGS: dict[FlightMode, int] = {
     FlightMode.AUTO_LOITER: _AUTO | _GUIDED | _STAB,
     FlightMode.AUTO_MISSION: _AUTO | _GUIDED | _STAB,
     FlightMode.AUTO_LAND: _AUTO | _GUIDED | _STAB,
-}
+})
 
 
 def base_mode(status: VehicleStatus) -> int:

@@ -5,7 +5,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.messages import CommandOutcome, FlightMode
 
-from conftest import GCS_COMPID, GCS_SYSID
+from bridge_rig import GCS_COMPID, GCS_SYSID
 
 
 def mavutil_crc(data: bytes) -> int:

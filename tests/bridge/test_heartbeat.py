@@ -2,7 +2,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.messages import FlightMode, SystemState
 
-from conftest import LOOP_HZ
+from bridge_rig import LOOP_HZ
 
 
 def test_heartbeat_fields_from_status(rig):

@@ -3,7 +3,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from firmware_model.messages import CommandOutcome, FlightMode, MissionItem
 from gcs_bridge.mission_protocol import MAX_ITEMS, MAX_RETRIES, RETRY_US
 
-from conftest import GCS_COMPID, GCS_SYSID, TICK_US
+from bridge_rig import GCS_COMPID, GCS_SYSID, TICK_US
 
 ITEMS = (
     (22, 6, 0, 0, 0, 0, 0, 0, 5.0),                         # NAV_TAKEOFF 5 m

@@ -2,7 +2,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gcs_bridge.codec import decode_param_value
 
-from conftest import GCS_COMPID
+from bridge_rig import GCS_COMPID
 
 
 def _value(reg, m):

@@ -3,7 +3,7 @@ import numpy as np
 from gcs_bridge.bridge import MavlinkBridge
 from gcs_bridge.transport import LoopbackTransport
 
-from conftest import Rig
+from bridge_rig import Rig
 
 
 def test_robustness_garbage_bytes_do_not_raise_and_are_counted(rig):

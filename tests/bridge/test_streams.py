@@ -3,7 +3,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.messages import AttitudeTarget, FlightMode, SensorHealth
 
-from conftest import LOOP_HZ
+from bridge_rig import LOOP_HZ
 
 SET_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL
 GET_INTERVAL = mavlink.MAV_CMD_GET_MESSAGE_INTERVAL

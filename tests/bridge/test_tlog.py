@@ -4,7 +4,7 @@ from pymavlink import mavutil
 
 from gcs_bridge.tlog import TlogWriter
 
-from conftest import Rig
+from bridge_rig import Rig
 
 EPOCH_US = 1_700_000_000_000_000
 
