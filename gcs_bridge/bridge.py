@@ -36,6 +36,7 @@ from gcs_bridge.tlog import TlogWriter
 from gcs_bridge.transport import Transport
 
 STATUSTEXT_LEN = 50
+STATUSTEXT_REPEAT_US = 1_000_000
 LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 
 # name, method, rate_hz (LOOP = loop rate), budget_us, priority.  Priorities put rx
@@ -116,6 +117,7 @@ class MavlinkBridge:
         self._errors = 0
         self._dropped = 0
         self._text_id = 0
+        self._recent_text: dict[str, int] = {}
         self._hb_key: tuple | None = None
         self._home_key: tuple | None = None
         self.ctx = TelemetryContext(api, self._mav, sysid=sysid, compid=compid,
@@ -169,7 +171,21 @@ class MavlinkBridge:
         self._tx[t] = self._tx.get(t, 0) + 1
 
     def statustext(self, severity: int, text: str) -> None:
-        """STATUSTEXT, split into 50-char chunks with an id when longer (common.xml)."""
+        """STATUSTEXT, split into 50-char chunks with an id when longer (common.xml).
+
+        The same text within ``STATUSTEXT_REPEAT_US`` is sent once: a refusal is
+        reported both by the command handler (with the outcome's reason) and by the
+        commander's own operator message, and a GCS retrying a refused request
+        would otherwise flood the operator's message list.
+        """
+        now = self._api.now_us()
+        last = self._recent_text.get(text)
+        if last is not None and now - last < STATUSTEXT_REPEAT_US:
+            return
+        if len(self._recent_text) > 64:
+            self._recent_text = {t: u for t, u in self._recent_text.items()
+                                 if now - u < STATUSTEXT_REPEAT_US}
+        self._recent_text[text] = now
         raw = encode_text(text)
         if len(raw) <= STATUSTEXT_LEN:
             self.send(self._mav.statustext_encode(severity, raw))

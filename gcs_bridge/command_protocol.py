@@ -112,7 +112,8 @@ class CommandProtocol:
     def _outcome(self, outcome: CommandOutcome, what: str) -> Reply:
         if outcome.accepted:
             return ACCEPTED, ()
-        self._say(SEVERITY_WARNING, f"{what} refused: {outcome.reason or 'no reason given'}")
+        # the reason verbatim: the commander usually posts the same line itself
+        self._say(SEVERITY_WARNING, outcome.reason or f"{what} refused")
         return (TEMPORARILY_REJECTED if outcome.temporarily else DENIED), ()
 
     # -- handlers ------------------------------------------------------------------------

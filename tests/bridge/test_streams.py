@@ -144,3 +144,15 @@ def test_streams_ftp_request_gets_nak(rig):
     ftp = rig.of("FILE_TRANSFER_PROTOCOL", rig.step(1))[0]
     p = bytes(ftp.payload)
     assert p[0] | (p[1] << 8) == 10 and p[3] == 129 and p[5] == 4 and p[12] == 10
+
+
+def test_streams_statustext_same_text_once_per_second(rig):
+    from firmware_model.messages import CommandOutcome, StatusText
+    rig.vehicle.arm_outcome = CommandOutcome(False, "Arming denied: throttle high")
+    rig.vehicle.texts.append(StatusText(0, 4, "Arming denied: throttle high"))  # commander's own
+    got = rig.command(400, 1)
+    got += rig.command(400, 1)                                   # GCS retry
+    assert [m.text for m in rig.of("STATUSTEXT", got)] == ["Arming denied: throttle high"]
+    rig.step(100)
+    got = rig.command(400, 1)
+    assert len(rig.of("STATUSTEXT", got)) == 1                  # a second later: reported again
