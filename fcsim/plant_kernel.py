@@ -327,8 +327,8 @@ def ground_contact(x, p, dt, y):
     """Ground at NED z = 0; the centre of mass rests ``cg_height`` above it.
 
     A penetrating step is projected back (no sinking): vertical speed into the
-    ground is removed, roll and pitch are levelled, horizontal and yaw motion
-    decay under Coulomb friction.  A touchdown faster than the crash speed, or
+    ground is removed, roll and pitch are levelled, horizontal motion decays
+    under Coulomb friction and a yaw spin is stopped at once.  A touchdown faster than the crash speed, or
     with more than 60° of tilt, sets the crashed flag for good.
     """
     floor = -p[P_CG_HEIGHT]

@@ -90,6 +90,23 @@ def test_effect_motor_lag_reaches_63_percent_after_tau(cfg):
     np.testing.assert_allclose(p.rotor_speeds_rad_s, w_c * (1 - math.exp(-5)), rtol=1e-6)
 
 
+def test_effect_motor_lag_rotor_acceleration_reacts_on_the_body(cfg):
+    """Rotors at hover, motors 1 and 4 (spinning about +z, down) commanded Δ faster:
+    ω̇ = Δ/τ each, reaction −J_r·Σ s_i·ω̇_i about z, i.e. ṙ = −2·J_r·Δ/(τ·Izz)."""
+    tau, delta = 0.02, 40.0
+    p = _plant(cfg, {"motor_lag": fx.MotorLag(tau)})
+    w = np.zeros(L.MAX_MOTORS)
+    w[:4] = cfg.hover_speed_rad_s()
+    p.x[L.X_ROTOR:L.X_ROTOR + L.MAX_MOTORS] = w
+    wc = w.copy()
+    wc[[0, 3]] += delta
+    dx = np.zeros(L.X_LEN)
+    K.derivative(p.x, wc, p.p, p.e, dx, np.zeros(64))
+    np.testing.assert_allclose(dx[L.X_ROTOR:L.X_ROTOR + 4], (delta / tau, 0.0, 0.0, delta / tau), rtol=1e-12)
+    expected_r_dot = -2 * cfg.rotor.inertia_kg_m2 * delta / (tau * cfg.body.inertia_kg_m2[2])
+    np.testing.assert_allclose(_alpha(dx), (0.0, 0.0, expected_r_dot), rtol=1e-9, atol=1e-12)
+
+
 def test_effect_actuator_delay_holds_the_rotor_until_the_delay(cfg):
     p = _plant(cfg, {"actuator_delay": fx.ActuatorDelay(0.02)})
     p.advance(20)                                       # 20 ms: the old (zero) command still acts

@@ -137,3 +137,16 @@ def test_battery_hover_current_and_charge(cfg):
     assert 10.0 < plant.battery_a < 4 * 6.0                       # 13.6 A: within the four 6 A ESCs
     assert plant.charge_used_mah == pytest.approx(charge_as / 3.6, rel=1e-3)
     assert plant.charge_used_mah == pytest.approx(expected_a * 1.0 / 3.6, rel=2e-3)
+
+
+def test_ground_contact_stops_spin_and_levels(cfg):
+    """Resting on the gear: roll/pitch rates and the yaw spin are removed, attitude levelled."""
+    plant = Plant(cfg)
+    plant.reset(euler_rad=(0.05, -0.03, 1.0), rates_frd_rad_s=(0.5, -0.4, 2.0))
+    plant.set_pwm_motors([1000] * 4)
+    plant.advance(1)
+    np.testing.assert_allclose(plant.rates_frd_rad_s, (0.0, 0.0, 0.0), atol=1e-12)
+    roll, pitch, yaw = plant.euler_rad
+    assert roll == pytest.approx(0.0, abs=1e-12) and pitch == pytest.approx(0.0, abs=1e-12)
+    assert yaw == pytest.approx(1.0 + 2.0 * plant.dt_s, abs=1e-4)    # heading kept
+    assert plant.on_ground

@@ -6,12 +6,14 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from plant_helpers import with_variant
 from scipy.integrate import solve_ivp
 
+import fcsim
 from fcsim import plant_kernel as K
 from fcsim import plant_layout as L
 from fcsim.effects import MotorLag
@@ -120,7 +122,10 @@ def test_integration_compiled_matches_reference_path(tmp_path):
     """0.5 s with most effects on: numba kernel vs plain Python (FCSIM_JIT=0) within 1e-9."""
     script = tmp_path / "traj.py"
     script.write_text(_TRAJECTORY_SCRIPT)
-    env = {**os.environ, "FCSIM_JIT": "0"}
+    # the subprocess must import the very fcsim this process tests
+    root = str(Path(fcsim.__file__).resolve().parent.parent)
+    env = {**os.environ, "FCSIM_JIT": "0",
+           "PYTHONPATH": os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH"))))}
     res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
     ref = json.loads(res.stdout)
     ns: dict = {}

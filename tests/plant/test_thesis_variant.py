@@ -76,3 +76,104 @@ def test_thesis_variant_agrees_near_level(cfg):
     assert dpos.max() < 3e-3
     # but they do differ: the thesis variant is not the same model
     assert gap.max() > math.radians(0.01)
+
+
+@pytest.mark.parametrize("variant", ["newton_euler", "thesis"])
+def test_thesis_variant_rotor_gyroscopic_moment_at_level(cfg, variant):
+    """Rotors 1, 4 faster than 2, 3 (net rotor momentum h_r = J_r·Σ s_i·ω_i about FRD z),
+    rolling at p = 1 rad/s: −ω × h_r·e_z = (0, p·h_r, 0), so q̇ = p·h_r/Iyy in both variants
+    (eq. 2.16's ω × a3·(−q1 + q2 + q3 − q4)·I_prop)."""
+    from plant_helpers import with_variant
+
+    from fcsim import plant_kernel as K
+    from fcsim import plant_layout as L
+    from fcsim.plant import Plant
+
+    plant = Plant(with_variant(cfg, variant))
+    plant.reset(position_ned=(0.0, 0.0, -10.0), rates_frd_rad_s=(1.0, 0.0, 0.0))
+    w0, d = cfg.hover_speed_rad_s(), 50.0
+    w = np.zeros(L.MAX_MOTORS)
+    w[:4] = (w0 + d, w0 - d, w0 - d, w0 + d)
+    plant.x[L.X_ROTOR:L.X_ROTOR + L.MAX_MOTORS] = w
+    dx = np.zeros(L.X_LEN)
+    K.derivative(plant.x, w, plant.p, plant.e, dx, np.zeros(64))
+    spin = [-m.yaw_sign for m in cfg.frame.motors]          # +1: spinning about +z (down)
+    h_r = cfg.rotor.inertia_kg_m2 * sum(s * wi for s, wi in zip(spin, w[:4]))
+    assert h_r == pytest.approx(4 * cfg.rotor.inertia_kg_m2 * d)
+    q_dot = dx[L.X_WY] * (-1.0 if plant.thesis else 1.0)     # thesis θ̈ is about west
+    assert q_dot == pytest.approx(1.0 * h_r / cfg.body.inertia_kg_m2[1], rel=1e-9)
+    assert dx[L.X_WX] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_thesis_variant_moment_in_world_axes_with_world_diagonal_inertia(cfg):
+    """Heading west (thesis ψ = 90°), left motors stronger (a roll moment M_x on the body).
+
+    Code 2.1 rotates the moment into the world, T = R·M: body e1 points along a2
+    (west), so all of it lands on θ̈, divided by the world-axis Iyy — the body
+    would roll at M_x/Ixx; the thesis pitches about west at M_x/Iyy (2 % less).
+    """
+    from plant_helpers import with_variant
+
+    from fcsim import plant_kernel as K
+    from fcsim import plant_layout as L
+    from fcsim.plant import Plant
+
+    plant = Plant(with_variant(cfg, "thesis"))
+    plant.reset(position_ned=(0.0, 0.0, -10.0), euler_rad=(0.0, 0.0, math.pi / 2))
+    w0, d = cfg.hover_speed_rad_s(), 20.0
+    w = np.zeros(L.MAX_MOTORS)
+    w[:4] = (w0 + d, w0 + d, w0 - d, w0 - d)                 # 1, 2 left; 3, 4 right
+    plant.x[L.X_ROTOR:L.X_ROTOR + L.MAX_MOTORS] = w
+    dx = np.zeros(L.X_LEN)
+    K.derivative(plant.x, w, plant.p, plant.e, dx, np.zeros(64))
+    kf = cfg.rotor.kf_n_s2_rad2
+    m_x = sum(-m.y_m * kf * wi * wi for m, wi in zip(cfg.frame.motors, w[:4]))    # FRD = FLU x
+    assert m_x > 0.0                                          # left side up: roll right
+    ixx, iyy, _ = cfg.body.inertia_kg_m2
+    np.testing.assert_allclose(dx[L.X_WX:L.X_WZ + 1], (0.0, m_x / iyy, 0.0), rtol=1e-9, atol=1e-9)
+    # the Newton–Euler plant rolls the body about its own x at M_x/Ixx
+    ne = Plant(cfg)
+    ne.reset(position_ned=(0.0, 0.0, -10.0), euler_rad=(0.0, 0.0, -math.pi / 2))
+    ne.x[L.X_ROTOR:L.X_ROTOR + L.MAX_MOTORS] = w
+    K.derivative(ne.x, w, ne.p, ne.e, dx, np.zeros(64))
+    np.testing.assert_allclose(dx[L.X_WX:L.X_WZ + 1], (m_x / ixx, 0.0, 0.0), rtol=1e-9, atol=1e-9)
+
+
+def test_thesis_variant_is_code_2_1(cfg):
+    """At a general state the thesis derivative equals a transliteration of Matlab code 2.1
+    (with the vehicle's forces and Kt instead of its placeholders): AaplhaE = I\\(Ta − Td)."""
+    from plant_helpers import with_variant
+
+    from fcsim import plant_kernel as K
+    from fcsim import plant_layout as L
+    from fcsim.plant import Plant
+
+    rng = np.random.default_rng(7)
+    plant = Plant(with_variant(cfg, "thesis"))
+    phi, theta, psi = rng.uniform(-0.6, 0.6, 3)
+    w_euler = rng.uniform(-2.0, 2.0, 3)                      # Wphi, Wtheta, Wpsi
+    plant.reset(position_ned=(0.0, 0.0, -10.0), euler_rad=(phi, theta, psi), rates_frd_rad_s=tuple(w_euler))
+    w = np.zeros(L.MAX_MOTORS)
+    w[:4] = cfg.hover_speed_rad_s() + rng.uniform(-80.0, 80.0, 4)
+    plant.x[L.X_ROTOR:L.X_ROTOR + L.MAX_MOTORS] = w
+    dx = np.zeros(L.X_LEN)
+    K.derivative(plant.x, w, plant.p, plant.e, dx, np.zeros(64))
+
+    c, s = np.cos, np.sin
+    r = np.array([[c(psi) * c(theta), c(psi) * s(theta) * s(phi) - s(psi) * c(phi), c(psi) * s(theta) * c(phi) + s(psi) * s(phi)],
+                  [s(psi) * c(theta), s(psi) * s(theta) * s(phi) + c(psi) * c(phi), s(psi) * s(theta) * c(phi) - c(psi) * s(phi)],
+                  [-s(theta), c(theta) * s(phi), c(theta) * c(phi)]])          # eq. 2.1
+    e1, e2, e3 = r[:, 0], r[:, 1], r[:, 2]
+    lsq = cfg.frame.arm_m / np.sqrt(2)
+    r_h = [lsq * (e1 + e2), lsq * (-e1 + e2), lsq * (e1 - e2), lsq * (-e1 - e2)]  # eq. 2.9–2.12
+    f = cfg.rotor.kf_n_s2_rad2 * w[:4] ** 2
+    m_r = cfg.rotor.kt_nm_s2_rad2 * w[:4] ** 2
+    ta = (m_r[0] - m_r[1] - m_r[2] + m_r[3]) * e3 + sum(fi * np.cross(ri, e3) for fi, ri in zip(f, r_h))
+    inertia = np.diag(cfg.body.inertia_kg_m2)
+    q = w[:4]
+    td = np.cross(w_euler, inertia @ w_euler) + (-q[0] + q[1] + q[2] - q[3]) * cfg.rotor.inertia_kg_m2 * np.cross(w_euler, e3)
+    np.testing.assert_allclose(dx[L.X_WX:L.X_WZ + 1], np.linalg.solve(inertia, ta - td), rtol=1e-9)
+    np.testing.assert_allclose(dx[L.X_QW:L.X_QY + 1], w_euler, rtol=1e-15)
+    # translation: AaQ = ((F1+F2+F3+F4)·e3)/Mt − g·a3, in NWU; the plant integrates NED
+    a_nwu = f.sum() * e3 / cfg.body.mass_kg - np.array((0.0, 0.0, cfg.body.gravity_m_s2))
+    np.testing.assert_allclose(dx[L.X_VN:L.X_VD + 1], a_nwu * (1.0, -1.0, -1.0), rtol=1e-9, atol=1e-12)
