@@ -9,7 +9,11 @@ import math
 
 import numpy as np
 import pytest
+from plant_helpers import with_variant
 
+from fcsim import plant_kernel as K
+from fcsim import plant_layout as L
+from fcsim.plant import Plant
 from fcsim.thesis_compare import (
     CASES, attitude_gap_rad, body_from_euler_rates, energy_drift, euler_rates_from_body,
     momentum_drift, run_case,
@@ -83,12 +87,6 @@ def test_thesis_variant_rotor_gyroscopic_moment_at_level(cfg, variant):
     """Rotors 1, 4 faster than 2, 3 (net rotor momentum h_r = J_r·Σ s_i·ω_i about FRD z),
     rolling at p = 1 rad/s: −ω × h_r·e_z = (0, p·h_r, 0), so q̇ = p·h_r/Iyy in both variants
     (eq. 2.16's ω × a3·(−q1 + q2 + q3 − q4)·I_prop)."""
-    from plant_helpers import with_variant
-
-    from fcsim import plant_kernel as K
-    from fcsim import plant_layout as L
-    from fcsim.plant import Plant
-
     plant = Plant(with_variant(cfg, variant))
     plant.reset(position_ned=(0.0, 0.0, -10.0), rates_frd_rad_s=(1.0, 0.0, 0.0))
     w0, d = cfg.hover_speed_rad_s(), 50.0
@@ -112,12 +110,6 @@ def test_thesis_variant_moment_in_world_axes_with_world_diagonal_inertia(cfg):
     (west), so all of it lands on θ̈, divided by the world-axis Iyy — the body
     would roll at M_x/Ixx; the thesis pitches about west at M_x/Iyy (2 % less).
     """
-    from plant_helpers import with_variant
-
-    from fcsim import plant_kernel as K
-    from fcsim import plant_layout as L
-    from fcsim.plant import Plant
-
     plant = Plant(with_variant(cfg, "thesis"))
     plant.reset(position_ned=(0.0, 0.0, -10.0), euler_rad=(0.0, 0.0, math.pi / 2))
     w0, d = cfg.hover_speed_rad_s(), 20.0
@@ -142,12 +134,6 @@ def test_thesis_variant_moment_in_world_axes_with_world_diagonal_inertia(cfg):
 def test_thesis_variant_is_code_2_1(cfg):
     """At a general state the thesis derivative equals a transliteration of Matlab code 2.1
     (with the vehicle's forces and Kt instead of its placeholders): AaplhaE = I\\(Ta − Td)."""
-    from plant_helpers import with_variant
-
-    from fcsim import plant_kernel as K
-    from fcsim import plant_layout as L
-    from fcsim.plant import Plant
-
     rng = np.random.default_rng(7)
     plant = Plant(with_variant(cfg, "thesis"))
     phi, theta, psi = rng.uniform(-0.6, 0.6, 3)
