@@ -5,18 +5,24 @@ AeroQuad has the parameter, except the PID gains, which are retuned for the
 238 g seed vehicle (AeroQuad's defaults are for a 1–2 kg frame; see
 ``docs/tuning.md`` for the derivation and the step responses).  Units: the
 inner loops output microseconds of ESC pulse (AeroQuad works in PWM µs).
+Every parameter is REAL32 on the wire; whole-number ones are ``integral`` (refused
+when fractional), so MAVSDK (bytewise), MAVProxy and QGroundControl all read the
+same values whatever integer encoding they assume.
 """
 from __future__ import annotations
 
 from firmware_model.params import ParamDef, ParamType
 
-R, I = ParamType.REAL32, ParamType.INT32
+R = ParamType.REAL32
+#: whole-number parameters are REAL32 on the wire too (no client guesses an int encoding)
+I = "integral"
 
 
 def _p(name: str, default: float, lo: float, hi: float, unit: str, description: str,
-       ptype: ParamType = R, reboot: bool = False) -> ParamDef:
-    return ParamDef(name=name, type=ptype, default=default, min=lo, max=hi, unit=unit,
-                    description=description, group=name.split("_", 1)[0], reboot_required=reboot)
+       kind: object = R, reboot: bool = False) -> ParamDef:
+    return ParamDef(name=name, type=R, default=default, min=lo, max=hi, unit=unit,
+                    description=description, group=name.split("_", 1)[0], reboot_required=reboot,
+                    integral=kind == I)
 
 
 FIRMWARE_PARAMS: tuple[ParamDef, ...] = (

@@ -126,6 +126,9 @@ class ParamDef:
     group: str
     reboot_required: bool = False
     read_only: bool = False
+    #: a REAL32 that only takes whole numbers (flags, counts, µs): sent as a float so no
+    #: client has to guess an integer encoding (mavlink-clients.md §1), refused if fractional
+    integral: bool = False
 
     def __post_init__(self) -> None:
         n = self.name
@@ -154,10 +157,15 @@ class ParamDef:
         if not self.min <= self.default <= self.max:
             raise ValueError(f"ParamDef {n}: default {self.default!r} outside "
                              f"[{self.min!r}, {self.max!r}]")
+        if self.integral and not all(float(v).is_integer() for v in (self.default, self.min, self.max)):
+            raise ValueError(f"ParamDef {n}: integral parameter needs whole default, min and max")
 
     def validate(self, value: object) -> tuple[SetResult, float | int]:
         """``(result, value as it would be stored)``; never raises."""
-        return _coerce(self.type, value, self.min, self.max)
+        result, v = _coerce(self.type, value, self.min, self.max)
+        if result is SetResult.OK and self.integral and not float(v).is_integer():
+            return SetResult.WRONG_TYPE, 0
+        return result, v
 
 
 class ParamHandle:

@@ -4,6 +4,8 @@ The thesis asks for "a distance sensor for vertical control" (future work); the
 MaxSonar (AeroQuad's sonar builds) is read on an analog pin at 50 Hz, tilt
 compensated, and fused with the earth-frame vertical acceleration in a
 two-state Kalman filter (filterpy): x = [height_m, climb_m_s], up positive.
+Above the sonar's range (4.5 m) the GPS altitude (relative to its first fix)
+takes over with its own, larger measurement noise.
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ from firmware_model.messages import AltitudeEstimate, AttitudeEstimate, ImuSampl
 VOLTS_PER_M = (3.3 / 512.0) / 0.0254
 RANGE_MAX_M = 4.5
 RANGE_NOISE_M = 0.01
+GPS_ALT_NOISE_M = 0.7
 ACCEL_NOISE_M_S2 = 0.5
 
 
@@ -52,6 +55,10 @@ class AltitudeModule:
         self.present = False
         self.range_m = 0.0
         self._ground_range_m: float | None = None
+        self._gps_ref_m: float | None = None
+        self._gps_seen_us = -1
+        self._r_range = np.array([[RANGE_NOISE_M ** 2]])
+        self._r_gps = np.array([[GPS_ALT_NOISE_M ** 2]])
 
     def boot(self) -> None:
         self.present = self._hal.analog.read_volts(PIN_RANGEFINDER) > 0.0
@@ -73,12 +80,24 @@ class AltitudeModule:
         rng = range_from_volts(self._hal.analog.read_volts(PIN_RANGEFINDER))
         self.range_m = rng
         valid = 0.02 < rng < RANGE_MAX_M * 0.98 and cos_tilt > 0.7
+        source = "rangefinder" if self.present else "none"
+        fix = self._hal.gps.latest()
+        if fix is not None and fix.fix_type >= 3 and self._gps_ref_m is None:
+            self._gps_ref_m = fix.altitude_msl_m
         if valid:
             h = rng * cos_tilt
             if self._ground_range_m is None:
                 self._ground_range_m = h
             self._z[0, 0] = h - self._ground_range_m
-            kf.update(self._z)
+            kf.update(self._z, R=self._r_range)
+        elif fix is not None and self._gps_ref_m is not None and fix.timestamp_us != self._gps_seen_us:
+            self._gps_seen_us = fix.timestamp_us
+            self._z[0, 0] = fix.altitude_msl_m - self._gps_ref_m
+            kf.update(self._z, R=self._r_gps)
+            valid, source = True, "gps"
+        elif fix is not None and now - self._gps_seen_us < 500_000:
+            valid, source = True, "gps"
         height, climb = float(kf.x[0, 0]), float(kf.x[1, 0])
-        self._out.publish(AltitudeEstimate(now, height, climb, "rangefinder" if self.present else "none",
-                                           valid and self.present and math.isfinite(height)))
+        self._out.publish(AltitudeEstimate(now, height, climb, source,
+                                           bool(valid) and (self.present or source == "gps")
+                                           and math.isfinite(height)))
