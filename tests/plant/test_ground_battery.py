@@ -76,9 +76,9 @@ def test_ground_drop_lands_or_crashes_per_crash_speed(cfg, height_m, crashes):
 
 
 def test_ground_default_crash_speed_makes_a_2m_drop_a_crash(cfg):
-    """The seed vehicle's crash speed is 2.5 m/s: a free fall over more than 0.32 m breaks it."""
-    assert cfg.ground.crash_speed_m_s == 2.5
-    assert not _drop(cfg, 0.3).crashed
+    """The seed vehicle's crash speed is 4 m/s: a free fall over more than 0.82 m breaks it."""
+    assert cfg.ground.crash_speed_m_s == 4.0
+    assert not _drop(cfg, 0.7).crashed
     plant = _drop(cfg, 2.0)
     assert plant.crashed and plant.on_ground
 
