@@ -101,6 +101,9 @@ def run(args) -> int:
                               endpoints=", ".join(opts.endpoints) or "none (headless)",
                               gcs=14550 + off, api=14540 + off,
                               speed="max" if speed is None else f"{speed:g}x"), flush=True)
+    for t in app.transports:
+        if getattr(t, "slave_path", None):
+            print(f"  serial (pty)   : connect a GCS to {t.slave_path}", flush=True)
     pacer = WallPacer(speed)
 
     def _term(signum, frame):
