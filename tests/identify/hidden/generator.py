@@ -1,0 +1,85 @@
+"""Fly one hidden-effect log: truth draw → truth plant → standard manoeuvre → contract CSV.
+
+The identifier sees only the CSV (``Recorder.save_csv``, the flight-log
+contract) and the baseline vehicle ``configs/vehicles/daza-quad.toml``; the
+answer key stays here.  Wall time is read only through ``fcsim.pacing`` (an
+unpaced ``WallPacer``), for the sim-seconds-per-wall-second figure.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fcsim.config import DEFAULT_VEHICLE, load_vehicle
+from fcsim.pacing import WallPacer
+from fcsim.recorder import Recorder
+from fcsim.runner import Simulation
+from manoeuvre import fly_standard
+from truth_hooks import TruthModel
+from truth_models import DRAWS, answer_key, draw_truth, truth_vehicle
+
+BASELINE_VEHICLE = DEFAULT_VEHICLE
+
+
+def _stream(effect: str | None, seed: int) -> np.random.SeedSequence:
+    """Independent, reproducible streams per (effect, seed)."""
+    idx = 0 if effect is None else 1 + list(DRAWS).index(effect)
+    return np.random.SeedSequence((int(seed), idx, 0x51D))
+
+
+def fly(effect: str | None, seed: int, tmp_dir: str | Path, scale: float = 1.0) -> tuple[Path, dict]:
+    """Fly the standard manoeuvre with ``effect`` hidden (None = clean).
+
+    Parameters
+    ----------
+    effect : str or None
+        A name of the spec vocabulary (``truth_models.DRAWS``), or None.
+    seed : int
+        Draws the magnitude, the nominal perturbations, gusts and sensor noise.
+    tmp_dir : path
+        Where ``<effect>-<seed>.csv`` is written.
+    scale : float
+        Shortens hovers, chirps and cruises (``manoeuvre.fly_standard``).
+
+    Returns
+    -------
+    (csv_path, answer_key)
+        The key (``truth_models.answer_key``) plus ``segments``,
+        ``duration_s``, ``wall_s`` and ``sim_per_wall`` (sim s per wall s).
+    """
+    base = load_vehicle(BASELINE_VEHICLE)
+    draw_ss, noise_ss = _stream(effect, seed).spawn(2)
+    truth = draw_truth(effect, np.random.default_rng(draw_ss), base)
+    rec = Recorder()
+    sim = Simulation(truth_vehicle(base, truth), seed=int(seed), recorder=rec)
+    model = TruthModel(truth.params, np.random.default_rng(noise_ss))
+    model.install(sim)
+    wall = WallPacer(speedup=None)
+    segments = fly_standard(sim, scale)
+    wall_s = wall.wall_elapsed_s()
+    out = Path(tmp_dir) / f"{effect or 'clean'}-{seed}.csv"
+    rec.save_csv(out)
+    if model.vbat_log:
+        _replace_vbat(out, model.vbat_log)
+    t_fly = (segments["takeoff"][0], segments["land"][0])
+    key = answer_key(truth, base, model.gyro_bias_mean(*t_fly))
+    key.update({"segments": segments, "duration_s": sim.time_s, "wall_s": wall_s,
+                "sim_per_wall": sim.time_s / max(wall_s, 1e-9), "seed": int(seed)})
+    return out, key
+
+
+def _replace_vbat(path: Path, log: list[tuple[float, float]]) -> None:
+    """The truth battery's loaded voltage in the ``vbat`` column (the plant's own is not it)."""
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    it, iv = header.index("t"), header.index("vbat")
+    t_log = np.array([t for t, _ in log])
+    v_log = np.array([v for _, v in log])
+    out = [lines[0]]
+    for line in lines[1:]:
+        cells = line.split(",")
+        t = float(cells[it])
+        cells[iv] = repr(float(np.interp(t, t_log, v_log)))
+        out.append(",".join(cells))
+    path.write_text("\n".join(out) + "\n")
