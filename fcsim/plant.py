@@ -219,9 +219,15 @@ class Plant:
 
         The IMU axes are the body FRD axes rotated by the ``imu_misalignment``
         effect; ``accel_bias`` and ``gyro_bias`` are added.  Chip noise,
-        filtering and quantisation belong to the emulated chips.
+        filtering and quantisation belong to the emulated chips.  Runs every
+        loop pass, so it works on plain floats (``_ImuView.view_numpy`` is the
+        numpy reference; tests/perf checks they agree).
         """
-        return self._imu.view(self.specific_force_frd_m_s2, self.rates_frd_rad_s, self.q_ned_frd)
+        if self.thesis:
+            return self._imu.view_numpy(self.specific_force_frd_m_s2, self.rates_frd_rad_s, self.q_ned_frd)
+        x = self.x.tolist()
+        y = self.y.tolist()
+        return self._imu.view(y[L.Y_SF_X:L.Y_SF_Z + 1], x[L.X_WX:L.X_WZ + 1], x[L.X_QW:L.X_QZ + 1])
 
     def total_energy_j(self) -> float:
         """Kinetic + potential energy of the rigid body (for conservation checks)."""
@@ -246,8 +252,37 @@ class _ImuView:
         self._gb = np.array((gb.bx_rad_s, gb.by_rad_s, gb.bz_rad_s) if gb else (0.0, 0.0, 0.0))
         self._field_ned = np.array(cfg.home.mag_field_ned_gauss)
         self._identity = mis is None
+        # plain-float copies for the per-pass path
+        self._ab_f = tuple(self._ab.tolist())
+        self._gb_f = tuple(self._gb.tolist())
+        self._field_f = tuple(self._field_ned.tolist())
+        self._rt_f = tuple(tuple(row) for row in self._r_body_imu.T.tolist())  # body → IMU
 
-    def view(self, sf: Vec3, rate: Vec3, q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
+    def view(self, sf: Sequence[float], rate: Sequence[float],
+             q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
+        """Plain-float twin of :meth:`view_numpy` (equal to rounding, ~10× faster)."""
+        w, x, y, z = q
+        fn, fe, fd = self._field_f
+        # mag = Rᵀ·field_ned with R = R(q_ned_frd): body FRD components of the field
+        m0 = (1 - 2 * (y * y + z * z)) * fn + 2 * (x * y + w * z) * fe + 2 * (x * z - w * y) * fd
+        m1 = 2 * (x * y - w * z) * fn + (1 - 2 * (x * x + z * z)) * fe + 2 * (y * z + w * x) * fd
+        m2 = 2 * (x * z + w * y) * fn + 2 * (y * z - w * x) * fe + (1 - 2 * (x * x + y * y)) * fd
+        s0, s1, s2 = sf
+        r0, r1, r2 = rate
+        if not self._identity:
+            (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = self._rt_f
+            s0, s1, s2 = (a00 * s0 + a01 * s1 + a02 * s2, a10 * s0 + a11 * s1 + a12 * s2,
+                          a20 * s0 + a21 * s1 + a22 * s2)
+            r0, r1, r2 = (a00 * r0 + a01 * r1 + a02 * r2, a10 * r0 + a11 * r1 + a12 * r2,
+                          a20 * r0 + a21 * r1 + a22 * r2)
+            m0, m1, m2 = (a00 * m0 + a01 * m1 + a02 * m2, a10 * m0 + a11 * m1 + a12 * m2,
+                          a20 * m0 + a21 * m1 + a22 * m2)
+        ab, gb = self._ab_f, self._gb_f
+        return ((s0 + ab[0], s1 + ab[1], s2 + ab[2]), (r0 + gb[0], r1 + gb[1], r2 + gb[2]),
+                (m0, m1, m2))
+
+    def view_numpy(self, sf: Vec3, rate: Vec3, q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
+        """The numpy reference of :meth:`view` (and the thesis variant's path)."""
         w, x, y, z = q
         r = np.array(((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
                       (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),

@@ -85,7 +85,10 @@ class SimI2cBus:
 
     def stats(self, address: int) -> DeviceStats:
         """Counters of the transactions addressed to ``address``."""
-        return self._stats.setdefault(address, DeviceStats())
+        st = self._stats.get(address)
+        if st is None:  # not setdefault: that would build a DeviceStats on every transaction
+            st = self._stats[address] = DeviceStats()
+        return st
 
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:

@@ -3,16 +3,17 @@
 The thesis asks for "a distance sensor for vertical control" (future work); the
 MaxSonar (AeroQuad's sonar builds) is read on an analog pin at 50 Hz, tilt
 compensated, and fused with the earth-frame vertical acceleration in a
-two-state Kalman filter (filterpy): x = [height_m, climb_m_s], up positive.
+two-state Kalman filter: x = [height_m, climb_m_s], up positive.  The filter
+is written out in plain floats (:class:`HeightKalman`, the same equations as
+filterpy's ``KalmanFilter`` with its Joseph-form update; tests/perf checks
+they agree to 1e-9) because a filterpy step costs ~70 µs of numpy on 2×2
+matrices and this runs at 50 Hz inside a lockstep that should run 100×+.
 Above the sonar's range (4.5 m) the GPS altitude (relative to its first fix)
 takes over with its own, larger measurement noise.
 """
 from __future__ import annotations
 
 import math
-
-import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from firmware_model.bus import Topic
 from firmware_model.hal import PIN_RANGEFINDER, Hal
@@ -32,6 +33,61 @@ def range_from_volts(volts: float) -> float:
     return volts / VOLTS_PER_M
 
 
+class HeightKalman:
+    """Constant-acceleration-input 2-state Kalman filter on plain floats.
+
+    x = [height_m, climb_m_s]; F = [[1, dt], [0, 1]], B = [½dt², dt], H = [1, 0],
+    Q = σa²·[[dt⁴/4, dt³/2], [dt³/2, dt²]] (filterpy's ``Q_discrete_white_noise``
+    form).  ``update`` uses the Joseph form, as filterpy's ``KalmanFilter.update``.
+
+    Parameters
+    ----------
+    dt_s : float
+        Step, s.
+    accel_noise_m_s2 : float
+        σa of the acceleration input, m/s².
+    """
+
+    __slots__ = ("x0", "x1", "p00", "p01", "p10", "p11", "_dt", "_b0", "_b1",
+                 "_q00", "_q01", "_q10", "_q11")
+
+    def __init__(self, dt_s: float, accel_noise_m_s2: float) -> None:
+        dt = dt_s
+        q = accel_noise_m_s2 ** 2
+        self._dt, self._b0, self._b1 = dt, 0.5 * dt * dt, dt
+        self._q00, self._q01 = q * (dt ** 4 / 4), q * (dt ** 3 / 2)
+        self._q10, self._q11 = q * (dt ** 3 / 2), q * (dt * dt)
+        self.x0 = self.x1 = 0.0
+        self.p00, self.p01, self.p10, self.p11 = 1.0, 0.0, 0.0, 1.0
+
+    def predict(self, u_m_s2: float) -> None:
+        """x ← F·x + B·u, P ← F·P·Fᵀ + Q."""
+        dt = self._dt
+        self.x0 = self.x0 + dt * self.x1 + self._b0 * u_m_s2
+        self.x1 = self.x1 + self._b1 * u_m_s2
+        f00, f01 = self.p00 + dt * self.p10, self.p01 + dt * self.p11
+        f10, f11 = self.p10, self.p11
+        self.p00 = f00 + dt * f01 + self._q00
+        self.p01 = f01 + self._q01
+        self.p10 = f10 + dt * f11 + self._q10
+        self.p11 = f11 + self._q11
+
+    def update(self, z_m: float, r_m2: float) -> None:
+        """Fuse a height measurement ``z_m`` of variance ``r_m2`` (Joseph form)."""
+        p00, p01, p10, p11 = self.p00, self.p01, self.p10, self.p11
+        y = z_m - self.x0
+        si = 1.0 / (p00 + r_m2)
+        k0, k1 = p00 * si, p10 * si
+        self.x0 += k0 * y
+        self.x1 += k1 * y
+        a00, a01 = (1.0 - k0) * p00, (1.0 - k0) * p01
+        a10, a11 = p10 - k1 * p00, p11 - k1 * p01
+        self.p00 = a00 * (1.0 - k0) + k0 * r_m2 * k0
+        self.p01 = a01 - a00 * k1 + k0 * r_m2 * k1
+        self.p10 = a10 * (1.0 - k0) + k1 * r_m2 * k0
+        self.p11 = a11 - a10 * k1 + k1 * r_m2 * k1
+
+
 class AltitudeModule:
     def __init__(self, hal: Hal, imu: Topic[ImuSample], attitude: Topic[AttitudeEstimate],
                  out: Topic[AltitudeEstimate], rate_hz: int = 50) -> None:
@@ -40,25 +96,14 @@ class AltitudeModule:
         self._att = attitude
         self._out = out
         self._dt = 1.0 / rate_hz
-        kf = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
-        dt = self._dt
-        kf.F = np.array([[1.0, dt], [0.0, 1.0]])
-        kf.B = np.array([[0.5 * dt * dt], [dt]])
-        kf.H = np.array([[1.0, 0.0]])
-        q = ACCEL_NOISE_M_S2 ** 2
-        kf.Q = q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt * dt]])
-        kf.R = np.array([[RANGE_NOISE_M ** 2]])
-        kf.P = np.diag([1.0, 1.0])
-        self._kf = kf
-        self._u = np.zeros((1, 1))
-        self._z = np.zeros((1, 1))
+        self._kf = HeightKalman(self._dt, ACCEL_NOISE_M_S2)
         self.present = False
         self.range_m = 0.0
         self._ground_range_m: float | None = None
         self._gps_ref_m: float | None = None
         self._gps_seen_us = -1
-        self._r_range = np.array([[RANGE_NOISE_M ** 2]])
-        self._r_gps = np.array([[GPS_ALT_NOISE_M ** 2]])
+        self._r_range = RANGE_NOISE_M ** 2
+        self._r_gps = GPS_ALT_NOISE_M ** 2
 
     def boot(self) -> None:
         self.present = self._hal.analog.read_volts(PIN_RANGEFINDER) > 0.0
@@ -75,8 +120,7 @@ class AltitudeModule:
             r = quat.to_matrix(att.q_ned_frd)
             cos_tilt = r[8]
         kf = self._kf
-        self._u[0, 0] = up_accel
-        kf.predict(u=self._u)
+        kf.predict(up_accel)
         rng = range_from_volts(self._hal.analog.read_volts(PIN_RANGEFINDER))
         self.range_m = rng
         valid = 0.02 < rng < RANGE_MAX_M * 0.98 and cos_tilt > 0.7
@@ -88,16 +132,14 @@ class AltitudeModule:
             h = rng * cos_tilt
             if self._ground_range_m is None:
                 self._ground_range_m = h
-            self._z[0, 0] = h - self._ground_range_m
-            kf.update(self._z, R=self._r_range)
+            kf.update(h - self._ground_range_m, self._r_range)
         elif fix is not None and self._gps_ref_m is not None and fix.timestamp_us != self._gps_seen_us:
             self._gps_seen_us = fix.timestamp_us
-            self._z[0, 0] = fix.altitude_msl_m - self._gps_ref_m
-            kf.update(self._z, R=self._r_gps)
+            kf.update(fix.altitude_msl_m - self._gps_ref_m, self._r_gps)
             valid, source = True, "gps"
         elif fix is not None and now - self._gps_seen_us < 500_000:
             valid, source = True, "gps"
-        height, climb = float(kf.x[0, 0]), float(kf.x[1, 0])
+        height, climb = kf.x0, kf.x1
         self._out.publish(AltitudeEstimate(now, height, climb, source,
                                            bool(valid) and (self.present or source == "gps")
                                            and math.isfinite(height)))
