@@ -42,6 +42,8 @@ class SitlOptions:
     scenario: Scenario | None = None
     params: dict = field(default_factory=dict)
     epoch_us: int = 0
+    #: IMU oversampling passes per firmware frame (fidelity/speed knob, ``--oversample``)
+    spins_per_frame: int = 5
 
 
 class SitlApp:
@@ -90,6 +92,7 @@ class SitlApp:
 
         try:
             self.sim = Simulation(opts.vehicle, seed=opts.seed, loop_rate_hz=opts.loop_rate_hz,
+                                  spins_per_frame=opts.spins_per_frame,
                                   params=opts.params or None, storage=storage,
                                   extra_tasks=bridge_tasks if self.transports or self.tlog else None,
                                   recorder=self.recorder, scenario=opts.scenario)

@@ -59,6 +59,9 @@ def add_arguments(parser) -> None:
                         help="where parameters persist (default fcsim_state/I<N>; 'none' keeps them in memory)")
     parser.add_argument("--loop-rate", type=int, default=100, choices=(100, 200, 400, 500),
                         help="firmware base rate, Hz (AeroQuad 100)")
+    parser.add_argument("--oversample", type=int, default=5, metavar="N",
+                        help="IMU reads (main-loop passes) per firmware frame, 1..20 (default 5, AeroQuad "
+                             "oversamples several reads per frame); fewer runs faster, less faithfully")
 
 
 def _options(args) -> SitlOptions:
@@ -66,6 +69,8 @@ def _options(args) -> SitlOptions:
         raise InputError(f"-I {args.instance}: instance must be 0..24")
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
         raise InputError(f"--duration {args.duration}: must be a number of seconds > 0")
+    if not 1 <= args.oversample <= 20:
+        raise InputError(f"--oversample {args.oversample}: must be 1..20 passes per frame")
     vehicle = vehicle_from_args(args)
     scenario = load_scenario(args.scenario) if args.scenario else None
     batch = args.duration is not None or scenario is not None
@@ -85,7 +90,7 @@ def _options(args) -> SitlOptions:
                        loop_rate_hz=args.loop_rate, state_dir=state_dir,
                        tlog=Path(args.tlog) if args.tlog else None,
                        record=Path(args.record) if args.record else None, scenario=scenario,
-                       params=params)
+                       params=params, spins_per_frame=args.oversample)
 
 
 def run(args) -> int:
