@@ -61,8 +61,11 @@ class Rotor:
 
 @dataclass(frozen=True, slots=True)
 class Esc:
+    # ``command_units`` "cf_pwm": the Crazyflie's 0..65535 motor PWM; pwm_min_us/pwm_max_us
+    # then hold the command range in those units (the names stay for µs vehicles).
     pwm_min_us: int = spec(1000)
     pwm_max_us: int = spec(2000)
+    command_units: str = spec("us", choices=("us", "cf_pwm"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -231,8 +234,11 @@ def _check_vehicle(cfg: VehicleConfig, file: str) -> None:
         raise ConfigError(f"{file}: 'frame.motors' cannot produce independent thrust, roll, pitch and yaw "
                           f"(check positions and reaction_torque directions)")
     e = cfg.esc
-    if not 500 <= e.pwm_min_us < e.pwm_max_us <= 2500:
+    if e.command_units == "us" and not 500 <= e.pwm_min_us < e.pwm_max_us <= 2500:
         raise ConfigError(f"{file}: 'esc' needs 500 <= pwm_min_us < pwm_max_us <= 2500")
+    if e.command_units == "cf_pwm" and not 0 <= e.pwm_min_us < e.pwm_max_us <= 65535:
+        raise ConfigError(f"{file}: 'esc' with command_units = \"cf_pwm\" needs "
+                          "0 <= pwm_min_us < pwm_max_us <= 65535")
     b = cfg.battery
     if not b.cell_empty_v < b.cell_nominal_v < b.cell_full_v:
         raise ConfigError(f"{file}: 'battery' needs cell_empty_v < cell_nominal_v < cell_full_v")

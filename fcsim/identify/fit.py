@@ -1,0 +1,134 @@
+"""Nonlinear least squares of candidate effects on the prewhitened equation error.
+
+``scipy.optimize.least_squares`` (bounded TRF) on the kernel-based model
+(:func:`fcsim.identify.residuals.predict`); every fit also carries the thrust-scale
+nuisance. 95 % intervals come from the Jacobian, s²·(JᵀJ)⁻¹, inflated by N/N_eff with
+N_eff = N(1 − ρ)/(1 + ρ) from the lag-1 autocorrelation ρ of the whitened residual
+(identification.md §3d): what prewhitening left correlated still widens the interval.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from fcsim.identify.candidates import BY_NAME, Candidate, Param, to_effects
+from fcsim.identify.residuals import Prepared, residuals
+from fcsim.identify.whiten import Whitener
+
+NUISANCE = Param("scale", 1.0, 0.3, 3.0, 1.0, 0.05)
+
+
+@dataclass(frozen=True)
+class Term:
+    """One effect in a model: the candidate and (weak_motor) which motor."""
+    cand: Candidate
+    motor: int | None = None
+
+    @property
+    def label(self) -> str:
+        return self.cand.effect if self.motor is None else f"{self.cand.effect}[{self.motor}]"
+
+
+@dataclass
+class FitOut:
+    terms: tuple[Term, ...]
+    theta: dict[str, np.ndarray]            # term label → fitted parameters
+    ci95: dict[str, np.ndarray]             # term label → (k, 2)
+    scale: float                            # thrust-scale nuisance
+    loglik: float
+    n_params: int
+    corr: np.ndarray
+    labels: list[str] = field(default_factory=list)   # one per parameter (label.key)
+
+    def effects(self, with_scale: bool = True) -> dict[str, dict]:
+        out: dict[str, dict] = {}
+        for t in self.terms:
+            for name, vals in to_effects(t.cand, self.theta[t.label], t.motor).items():
+                out.setdefault(name, {}).update(vals)
+        if with_scale and "thrust_scale" not in out:
+            out["thrust_scale"] = {"scale": self.scale}
+        return out
+
+
+def _assemble(terms, x, nuisance: bool):
+    k, theta, fx = 0, {}, {}
+    for t in terms:
+        m = len(t.cand.params)
+        theta[t.label] = x[k:k + m]
+        for name, vals in to_effects(t.cand, x[k:k + m], t.motor).items():
+            fx.setdefault(name, {}).update(vals)
+        k += m
+    scale = float(x[k]) if nuisance else 1.0
+    if nuisance:
+        fx["thrust_scale"] = {"scale": scale * fx.get("thrust_scale", {}).get("scale", 1.0)}
+    return theta, fx, scale
+
+
+def fit_terms(prep: Prepared, white: Whitener, terms: tuple[Term, ...], x0=None,
+              nuisance: bool = True, max_nfev: int = 60, ml_weights: bool | None = None) -> FitOut:
+    """Fit ``terms`` (+ the thrust-scale nuisance) on the whitener's rows.
+
+    ``ml_weights`` (default: hover-balance mode) adds a second pass weighting each channel by
+    its own fitted σ (maximum likelihood with unknown per-channel variances). In full mode
+    the baseline weights are kept: a near-perfectly fitted channel would otherwise pull
+    shared parameters (the thrust scale) by its sub-percent systematic errors.
+    """
+    if ml_weights is None:
+        ml_weights = prep.mode == "hover"
+    params = [p for t in terms for p in t.cand.params]
+    if nuisance:
+        params.append(NUISANCE)
+    lo = np.array([p.lo for p in params])
+    hi = np.array([p.hi for p in params])
+    x = np.array([p.x0 for p in params]) if x0 is None else np.clip(np.asarray(x0, float), lo, hi)
+    scl = np.array([p.scale for p in params])
+
+    sig = {"s": None}
+
+    def fun(xv):
+        _, fx, _ = _assemble(terms, xv, nuisance)
+        return white.vector(residuals(prep, fx), sig["s"])
+
+    if params:
+        # two passes: the second weights each channel by its own fitted σ, which makes the
+        # least-squares optimum the maximum of Σ_c −(N_c/2)·ln(RSS_c/N_c) used by ΔBIC
+        for _ in range(2 if ml_weights else 1):
+            sol = least_squares(fun, x, bounds=(lo, hi), x_scale=scl, method="trf",
+                                diff_step=1e-3, max_nfev=max_nfev)
+            x = sol.x
+            sig["s"] = white.channel_sigma(residuals(prep, _assemble(terms, x, nuisance)[1]))
+        x, r, jac = sol.x, sol.fun, sol.jac
+    else:
+        r, jac = fun(x), np.zeros((0, 0))
+    theta, fx, scale = _assemble(terms, x, nuisance)
+    ll = white.loglik(residuals(prep, fx))
+    k = len(params)
+    ci, corr = _intervals(r, jac, x, k)
+    labels = [f"{t.label}.{p.key}" for t in terms for p in t.cand.params] + (["scale"] if nuisance else [])
+    cis, j = {}, 0
+    for t in terms:
+        m = len(t.cand.params)
+        cis[t.label] = ci[j:j + m]
+        j += m
+    return FitOut(tuple(terms), theta, cis, scale, ll, k, corr, labels)
+
+
+def _intervals(r: np.ndarray, jac: np.ndarray, x: np.ndarray, k: int):
+    if k == 0:
+        return np.zeros((0, 2)), np.zeros((0, 0))
+    n = len(r)
+    s2 = float(r @ r) / max(n - k, 1)
+    rho = float(np.clip(np.corrcoef(r[1:], r[:-1])[0, 1], 0.0, 0.99)) if n > 3 else 0.0
+    infl = (1.0 + rho) / (1.0 - rho)
+    cov = s2 * infl * np.linalg.pinv(jac.T @ jac)
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    half = 1.96 * sd
+    d = np.where(sd > 0, sd, 1.0)
+    corr = cov / np.outer(d, d)
+    return np.column_stack((x - half, x + half)), corr
+
+
+def candidate_by_name(name: str) -> Candidate:
+    return BY_NAME[name]

@@ -1,0 +1,93 @@
+"""Vectorised numpy twin of :func:`fcsim.plant_kernel.body_wrench` (all samples at once).
+
+The identification evaluates the plant's force/moment law on thousands of logged states
+per candidate evaluation; calling the scalar kernel per sample costs ~50x more. This twin
+is the same algebra on arrays and ``tests/identify/test_model.py`` checks it against the
+kernel sample by sample to 1e-9, so the candidates are "the same plant code the simulator
+runs". Frames: body FRD, world NED; ``rot`` rows are row-major R_ned_frd (9 floats).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fcsim import plant_layout as L
+
+
+def body_wrench_batch(p: np.ndarray, rot: np.ndarray, v_ned: np.ndarray, pos_d: np.ndarray,
+                      w_rotor: np.ndarray, w_dot: np.ndarray, motor_gain=None):
+    """Force (N), moment (N·m), thrust (N) and rotor momentum h_r (kg·m²/s) per sample.
+
+    Parameters
+    ----------
+    p : parameter vector (``fcsim.plant_params.pack_params``)
+    rot : (N, 9) R_ned_frd row-major; v_ned : (N, 3) m/s; pos_d : (N,) NED down, m
+    w_rotor, w_dot : (N, n) rotor speed rad/s and acceleration rad/s²
+    motor_gain : optional (n,) extra per-motor multiplier (the kernel's ``e[E_MOTOR_MULT]``)
+
+    Returns
+    -------
+    force (N, 3), moment (N, 3), thrust (N,), h_r (N,)
+    """
+    n = int(p[L.P_NMOT])
+    avn = v_ned[:, 0] - p[L.P_WIND_N]
+    ave = v_ned[:, 1] - p[L.P_WIND_E]
+    avd = v_ned[:, 2] - p[L.P_WIND_D]
+    ax = rot[:, 0] * avn + rot[:, 3] * ave + rot[:, 6] * avd
+    ay = rot[:, 1] * avn + rot[:, 4] * ave + rot[:, 7] * avd
+    az = rot[:, 2] * avn + rot[:, 5] * ave + rot[:, 8] * avd
+    if p[L.P_GE_R] > 0.0:
+        h = np.maximum(-pos_d, 0.5 * p[L.P_GE_R])
+        k = p[L.P_GE_R] / (4.0 * h)
+        ge = 1.0 / (1.0 - k * k)
+    else:
+        ge = 1.0
+    gain = p[L.P_MOTOR_EFF:L.P_MOTOR_EFF + n].copy()
+    if motor_gain is not None:
+        gain = gain * np.asarray(motor_gain)[:n]
+    w2 = w_rotor[:, :n] * w_rotor[:, :n]
+    f = p[L.P_KF] * w2 * (gain * p[L.P_THRUST_SCALE])[None, :]
+    f = f * (ge[:, None] if np.ndim(ge) else ge)
+    rx = p[L.P_MOTOR_X:L.P_MOTOR_X + n] - p[L.P_COM_X]
+    ry = p[L.P_MOTOR_Y:L.P_MOTOR_Y + n] - p[L.P_COM_Y]
+    sigma = p[L.P_MOTOR_YAW:L.P_MOTOR_YAW + n]
+    thrust = f.sum(axis=1)
+    mx = -(f * ry[None, :]).sum(axis=1) - p[L.P_KFLAP] * ay
+    my = (f * rx[None, :]).sum(axis=1) + p[L.P_KFLAP] * ax
+    mz = (w2 * (sigma * p[L.P_KT] * p[L.P_YAW_SCALE] * gain)[None, :]).sum(axis=1)
+    spin_w = -(w_rotor[:, :n] * sigma[None, :]).sum(axis=1)
+    spin_wdot = -(w_dot[:, :n] * sigma[None, :]).sum(axis=1)
+    speed = np.sqrt(ax * ax + ay * ay + az * az)
+    fx = -p[L.P_KD_XY] * ax - p[L.P_CD_XY] * speed * ax
+    fy = -p[L.P_KD_XY] * ay - p[L.P_CD_XY] * speed * ay
+    fz = -thrust - p[L.P_KD_Z] * az - p[L.P_CD_Z] * speed * az
+    force = np.column_stack((fx, fy, fz))
+    moment = np.column_stack((mx, my, mz - p[L.P_JR] * spin_wdot))
+    return force, moment, thrust, p[L.P_JR] * spin_w
+
+
+def angular_accel(p: np.ndarray, moment: np.ndarray, rates: np.ndarray, h_r: np.ndarray):
+    """Body angular acceleration (rad/s²): I·ω̇ = τ − ω × (I·ω + h_r·e_z) (plant_kernel)."""
+    ixx, iyy, izz = p[L.P_IXX], p[L.P_IYY], p[L.P_IZZ]
+    wx, wy, wz = rates[:, 0], rates[:, 1], rates[:, 2]
+    lx, ly, lz = ixx * wx, iyy * wy, izz * wz + h_r
+    return np.column_stack(((moment[:, 0] - (wy * lz - wz * ly)) / ixx,
+                            (moment[:, 1] - (wz * lx - wx * lz)) / iyy,
+                            (moment[:, 2] - (wx * ly - wy * lx)) / izz))
+
+
+def quat_to_rot(q: np.ndarray) -> np.ndarray:
+    """(N, 4) q_ned_frd (w first) → (N, 9) row-major R_ned_frd (plant_kernel.rot_ned_frd)."""
+    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.column_stack((
+        1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy),
+        2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx),
+        2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)))
+
+
+def euler_rot(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """3x3 Rz(yaw)·Ry(pitch)·Rx(roll) (the IMU-to-body rotation of ``imu_misalignment``)."""
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    return np.array(((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+                     (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+                     (-sp, cp * sr, cp * cr)))

@@ -1,0 +1,183 @@
+"""``identify(paths, vehicle_path=None)``: the whole analysis, returning the spec JSON.
+
+Steps (identification.md §7): read the logs (any supported format; a sidecar
+``<log>.meta.toml`` may name the vehicle), equation-error residuals through the plant's
+force/moment law, contiguous train/held-out blocks, prewhitened candidate search, joint
+refit, held-out gain, extended vehicle file and report. Thrust-stand logs take the stand
+path (:mod:`fcsim.identify.stand`).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fcsim.config import REPO_ROOT, load_vehicle
+from fcsim.errors import InputError
+from fcsim.identify.candidates import BY_NAME
+from fcsim.identify.gain import gain, rmse_by_channel
+from fcsim.identify.residuals import Prepared, prepare, residuals
+from fcsim.identify.select import Selection, select
+from fcsim.io.flight_log import FlightLog, LogError
+
+SCHEMA = "fcsim.identify/1"
+#: held-out design: alternating contiguous blocks of this length (s); the odd blocks are
+#: held out. Shorter logs use blocks of a sixth of their length, never under 5 s.
+BLOCK_S = 10.0
+MIN_BLOCK_S = 5.0
+
+
+class IdentifyError(InputError):
+    """The analysis could not run (unreadable log, missing channels, mixed inputs)."""
+
+
+def _read(paths, vehicle_path):
+    from fcsim.io.read_any import read_any
+    from fcsim.io.stand_log import StandLog
+    logs = []
+    for p in paths:
+        try:
+            logs.append(read_any(p))
+        except LogError as exc:
+            raise IdentifyError(str(exc)) from None
+    stands = [g for g in logs if isinstance(g, StandLog)]
+    if stands and len(stands) != len(logs):
+        raise IdentifyError(f"{stands[0].path}: thrust-stand logs cannot be pooled with flight logs")
+    if vehicle_path is None:
+        named = [g.meta.get("vehicle") for g in logs if isinstance(g, FlightLog)]
+        named = [n for n in named if n]
+        cand = REPO_ROOT / "configs" / "vehicles" / f"{named[0]}.toml" if named else None
+        if cand is not None and cand.is_file():
+            vehicle_path = cand
+    return logs, stands, vehicle_path
+
+
+def blocks(prep: Prepared) -> tuple[np.ndarray, np.ndarray]:
+    """Train / held-out row masks: alternating contiguous time blocks per log."""
+    test = np.zeros(prep.n, dtype=bool)
+    for i, gr in enumerate(prep.grids):
+        m = prep.log_idx == i
+        t = prep.t_s[m]
+        dur = gr.t_s[-1] - gr.t_s[0]
+        blk = max(MIN_BLOCK_S, min(BLOCK_S, dur / 6.0))
+        test[m] = (np.floor((t - gr.t_s[0]) / blk) % 2) == 1
+    if not test.any() or test.all():
+        k = int(0.7 * prep.n)
+        test[:] = False
+        test[k:] = True
+    return ~test & prep.core, test & prep.core
+
+
+def _round(x, nd=6):
+    return float(np.round(float(x), nd))
+
+
+def _cand_json(e, prep) -> dict:
+    cand = BY_NAME[e.effect]
+    out = {"effect": e.effect, "params": {}, "ci95": {}, "delta_bic": _round(e.delta_bic, 3),
+           "heldout_gain": _round(e.heldout_gain, 4), "accepted": bool(e.accepted),
+           "confounded_with": sorted(set(e.confounded_with)), "testable": e.testable,
+           "channels": list(e.channels)}
+    if not e.testable:
+        out.update({"params": None, "ci95": None, "delta_bic": None, "heldout_gain": None,
+                    "note": e.reason})
+        return out
+    if e.effect == "thrust_scale":
+        out["params"] = {"scale": _round(e.fit.scale)}
+        out["ci95"] = {"scale": None}
+        out["note"] = "always fitted as a nuisance; named only beyond the materiality threshold"
+        return out
+    fo, t = e.fit, e.term
+    th, ci = fo.theta[t.label], fo.ci95[t.label]
+    for p, v, c in zip(cand.params, th, ci):
+        out["params"][p.key] = _round(v)
+        out["ci95"][p.key] = [_round(c[0]), _round(c[1])]
+    if e.effect == "weak_motor":
+        out["params"] = {"motor": int(t.motor), **out["params"]}
+    for k, v in cand.fixed:
+        out["params"][k] = v
+    if e.effect == "wind":
+        out["drag_alongside"] = {"k_xy_n_s_m": out["params"].pop("k_xy_n_s_m")}
+        out["ci95"].pop("k_xy_n_s_m")
+    return out
+
+
+def final_effects(sel: Selection) -> dict[str, dict]:
+    """Effect sections of the extended vehicle: the accepted terms (+ scale when named)."""
+    fx = sel.final.effects(with_scale=sel.scale_named)
+    if not sel.scale_named:
+        fx.pop("thrust_scale", None)
+    elif "thrust_scale" not in fx:
+        fx["thrust_scale"] = {"scale": sel.final.scale}
+    return fx
+
+
+def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -> dict:
+    """Identify what the model misses in ``paths``; returns the ``fcsim.identify/1`` dict."""
+    paths = [str(p) for p in paths]
+    if not paths:
+        raise IdentifyError("no log given")
+    logs, stands, vehicle_path = _read(paths, vehicle_path)
+    cfg = load_vehicle(vehicle_path)
+    if stands:
+        from fcsim.identify.stand import identify_stands
+        return identify_stands(stands, cfg, report_dir)
+    try:
+        prep = prepare(logs, cfg)
+    except LogError as exc:
+        raise IdentifyError(str(exc)) from None
+    train, test = blocks(prep)
+    sel = select(prep, train, test, progress=progress)
+    ext_fx = final_effects(sel)
+    ext_res = residuals(prep, ext_fx)
+    ext_rmse = rmse_by_channel(ext_res, test, prep.channels)
+    entries = sorted(sel.entries.values(), key=lambda e: (-e.accepted, -(e.delta_bic if e.testable else -1e18)))
+    verdict = []
+    order = [t.cand.effect for t in sel.accepted]
+    if sel.scale_named:
+        order.append("thrust_scale")
+    cands = [_cand_json(e, prep) for e in entries]
+    by = {c["effect"]: c for c in cands}
+    order.sort(key=lambda n: -sel.entries[n].delta_bic)
+    chans = []
+    for name in order:
+        c = by[name]
+        verdict.append({"effect": name, "params": c["params"], "ci95": c["ci95"]})
+        chans += [ch for ch in sel.entries[name].channels if ch not in chans]
+    if not chans:
+        chans = list(prep.channels)
+    out = {
+        "schema": SCHEMA,
+        "logs": paths,
+        "vehicle": cfg.name,
+        "duration_s": _round(sum(g.t_s[-1] - g.t_s[0] for g in prep.grids), 3),
+        "data_quality": _quality(logs, prep),
+        "baseline": {"heldout_rmse": {k: _round(v) for k, v in sel.base_rmse.items()}},
+        "candidates": cands,
+        "verdict": verdict,
+        "gain": {"heldout_rmse_extended": {k: _round(ext_rmse[k]) for k in chans},
+                 "heldout_gain": _round(gain(sel.base_rmse, ext_rmse, chans), 4),
+                 "channels": chans},
+        "extended_vehicle": None,
+        "method": {"mode": prep.mode, "drive": prep.drive, "channels": list(prep.channels),
+                   "samples_used": int(prep.n), "heldout_samples": int(test.sum()),
+                   "thrust_scale_nuisance": _round(sel.ref.scale)},
+    }
+    if report_dir is not None:
+        from fcsim.identify.extend import write_extended
+        from fcsim.identify.report import write_report
+        rd = Path(report_dir)
+        rd.mkdir(parents=True, exist_ok=True)
+        out["extended_vehicle"] = str(write_extended(cfg, ext_fx, rd / f"{cfg.name}.extended.toml"))
+        write_report(rd, out, prep, sel, ext_fx, test)
+    return out
+
+
+def _quality(logs, prep) -> dict:
+    excl, gaps, notes = [], [], []
+    for g in logs:
+        q = g.quality.to_json()
+        excl += q["excluded"]
+        gaps += q["gaps"]
+    notes = list(dict.fromkeys(prep.notes))
+    return {"excluded": excl, "gaps": gaps, "notes": notes}

@@ -1,0 +1,140 @@
+"""Signals the candidate effects are regressed on, built once per log (numpy over samples).
+
+Body airspeed (without wind) R^T·v, height above ground −z, body rates from the attitude
+quaternion (the kinematic check of the gyro), and the Savitzky–Golay smoother/derivative
+used on measured and model-side signals alike (identification.md §3a: filter both sides
+identically so filtering does not create a fake lag).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+#: Savitzky–Golay window (s) and order: 0.1 s passes the 0.5–12 Hz manoeuvre band (−3 dB
+#: near 9 Hz for order 2) while averaging out the 100 Hz IMU noise.
+SG_WINDOW_S = 0.11
+SG_ORDER = 2
+
+
+def sg_window(dt_s: float, window_s: float = SG_WINDOW_S) -> int:
+    """Odd Savitzky–Golay window length (samples, >= 5) for a sample spacing ``dt_s``."""
+    n = int(round(window_s / dt_s))
+    n = max(5, n + (n % 2 == 0))
+    return n
+
+
+def runs(mask: np.ndarray, min_len: int) -> list[tuple[int, int]]:
+    """Half-open [a, b) index runs of True in ``mask`` at least ``min_len`` long."""
+    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    a, b = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [(int(i), int(j)) for i, j in zip(a, b) if j - i >= min_len]
+
+
+def sg_runs(x: np.ndarray, spans: list[tuple[int, int]], window: int, deriv: int = 0,
+            dt_s: float = 1.0) -> np.ndarray:
+    """Savitzky–Golay (smooth or derivative) applied within each run; NaN elsewhere."""
+    out = np.full(x.shape, np.nan)
+    for a, b in spans:
+        out[a:b] = savgol_filter(x[a:b], window, SG_ORDER, deriv=deriv, delta=dt_s, axis=0,
+                                 mode="interp")
+    return out
+
+
+def body_velocity(rot: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
+    """R^T·v: NED velocity (m/s) in body FRD axes, per sample."""
+    return np.column_stack([rot[:, j] * v_ned[:, 0] + rot[:, 3 + j] * v_ned[:, 1]
+                            + rot[:, 6 + j] * v_ned[:, 2] for j in range(3)])
+
+
+def rates_from_quat(q: np.ndarray, spans, window: int, dt_s: float) -> np.ndarray:
+    """Body rates (rad/s, FRD) from the attitude: ω = 2·vec(q* ⊗ q̇), q̇ by SG derivative."""
+    q = q.copy()
+    # the sign of a quaternion is arbitrary; make the series continuous before differencing
+    flip = np.concatenate(([False], np.einsum("ij,ij->i", q[1:], q[:-1]) < 0))
+    q[np.cumsum(flip) % 2 == 1] *= -1.0
+    qd = sg_runs(q, spans, window, deriv=1, dt_s=dt_s)
+    qs = sg_runs(q, spans, window, deriv=0)
+    w, x, y, z = qs[:, 0], -qs[:, 1], -qs[:, 2], -qs[:, 3]
+    dw, dx, dy, dz = qd[:, 0], qd[:, 1], qd[:, 2], qd[:, 3]
+    return 2.0 * np.column_stack((w * dx + x * dw + y * dz - z * dy,
+                                  w * dy - x * dz + y * dw + z * dx,
+                                  w * dz + x * dy - y * dx + z * dw))
+
+
+def first_order_lag(u: np.ndarray, tau_s: float, dt_s: float) -> np.ndarray:
+    """Exact zero-order-hold response of ẏ = (u − y)/τ along axis 0 (y starts at u[0])."""
+    if tau_s <= 0.0:
+        return u
+    a = np.exp(-dt_s / tau_s)
+    from scipy.signal import lfilter
+    zi = (a * u[0])[None, :]
+    y, _ = lfilter([1.0 - a], [1.0, -a], u, axis=0, zi=zi)
+    # y[k] is the state after holding u[k] one step; the state *at* t_k lags one sample more
+    return np.vstack((u[:1], y[:-1]))
+
+
+def shift_samples(x: np.ndarray, shift: float) -> np.ndarray:
+    """x(t − shift·dt) by linear interpolation along axis 0 (edge values held)."""
+    if shift == 0.0:
+        return x
+    idx = np.arange(len(x)) - shift
+    i0 = np.clip(np.floor(idx).astype(int), 0, len(x) - 1)
+    i1 = np.clip(i0 + 1, 0, len(x) - 1)
+    f = np.clip(idx - np.floor(idx), 0.0, 1.0)[:, None]
+    return x[i0] * (1.0 - f) + x[i1] * f
+
+
+def sensor_filter_spans(x: np.ndarray, spans, tau_s: float, shift: float, dt_s: float) -> np.ndarray:
+    """Apply a sensor's delay (samples) and first-order lag (s) within each span."""
+    out = np.array(x, dtype=float)
+    for a, b in spans:
+        seg = shift_samples(x[a:b], shift)
+        if tau_s > 0.0:
+            seg = first_order_lag(seg, tau_s, dt_s)
+            seg = np.vstack((seg[1:], seg[-1:]))  # first_order_lag adds one sample; undo
+        out[a:b] = seg
+    return out
+
+
+#: sensor-dynamics search grid: first-order lag (s) × pure delay (samples)
+SENSOR_TAUS_S = (0.0, 0.0025, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03)
+SENSOR_SHIFTS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+
+
+def estimate_sensor_filter(meas: np.ndarray, ref: np.ndarray, spans, dt_s: float):
+    """(tau_s, shift) of the lag+delay that best maps a reference signal onto a sensor.
+
+    The reference is the same quantity from the attitude/velocity (mocap or truth); the
+    sensor's own filtering (chip DLPF, frame averaging) is then applied to the model side
+    too, so that it is not mistaken for an effect (inertia, delay).
+    """
+    best, arg = np.inf, (0.0, 0.0)
+    for tau in SENSOR_TAUS_S:
+        for sh in SENSOR_SHIFTS:
+            y = sensor_filter_spans(ref, spans, tau, sh, dt_s)
+            v = float(np.nanmean((y - meas) ** 2))
+            if v < best:
+                best, arg = v, (tau, sh)
+    return arg
+
+
+def sg_pooled(x: np.ndarray, window: int, deriv: int = 0, dt_s: float = 1.0) -> np.ndarray:
+    """Savitzky–Golay as one convolution over the pooled rows (fast path of ``sg_runs``).
+
+    Exact wherever the window stays inside one span; rows within half a window of a span
+    edge are left out of every score (``Prepared.core``).
+    """
+    from scipy.ndimage import convolve1d
+    from scipy.signal import savgol_coeffs
+    c = savgol_coeffs(window, SG_ORDER, deriv=deriv, delta=dt_s, use="conv")
+    return convolve1d(x, c, axis=0, mode="nearest")
+
+
+def core_mask(n: int, spans, window: int) -> np.ndarray:
+    """Rows at least half a window (plus one) away from every span edge."""
+    m = np.zeros(n, dtype=bool)
+    h = window // 2 + 1
+    for a, b in spans:
+        if b - a > 2 * h:
+            m[a + h:b - h] = True
+    return m

@@ -1,0 +1,235 @@
+"""Which effects does the data ask for? Prewhitened ΔBIC + held-out gain gate, greedy.
+
+Gate (all must hold, docs/identify.md "Thresholds"):
+
+- ΔBIC > ``MIN_DELTA_BIC`` on the prewhitened training residual (against the current
+  model, which always carries the thrust-scale nuisance);
+- held-out gain > ``MIN_GAIN`` on the channels the effect acts on, and no channel worse by
+  more than ``MAX_WORSE``, on contiguous held-out blocks;
+- material: some parameter departs from its null by more than the effect's materiality
+  and its 95 % interval excludes the null.
+
+Greedy forward (at most ``MAX_EFFECTS``), then backward (drop any effect whose removal
+no longer fails the gate). Candidates that pass alone but whose predicted correction is
+|r| > ``CONFOUND_R`` correlated with an accepted one (or whose parameters correlate that
+much in the joint fit) are flagged ``confounded_with`` instead of being guessed apart.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from fcsim.identify.candidates import BY_NAME, LIBRARY, Candidate, testable
+from fcsim.identify.fit import FitOut, Term, fit_terms
+from fcsim.identify.gain import gain, rmse_by_channel, worst_channel_change
+from fcsim.identify.residuals import Prepared, predict, residuals
+from fcsim.identify.whiten import Whitener
+
+MIN_DELTA_BIC = 10.0
+MIN_GAIN = 0.02
+MAX_WORSE = 0.02
+MAX_EFFECTS = 3
+CONFOUND_R = 0.95
+#: per-vehicle materiality overrides (effect → threshold): the normal spread of that
+#: airframe. Crazyflie: intact CrazyPAD flights already show a hover-balance motor
+#: efficiency deficit up to ~0.10 (docs/identify.md), so less is not a fault.
+VEHICLE_MATERIAL = {"crazyflie21": {"weak_motor": 0.12}}
+
+
+@dataclass
+class Entry:
+    """The record of one candidate for the JSON ``candidates`` list."""
+    effect: str
+    testable: bool
+    reason: str = ""
+    fit: FitOut | None = None
+    term: Term | None = None
+    delta_bic: float = 0.0
+    heldout_gain: float = 0.0
+    worst: float = 0.0
+    material: bool = False
+    passes: bool = False
+    accepted: bool = False
+    confounded_with: list = field(default_factory=list)
+    channels: tuple = ()
+
+
+@dataclass
+class Selection:
+    entries: dict[str, Entry]
+    accepted: list[Term]
+    final: FitOut
+    ref: FitOut
+    white: Whitener
+    base_rmse: dict[str, float]
+    ref_rmse: dict[str, float]
+    scale_named: bool
+
+
+def _material(cand: Candidate, theta, ci, threshold: float) -> bool:
+    for p, v, (lo, hi) in zip(cand.params, theta, ci):
+        if abs(v - p.null) > threshold and not (lo <= p.null <= hi):
+            return True
+    return False
+
+
+def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Term,
+           threshold: float) -> Entry:
+    ll = fitout.loglik
+    k_new = len(term.cand.params)
+    dbic = 2.0 * (ll - cur_ll) - k_new * np.log(max(white.n, 2))
+    ext = rmse_by_channel(residuals(prep, fitout.effects()), test, prep.channels)
+    chans = tuple(c for c in term.cand.acts_on if c in prep.channels)
+    g = gain(cur_rmse, ext, chans)
+    worst = worst_channel_change(cur_rmse, ext)
+    mat = (_material(term.cand, fitout.theta[term.label], fitout.ci95[term.label], threshold)
+           if term.cand.params else dbic > MIN_DELTA_BIC)
+    e = Entry(term.cand.effect, True, fit=fitout, term=term, delta_bic=float(dbic),
+              heldout_gain=float(g), worst=float(worst), material=bool(mat), channels=chans)
+    e.passes = dbic > MIN_DELTA_BIC and g > MIN_GAIN and worst <= MAX_WORSE and mat
+    return e
+
+
+def _best_term(prep, white, test, cand, base_terms, x0, cur_ll, cur_rmse, thr) -> Entry:
+    motors = range(1, prep.cfg.motor_count + 1) if cand.effect == "weak_motor" else (None,)
+    best = None
+    for m in motors:
+        term = Term(cand, m)
+        fo = fit_terms(prep, white, tuple(base_terms) + (term,),
+                       x0=None if x0 is None else list(x0[:-1]) + [p.x0 for p in cand.params] + [x0[-1]])
+        e = _score(prep, white, test, fo, cur_ll, cur_rmse, term, thr)
+        if best is None or e.delta_bic > best.delta_bic:
+            best = e
+    return best
+
+
+def _x(fo: FitOut) -> list[float]:
+    return [float(v) for t in fo.terms for v in fo.theta[t.label]] + [fo.scale]
+
+
+def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool = True) -> Selection:
+    """Run the candidate search; ``train``/``test`` are row masks of contiguous blocks."""
+    material = VEHICLE_MATERIAL.get(prep.cfg.name, {})
+    base_res = residuals(prep, {})
+    if prep.mode == "full":
+        white = Whitener.from_baseline(base_res, train, prep.channels, stride=max(1, prep.window // 2))
+    else:
+        # hover balance: block means one window apart are the independent data; an AR model
+        # would whiten away exactly the steady offsets the balance is about
+        white = Whitener.from_baseline(base_res, train, prep.channels, stride=max(1, prep.window // 5),
+                                       max_order=0)
+    base_rmse = rmse_by_channel(base_res, test, prep.channels)
+    pure = fit_terms(prep, white, (), nuisance=False)
+    ref = fit_terms(prep, white, ())
+    ref_rmse = rmse_by_channel(residuals(prep, ref.effects()), test, prep.channels)
+    entries: dict[str, Entry] = {}
+    ts = BY_NAME["thrust_scale"]
+    dbic = 2.0 * (ref.loglik - pure.loglik) - np.log(max(white.n, 2))
+    g = gain(base_rmse, ref_rmse, [c for c in ts.acts_on if c in prep.channels])
+    scale_named = bool(dbic > MIN_DELTA_BIC and g > MIN_GAIN
+                       and abs(ref.scale - 1.0) > material.get("thrust_scale", ts.material))
+    entries["thrust_scale"] = Entry("thrust_scale", True, fit=ref, delta_bic=float(dbic),
+                                    heldout_gain=float(g), passes=scale_named,
+                                    material=abs(ref.scale - 1.0) > ts.material,
+                                    channels=tuple(c for c in ts.acts_on if c in prep.channels))
+    pool = [c for c in LIBRARY if c.effect != "thrust_scale"]
+    bar = tqdm(total=len(pool), desc="identify: candidates", file=__import__("sys").stderr,
+               disable=not progress, leave=False)
+    for cand in pool:
+        ok, why = testable(cand, prep.has)
+        if not ok:
+            entries[cand.effect] = Entry(cand.effect, False, reason=why)
+        else:
+            entries[cand.effect] = _best_term(prep, white, test, cand, (), None, ref.loglik,
+                                              ref_rmse, material.get(cand.effect, cand.material))
+        bar.update(1)
+    bar.close()
+    accepted: list[Term] = []
+    cur, cur_rmse = ref, ref_rmse
+    shortlist = [e for e in entries.values() if e.passes and e.term is not None]
+    while shortlist and len(accepted) < MAX_EFFECTS:
+        if accepted:
+            shortlist = [_best_term(prep, white, test, e.term.cand, accepted, _x(cur), cur.loglik,
+                                    cur_rmse, material.get(e.effect, e.term.cand.material))
+                         for e in shortlist]
+            shortlist = [e for e in shortlist if e.passes]
+        if not shortlist:
+            break
+        best = max(shortlist, key=lambda e: e.delta_bic)
+        accepted.append(best.term)
+        keep = entries[best.effect]
+        keep.accepted, keep.term, keep.fit = True, best.term, best.fit
+        cur = best.fit
+        cur_rmse = rmse_by_channel(residuals(prep, cur.effects()), test, prep.channels)
+        shortlist = [e for e in shortlist if e.effect != best.effect]
+    accepted = _backward(prep, white, test, accepted, cur, entries, material)
+    final = fit_terms(prep, white, tuple(accepted)) if accepted else ref
+    _confounding(prep, white, ref, entries, final)
+    if accepted:
+        # name the scale against the final model: effects that lower the mean thrust (a weak
+        # motor) must not be double-counted as a thrust-scale error
+        fixed = fit_terms(prep, white, tuple(accepted), nuisance=False)
+        f_rmse = rmse_by_channel(residuals(prep, final.effects()), test, prep.channels)
+        x_rmse = rmse_by_channel(residuals(prep, fixed.effects(with_scale=False)), test,
+                                 prep.channels)
+        e = entries["thrust_scale"]
+        e.delta_bic = float(2.0 * (final.loglik - fixed.loglik) - np.log(max(white.n, 2)))
+        e.heldout_gain = float(gain(x_rmse, f_rmse, e.channels))
+        e.fit = final
+        scale_named = bool(e.delta_bic > MIN_DELTA_BIC and e.heldout_gain > MIN_GAIN
+                           and abs(final.scale - 1.0) > material.get("thrust_scale", ts.material))
+        e.passes = scale_named
+    entries["thrust_scale"].accepted = scale_named
+    if prep.mode == "hover" and entries.get("weak_motor") and entries["weak_motor"].testable:
+        entries["weak_motor"].confounded_with.append("com_offset")
+    return Selection(entries, accepted, final, ref, white, base_rmse, ref_rmse, scale_named)
+
+
+def _backward(prep, white, test, accepted, cur, entries, material) -> list[Term]:
+    """Drop any accepted effect the others make unnecessary (removal passes the gate)."""
+    changed = len(accepted) > 1
+    while changed and len(accepted) > 1:
+        changed = False
+        full_rmse = rmse_by_channel(residuals(prep, cur.effects()), test, prep.channels)
+        for t in list(accepted):
+            rest = [u for u in accepted if u is not t]
+            without = fit_terms(prep, white, tuple(rest))
+            w_rmse = rmse_by_channel(residuals(prep, without.effects()), test, prep.channels)
+            dbic = 2.0 * (cur.loglik - without.loglik) - len(t.cand.params) * np.log(white.n)
+            g = gain(w_rmse, full_rmse, [c for c in t.cand.acts_on if c in prep.channels])
+            if dbic <= MIN_DELTA_BIC or g <= MIN_GAIN:
+                accepted = rest
+                entries[t.cand.effect].accepted = False
+                cur, changed = without, True
+                break
+    return accepted
+
+
+def _correction(prep, white, fo: FitOut, ref_pred) -> np.ndarray:
+    pred = predict(prep, fo.effects())
+    return white.vector({c: pred[c] - ref_pred[c] for c in prep.channels})
+
+
+def _confounding(prep, white, ref, entries, final) -> None:
+    """Flag pairs the data cannot separate (correlated corrections or parameters)."""
+    ref_pred = predict(prep, ref.effects())
+    acc = [e for e in entries.values() if e.accepted and e.fit is not None]
+    others = [e for e in entries.values() if e.passes and not e.accepted and e.fit is not None]
+    for a in acc:
+        da = _correction(prep, white, a.fit, ref_pred)
+        for o in others:
+            do = _correction(prep, white, o.fit, ref_pred)
+            den = np.linalg.norm(da) * np.linalg.norm(do)
+            if den > 0 and abs(float(da @ do) / den) > CONFOUND_R:
+                a.confounded_with.append(o.effect)
+                o.confounded_with.append(a.effect)
+    labels = final.labels
+    for i in range(len(labels)):
+        for j in range(i):
+            ei, ej = labels[i].split(".")[0].split("[")[0], labels[j].split(".")[0].split("[")[0]
+            if ei != ej and "scale" not in (ei, ej) and abs(final.corr[i, j]) > CONFOUND_R:
+                for x, y in ((ei, ej), (ej, ei)):
+                    if y not in entries[x].confounded_with:
+                        entries[x].confounded_with.append(y)
