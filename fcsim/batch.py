@@ -23,8 +23,15 @@ import numpy as np
 from fcsim import plant_kernel as K
 from fcsim import plant_layout as L
 from fcsim.config import VehicleConfig
+from fcsim.jit import _enabled as _jit_enabled
 from fcsim.jit import jit
 from fcsim.plant import Plant
+
+try:  # the threaded loop needs numba; without it (or FCSIM_JIT=0) it is the serial loop
+    from numba import njit as _njit
+    from numba import prange
+except ImportError:  # pragma: no cover - numba is a declared dependency
+    _njit, prange = None, range
 
 #: columns of the controller gain table (one row per vehicle)
 G_KP_ATT, G_KD_ATT, G_KP_YAW, G_KD_YAW, G_KP_Z, G_KD_Z = range(6)
@@ -42,6 +49,19 @@ def advance_batch(x, pwm_us, n_steps, p, e, dt, delay, rows, heads, work, scratc
     for i in range(x.shape[0]):
         heads[i] = K.advance(x[i], pwm_us[i], n_steps, p[i], e[i], dt[i], delay[i, :rows[i], :],
                              heads[i], work[i], scratch[i], y[i])
+
+
+def _advance_rows(x, pwm_us, n_steps, p, e, dt, delay, rows, heads, work, scratch, y):
+    # prange: vehicles are independent, so threads change nothing but the wall time
+    for i in prange(x.shape[0]):
+        heads[i] = K.advance(x[i], pwm_us[i], n_steps, p[i], e[i], dt[i], delay[i, :rows[i], :],
+                             heads[i], work[i], scratch[i], y[i])
+
+
+if _njit is not None and _jit_enabled():
+    advance_batch_threaded = _njit(parallel=True, cache=True, error_model="numpy")(_advance_rows)
+else:
+    advance_batch_threaded = advance_batch
 
 
 @jit
@@ -116,6 +136,9 @@ class PlantBatch:
         One per vehicle (repeat a config for identical vehicles; vary mass,
         inertia or effects per row for a Monte Carlo).  Each starts as a fresh
         ``Plant`` does: resting on the ground, level, pulses at ``pwm_min``.
+    threaded : bool
+        Spread :meth:`advance` over numba's threads (``NUMBA_NUM_THREADS``);
+        the result is the same, row by row.
 
     Attributes
     ----------
@@ -125,7 +148,7 @@ class PlantBatch:
         ESC pulses per vehicle motor (vehicle numbering), µs.
     """
 
-    def __init__(self, vehicles: Sequence[VehicleConfig]) -> None:
+    def __init__(self, vehicles: Sequence[VehicleConfig], threaded: bool = False) -> None:
         plants = [Plant(cfg) for cfg in vehicles]
         if not plants:
             raise ValueError("PlantBatch: needs at least one vehicle")
@@ -143,13 +166,14 @@ class PlantBatch:
         self._work = np.zeros((n, 5 * L.X_LEN))
         self._scratch = np.zeros((n, 64))
         self.steps = 0
+        self._advance = advance_batch_threaded if threaded else advance_batch
         self.gains = np.tile(np.array(DEFAULT_GAINS), (n, 1))
         self.setpoints = np.zeros((n, S_LEN))
         self.setpoints[:, S_PD] = self.x[:, L.X_PD]
 
     def advance(self, n_steps: int = 1) -> None:
         """``n_steps`` RK4 steps of every vehicle, holding ``pwm_us``."""
-        advance_batch(self.x, self.pwm_us, int(n_steps), self.p, self.e, self.dt_s, self.delay,
+        self._advance(self.x, self.pwm_us, int(n_steps), self.p, self.e, self.dt_s, self.delay,
                       self.rows, self.heads, self._work, self._scratch, self.y)
         self.steps += int(n_steps)
 

@@ -134,3 +134,13 @@ def test_batch_controller_climbs_to_setpoint_and_holds_attitude():
     roll2 = 2 * np.arctan2(batch.x[2, L.X_QX], batch.x[2, L.X_QW])
     assert roll2 == pytest.approx(0.1, abs=0.01)
     assert batch.x[2, L.X_PE] > 1.0 and not batch.crashed.any()
+
+
+def test_batch_threaded_equals_serial():
+    cfgs = [load_vehicle(), _biased_misaligned()] * 8
+    serial, threaded = PlantBatch(cfgs), PlantBatch(cfgs, threaded=True)
+    for b in (serial, threaded):
+        b.pwm_us[:, :4] = np.linspace(1400, 1800, 16)[:, None]
+        b.advance(300)
+    np.testing.assert_array_equal(serial.x, threaded.x)
+    assert serial.steps == threaded.steps == 300
