@@ -21,7 +21,7 @@ from firmware_model.messages import (
 )
 from firmware_model.modules.altitude import AltitudeModule
 from firmware_model.modules.battery import BatteryModule
-from firmware_model.modules.commander import AUTO_MODES, Commander
+from firmware_model.modules.commander import AUTO_MODES, SEV_NOTICE, SEV_WARNING, Commander
 from firmware_model.modules.estimator import EstimatorModule
 from firmware_model.modules.flight_control import (
     FlightControl, Setpoint, level_setpoint, stick_setpoint, target_setpoint,
@@ -62,6 +62,7 @@ class Firmware:
         self.setpoint = Setpoint()
         self.offboard_target: AttitudeTarget | None = None
         self.home = None
+        self._mag_ok = True
         self._wire_commander()
         fast = loop_rate_hz
         #      name          fn                       rate  budget prio phase   why this order
@@ -156,6 +157,11 @@ class Firmware:
         in_flight = self.control.in_flight
         c.run_sticks(self.receiver.commands_us, in_flight)
         gyro_ok, accel_ok = self.imu.healthy()
+        mag_ok = self.mag.healthy() or not self.mag.present
+        if mag_ok != self._mag_ok:           # a compass dying is a warning, not a failsafe
+            self._mag_ok = mag_ok
+            c.say(SEV_NOTICE if mag_ok else SEV_WARNING,
+                  "Compass back" if mag_ok else "Compass failed: heading from gyro only")
         rc_in_control = c.mode in (FlightMode.RATE, FlightMode.ATTITUDE, FlightMode.ALT_HOLD)
         c.check_failsafes(self.receiver.rc_lost, rc_in_control, self.offboard_age_s(),
                           self.battery.alarm_latched, gyro_ok, accel_ok, in_flight)

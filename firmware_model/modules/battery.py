@@ -24,13 +24,21 @@ class BatteryModule:
         self.consumed_mah = 0.0
         self._alarm_count = 0
         self.alarm_latched = False
+        self._auto_cells = 0
         self.status = BatteryStatus(0, 0.0, 0.0, 0.0, -1, 0, False, False)
 
     def cells(self, volts: float) -> int:
         n = int(self._params.get("BAT_CELLS"))
         if n:
             return n
-        return 1 if volts < 5.0 else (2 if volts < 8.6 else 3)
+        if self._auto_cells:
+            return self._auto_cells
+        n = 1 if volts < 5.0 else (2 if volts < 8.6 else 3)
+        # AeroQuad detects once at start-up; re-detecting every sample would call a
+        # sagging 2S pack at 4.9 V a healthy 1S one and never raise the alarm
+        if volts > 0.5:
+            self._auto_cells = n
+        return n
 
     def reset_alarm(self) -> None:
         self._alarm_count = 0

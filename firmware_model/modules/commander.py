@@ -24,6 +24,8 @@ SEV_EMERGENCY, SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 0, 2, 4, 5, 6
 #: modes the pilot can select with the sticks/switches
 RC_MODES = (FlightMode.RATE, FlightMode.ATTITUDE, FlightMode.ALT_HOLD)
 AUTO_MODES = (FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_LOITER, FlightMode.AUTO_MISSION, FlightMode.AUTO_LAND)
+#: modes whose throttle is an altitude controller's output
+ALTITUDE_MODES = (FlightMode.ALT_HOLD,) + AUTO_MODES
 
 
 class Commander:
@@ -192,6 +194,10 @@ class Commander:
         if battery_alarm and self.failsafe is None and int(p("FS_BAT_ACTION")):
             if int(p("FS_BAT_ACTION")) == 2:
                 self._trigger("battery", FlightMode.AUTO_LAND, "Battery low: landing")
+            elif self.mode in ALTITUDE_MODES:
+                # the throttle cap of AeroQuad's auto-descent means nothing to an altitude
+                # controller (it holds height whatever the cap); descend under control instead
+                self._trigger("battery", FlightMode.AUTO_LAND, "Battery low: auto-descent")
             else:
                 self.failsafe = "battery"
                 self.say(SEV_CRITICAL, "Battery low: auto-descent")

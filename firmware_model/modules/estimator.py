@@ -17,6 +17,9 @@ from firmware_model.messages import AttitudeEstimate, ImuSample, MagSample
 from firmware_model.params import ParamRegistry
 
 DT_MIN_S, DT_MAX_S = 0.0002, 0.05
+#: a magnetometer sample older than this is not used (the 10 Hz task publishes only
+#: on a good read; a dead compass must not pin the heading to its last field)
+MAG_FRESH_US = 300_000
 #: EST_TYPE values
 DCM, ARG, MARG = 0, 1, 2
 
@@ -59,6 +62,8 @@ class EstimatorModule:
         self._last_imu_seq = self._imu.seq
         s = self._imu.latest
         mag = self._mag.latest if self._use_mag else None
+        if mag is not None and s.timestamp_us - mag.timestamp_us > MAG_FRESH_US:
+            mag = None                       # compass dead or stalled: heading from the gyro
         f = self._filter
         if not self._initialised:
             # initializeKinematics: start level with the magnetometer's heading
