@@ -18,6 +18,8 @@ import numpy as np
 
 from fcsim.clock import SimClock
 from fcsim.config import VehicleConfig
+from fcsim.fault_params import SIM_PARAM_NAMES, SIM_PARAMS
+from fcsim.faults import FaultInjector
 from fcsim.hal_sim import SimHal
 from fcsim.plant import Plant
 from fcsim.recorder import Recorder
@@ -77,7 +79,11 @@ class Simulation:
         self.plant = Plant(vehicle)
         ss = np.random.SeedSequence(seed)
         self.hal = SimHal(self.plant, self.clock, vehicle, np.random.default_rng(ss), storage)
-        self.params = ParamRegistry(tuple(FIRMWARE_PARAMS) + tuple(extra_params))
+        extra = tuple(extra_params)
+        if scenario is not None and any(s.fault for s in scenario.steps) and \
+                not any(d.name in SIM_PARAM_NAMES for d in extra):
+            extra += SIM_PARAMS              # a scenario's fault steps need the SIM_ set
+        self.params = ParamRegistry(tuple(FIRMWARE_PARAMS) + extra)
         self.load_report = self.params.load(self.hal.storage) if self.hal.storage.load() else None
         if params:
             self.params.apply_overrides(params, "overrides")
@@ -99,6 +105,9 @@ class Simulation:
         self._gesture_end_us: int | None = None
         self.outcome = SimOutcome.RUNNING
         self.frames = 0
+        #: SIM_* fault and environment injection (fcsim/faults.py), when the SIM_ set is registered
+        self.faults = FaultInjector(self, np.random.default_rng((seed, 0xFA17))) \
+            if "SIM_ENGINE_FAIL" in self.params else None
         self.hal.update_slow()
         self.hal.update_sensors()
         self.firmware.boot()
@@ -210,6 +219,8 @@ class Simulation:
             self._gesture_end_us = now + GESTURE_HOLD_US
         if s.rc_lost is not None:
             rc.lost = s.rc_lost
+        for name, value in s.fault:          # validated against SIM_PARAMS when loaded
+            self.params.set(name, value)
         if s.command is not None:
             api = self.firmware.api
             if s.command == "arm":

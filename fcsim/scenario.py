@@ -20,6 +20,9 @@ Schema ``fcsim.scenario/1``::
     [[steps]]
     t_s = 9.0
     rc_lost = true                 # the receiver stops sending frames
+    [[steps]]
+    t_s = 12.0
+    fault = { SIM_ENGINE_FAIL = 1, SIM_ENGINE_MUL = 0.5 }   # SIM_* parameters (docs/faults.md)
 
 Steps are applied in time order; each holds until a later step changes it.
 """
@@ -34,7 +37,7 @@ CHANNELS = {"roll": 0, "pitch": 1, "yaw": 2, "throttle": 3, "mode": 4, "aux1": 5
 GESTURES = ("arm", "disarm")
 COMMANDS = ("arm", "disarm", "force_arm", "mode", "takeoff", "land")
 GESTURE_HOLD_US = 600_000
-_STEP_KEYS = {"t_s", "rc", "ramp_s", "gesture", "command", "value", "rc_lost"}
+_STEP_KEYS = {"t_s", "rc", "ramp_s", "gesture", "command", "value", "rc_lost", "fault"}
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,7 @@ class Step:
     command: str | None = None
     value: object = None
     rc_lost: bool | None = None
+    fault: tuple[tuple[str, float], ...] = ()     # SIM_* parameter sets, in file order
 
 
 @dataclass(frozen=True)
@@ -109,4 +113,26 @@ def _step(s: object, file: str, i: int) -> Step:
     lost = s.get("rc_lost")
     if lost is not None and not isinstance(lost, bool):
         raise ConfigError(f"{file}: '{where}.rc_lost' must be true or false")
-    return Step(int(round(t * 1e6)), tuple(rc), int(round(ramp * 1e6)), gesture, command, s.get("value"), lost)
+    return Step(int(round(t * 1e6)), tuple(rc), int(round(ramp * 1e6)), gesture, command, s.get("value"), lost,
+                _fault(s.get("fault"), file, where))
+
+
+def _fault(raw: object, file: str, where: str) -> tuple[tuple[str, float], ...]:
+    """``fault = { SIM_NAME = value, ... }``: names and ranges checked against SIM_PARAMS."""
+    from fcsim.fault_params import SIM_PARAMS
+    if raw is None:
+        return ()
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{file}: '{where}.fault' must be a table of SIM_* parameters")
+    defs = {d.name: d for d in SIM_PARAMS}
+    out = []
+    for name, v in raw.items():
+        d = defs.get(name)
+        if d is None:
+            raise ConfigError(f"{file}: unknown fault parameter '{where}.fault.{name}' (see docs/faults.md)")
+        result, value = d.validate(v)
+        if result.name != "OK":
+            raise ConfigError(f"{file}: '{where}.fault.{name}' = {v!r}: {result.value} "
+                              f"(range {d.min:g}..{d.max:g})")
+        out.append((name, value))
+    return tuple(out)

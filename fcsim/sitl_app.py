@@ -15,6 +15,8 @@ from typing import Sequence
 
 from fcsim.config import VehicleConfig
 from fcsim.errors import InputError
+from fcsim.fault_params import SIM_PARAMS
+from fcsim.faults import GatedTransport, LinkGate, inject_failure
 from fcsim.param_file import FileParamStorage
 from fcsim.recorder import Recorder
 from fcsim.runner import Simulation
@@ -42,6 +44,8 @@ class SitlOptions:
     scenario: Scenario | None = None
     params: dict = field(default_factory=dict)
     epoch_us: int = 0
+    signing_key: bytes | None = None       # MAVLink 2 signing (gcs_bridge/signing.py); None = off
+    transports: Sequence = ()              # already-open Transports (tests: LoopbackTransport)
     #: IMU oversampling passes per firmware frame (fidelity/speed knob, ``--oversample``)
     spins_per_frame: int = 5
 
@@ -52,6 +56,7 @@ class SitlApp:
     def __init__(self, opts: SitlOptions) -> None:
         from gcs_bridge.bridge import MavlinkBridge
         from gcs_bridge.endpoints import open_endpoint
+        from gcs_bridge.signing import MavSigning
         from gcs_bridge.tlog import TlogWriter
         self.opts = opts
         storage = None
@@ -61,7 +66,7 @@ class SitlApp:
             except OSError as exc:
                 raise InputError(f"--state-dir {opts.state_dir}: {exc.strerror}") from None
             storage = FileParamStorage(Path(opts.state_dir) / "params.json")
-        self.transports = []
+        self.transports = list(opts.transports)
         try:
             for spec in opts.endpoints:
                 try:
@@ -82,23 +87,30 @@ class SitlApp:
             raise
         self.recorder = Recorder() if opts.record is not None else None
         self.bridge = None
+        #: SIM_GCS_FAIL_S cuts every endpoint at once (fcsim/faults.py)
+        self.link_gate = LinkGate()
+        gated = [GatedTransport(t, self.link_gate) for t in self.transports]
 
         def bridge_tasks(view):
             self.bridge = MavlinkBridge(
-                view.api, self.transports, sysid=opts.instance + 1, tlog=self.tlog,
+                view.api, gated, sysid=opts.instance + 1, tlog=self.tlog,
                 persist=self._persist, loop_rate_hz=opts.loop_rate_hz,
-                reload=self._reload, epoch_us=opts.epoch_us)
+                reload=self._reload, epoch_us=opts.epoch_us,
+                signing=MavSigning(opts.signing_key, epoch_us=opts.epoch_us),
+                inject_failure=lambda u, t, i: inject_failure(view.params, u, t, i))
             return self.bridge.tasks()
 
         try:
             self.sim = Simulation(opts.vehicle, seed=opts.seed, loop_rate_hz=opts.loop_rate_hz,
                                   spins_per_frame=opts.spins_per_frame,
-                                  params=opts.params or None, storage=storage,
+                                  params=opts.params or None, storage=storage, extra_params=SIM_PARAMS,
                                   extra_tasks=bridge_tasks if self.transports or self.tlog else None,
                                   recorder=self.recorder, scenario=opts.scenario)
         except ValueError as exc:
             self._close_io()
             raise InputError(str(exc)) from None
+        if self.sim.faults is not None:
+            self.sim.faults.link_gate = self.link_gate
         self._closed = False
 
     def _persist(self) -> None:

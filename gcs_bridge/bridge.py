@@ -30,6 +30,7 @@ from gcs_bridge.link_protocol import LinkProtocol
 from gcs_bridge.mission_protocol import MissionProtocol
 from gcs_bridge.param_protocol import ParamProtocol
 from gcs_bridge.setpoint_protocol import SetpointProtocol
+from gcs_bridge.signing import MavSigning
 from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
@@ -60,6 +61,7 @@ class BridgeStats:
     unknown: Mapping[str, int]       # received types without a handler
     handler_errors: int              # handler/builder exceptions caught
     dropped: int                     # packets a transport could not send, poll errors
+    refused_unsigned: int = 0        # commands refused for a missing/bad signature (signing on)
 
 
 class _Link:
@@ -92,13 +94,20 @@ class MavlinkBridge:
         PREFLIGHT_STORAGE read (p1 = 0); UNSUPPORTED without it.
     epoch_us : int
         Unix µs at boot for SYSTEM_TIME (0 = unknown, the common.xml convention).
+    signing : MavSigning, optional
+        MAVLink 2 signing (gcs_bridge/signing.py); off unless it holds a key or a
+        SETUP_SIGNING arrives.
+    inject_failure : callable(unit, type, instance) -> bool, optional
+        MAV_CMD_INJECT_FAILURE (420); UNSUPPORTED without it or when it returns False.
     """
 
     def __init__(self, api: VehicleApi, endpoints: Sequence[Transport], *, sysid: int = 1,
                  compid: int = mavlink.MAV_COMP_ID_AUTOPILOT1, tlog: TlogWriter | None = None,
                  persist: Callable[[], object] = lambda: None, loop_rate_hz: int = 100,
                  param_encoding: ParamEncoding = ParamEncoding.C_CAST,
-                 reload: Callable[[], object] | None = None, epoch_us: int = 0) -> None:
+                 reload: Callable[[], object] | None = None, epoch_us: int = 0,
+                 signing: MavSigning | None = None,
+                 inject_failure: Callable[[int, int, int], bool] | None = None) -> None:
         if not 1 <= sysid <= 255 or not 1 <= compid <= 255:
             raise ValueError(f"MavlinkBridge: sysid {sysid} / compid {compid} must be in 1..255")
         if isinstance(loop_rate_hz, bool) or not isinstance(loop_rate_hz, int) or loop_rate_hz <= 0:
@@ -108,6 +117,8 @@ class MavlinkBridge:
         self.sysid, self.compid = sysid, compid
         self.loop_rate_hz = loop_rate_hz
         self._mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.signing = signing if signing is not None else MavSigning(epoch_us=epoch_us)
+        self.signing.attach(self._mav)
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
         self._tlog = tlog
         self._rx: dict[str, int] = {}
@@ -126,7 +137,8 @@ class MavlinkBridge:
         self.streams = StreamScheduler(STREAMS, api.now_us())
         send, say = self.send, self.statustext
         self.commands = CommandProtocol(api, self.ctx, self.streams, send, say,
-                                        persist=persist, reload=reload)
+                                        persist=persist, reload=reload,
+                                        inject_failure=inject_failure)
         self.params = ParamProtocol(api.params, self._mav, send, say, sysid=sysid,
                                     compid=compid, persist=persist, encoding=param_encoding)
         self.mission = MissionProtocol(api, self.ctx, send, say)
@@ -146,12 +158,14 @@ class MavlinkBridge:
             "SET_ATTITUDE_TARGET": self.setpoints.handle_set_attitude_target,
             "MANUAL_CONTROL": self.setpoints.handle_manual_control,
             "RC_CHANNELS_OVERRIDE": self.setpoints.handle_rc_override,
+            "SETUP_SIGNING": lambda m: self.signing.handle_setup_signing(m, sysid, compid),
             **self.mission.handlers,
         }
 
     def _new_parser(self) -> mavlink.MAVLink:
         p = mavlink.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         p.robust_parsing = True
+        self.signing.attach(p)       # one shared signing state: keys, replay timestamps
         return p
 
     # -- output -------------------------------------------------------------------------
@@ -212,6 +226,7 @@ class MavlinkBridge:
 
     def rx_task(self) -> None:
         """Drain every endpoint and dispatch; then the mission retry timer."""
+        self.signing.tick(self._api.now_us())
         for link in self._links:
             try:
                 chunks = link.transport.poll()
@@ -307,7 +322,7 @@ class MavlinkBridge:
     def stats(self) -> BridgeStats:
         dropped = self._dropped + sum(getattr(l.transport, "dropped", 0) for l in self._links)
         return BridgeStats(dict(self._rx), dict(self._tx), self._bad, dict(self._unknown),
-                           self._errors, dropped)
+                           self._errors, dropped, self.signing.refused_total)
 
     def close(self) -> None:
         """Flush and close the tlog and every transport (idempotent)."""

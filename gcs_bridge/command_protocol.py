@@ -54,7 +54,8 @@ class CommandProtocol:
 
     def __init__(self, api: VehicleApi, ctx: TelemetryContext, streams: StreamScheduler,
                  send: Send, say: Say, *, persist: Callable[[], object],
-                 reload: Callable[[], object] | None = None) -> None:
+                 reload: Callable[[], object] | None = None,
+                 inject_failure: Callable[[int, int, int], bool] | None = None) -> None:
         self._api = api
         self._ctx = ctx
         self._streams = streams
@@ -62,6 +63,7 @@ class CommandProtocol:
         self._say = say
         self._persist = persist
         self._reload = reload
+        self._inject_failure = inject_failure
         self.handlers: dict[int, Callable[[Params], Reply]] = {
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._arm_disarm,          # 400
             mavlink.MAV_CMD_DO_SET_MODE: self._set_mode,                     # 176
@@ -76,6 +78,7 @@ class CommandProtocol:
             mavlink.MAV_CMD_NAV_TAKEOFF: self._takeoff,                      # 22
             mavlink.MAV_CMD_NAV_LAND: self._land,                            # 21
             mavlink.MAV_CMD_MISSION_START: self._mission_start,              # 300
+            mavlink.MAV_CMD_INJECT_FAILURE: self._inject,                    # 420
         }
 
     # -- entry points (bridge dispatch) -----------------------------------------------
@@ -229,3 +232,10 @@ class CommandProtocol:
         if self._api.status().mode is FlightMode.AUTO_MISSION:
             return ACCEPTED, ()
         return self._outcome(self._api.start_mission(), "Mission start")
+
+    def _inject(self, p: Params) -> Reply:
+        """MAV_CMD_INJECT_FAILURE: p1 FAILURE_UNIT, p2 FAILURE_TYPE, p3 instance (0 = all)."""
+        if self._inject_failure is None or not all(math.isfinite(v) for v in p[:3]):
+            return UNSUPPORTED, ()
+        unit, ftype, instance = int(p[0]), int(p[1]), int(p[2])
+        return (ACCEPTED if self._inject_failure(unit, ftype, instance) else UNSUPPORTED), ()

@@ -57,6 +57,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--params", metavar="FILE", help="TOML table of parameter overrides (NAME = value)")
     parser.add_argument("--state-dir", metavar="DIR", default=None,
                         help="where parameters persist (default fcsim_state/I<N>; 'none' keeps them in memory)")
+    parser.add_argument("--signing-key", metavar="FILE", default=None,
+                        help="MAVLink 2 signing key: 32 raw bytes, 64 hex digits or a passphrase "
+                             "(SHA-256, as MAVProxy); commands must then be signed")
     parser.add_argument("--loop-rate", type=int, default=100, choices=(100, 200, 400, 500),
                         help="firmware base rate, Hz (AeroQuad 100)")
     parser.add_argument("--oversample", type=int, default=5, metavar="N",
@@ -86,7 +89,15 @@ def _options(args) -> SitlOptions:
             raise InputError(f"{args.params}: '{bad[0]}' must be a number (NAME = value)")
     state = args.state_dir
     state_dir = None if state == "none" else Path(state or f"fcsim_state/I{args.instance}")
+    key = None
+    if args.signing_key:
+        from gcs_bridge.signing import load_key
+        try:
+            key = load_key(args.signing_key)
+        except ValueError as exc:
+            raise InputError(f"--signing-key {exc}") from None
     return SitlOptions(vehicle=vehicle, seed=args.seed, instance=args.instance, endpoints=endpoints,
+                       signing_key=key,
                        loop_rate_hz=args.loop_rate, state_dir=state_dir,
                        tlog=Path(args.tlog) if args.tlog else None,
                        record=Path(args.record) if args.record else None, scenario=scenario,
@@ -109,6 +120,10 @@ def run(args) -> int:
     for t in app.transports:
         if getattr(t, "slave_path", None):
             print(f"  serial (pty)   : connect a GCS to {t.slave_path}", flush=True)
+    from gcs_bridge.signing import exposure_warning
+    warning = exposure_warning(opts.endpoints, opts.signing_key is not None)
+    if warning:
+        print(f"fcsim sitl: {warning}", file=sys.stderr)
     pacer = WallPacer(speed)
 
     def _term(signum, frame):
