@@ -1,0 +1,101 @@
+"""Run a sweep on Dask: an in-process local cluster by default, or ``tcp://HOST:PORT``.
+
+Cases already in the journal are skipped (resume); the rest are submitted as
+one task each, gathered as they finish (tqdm progress bar), journalled, and
+summarised in ``summary.png``.  Workers on a real cluster need this checkout
+installed (``pip install -e .``) and the spec's files at the same paths.
+"""
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+from fcsim.sweep.cases import run_case
+from fcsim.sweep.spec import SweepSpec, case_id
+from fcsim.sweep.store import ResultStore
+
+
+def _client(scheduler: str | None, workers: int, processes: bool):
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
+                           dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | Path, scheduler: str | None = None, workers: int = 2,
+              processes: bool = False, progress: bool = True) -> ResultStore:
+    """Run every case of ``spec`` not yet in ``out_dir``'s journal; the store with all rows.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a running ``dask scheduler``; default an in-process
+        ``LocalCluster`` (``processes=True`` for worker processes, one per core).
+    """
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+    store = ResultStore(out_dir)
+    done = store.done_ids()
+    todo = [c for c in spec.cases if case_id(c) not in done]
+    if todo:
+        client, cluster = _client(scheduler, workers, processes)
+        try:
+            futures = [client.submit(run_case, spec.base, c, key=f"fcsim-case-{case_id(c)}", pure=False)
+                       for c in todo]
+            bar = tqdm(total=len(spec.cases), initial=len(spec.cases) - len(todo), desc=spec.name,
+                       unit="case", disable=not progress)
+            for fut in as_completed(futures):
+                store.append(fut.result())
+                bar.update(1)
+            bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    store.write_parquet()
+    summary_plot(spec, store.rows, Path(out_dir) / "summary.png")
+    return store
+
+
+def _num(v) -> float:
+    return float(v) if isinstance(v, (int, float)) else math.nan
+
+
+def summary_plot(spec: SweepSpec, rows: list[dict], path: Path) -> Path:
+    """The summary metric against the first axis, one line per value of the second (means)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    metric = spec.summary
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    axes = [a for a in spec.axes if a != "log"]
+    if spec.kind == "identify":
+        names = [Path(str(r["log"])).name for r in rows]
+        ax.bar(range(len(rows)), [_num(r.get(metric)) for r in rows])
+        ax.set_xticks(range(len(rows)), names, rotation=30, ha="right")
+    elif axes and len({r.get(axes[0]) for r in rows}) > 1 and len(rows) > 1:
+        x_axis = axes[0]
+        group = axes[1] if len(axes) > 1 else None
+        lines: dict = defaultdict(lambda: defaultdict(list))
+        for r in rows:
+            lines[r.get(group) if group else ""][_num(r.get(x_axis))].append(_num(r.get(metric)))
+        for g, pts in sorted(lines.items(), key=lambda kv: str(kv[0])):
+            xs = sorted(pts)
+            ax.plot(xs, [sum(pts[x]) / len(pts[x]) for x in xs], "o-", label=f"{group} = {g}" if group else None)
+        ax.set_xlabel(x_axis)
+        if group:
+            ax.legend(fontsize=8)
+    else:
+        ax.hist([_num(r.get(metric)) for r in rows], bins=max(5, int(math.sqrt(len(rows)))))
+        ax.set_xlabel(metric)
+    ax.set_ylabel(metric if spec.kind == "identify" or axes else "cases")
+    crashed = sum(1 for r in rows if r.get("crashed") == 1)
+    ax.set_title(f"{spec.name}: {len(rows)} cases" + (f", {crashed} crashed" if crashed else ""))
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
