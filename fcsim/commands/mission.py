@@ -54,7 +54,7 @@ def run(args) -> int:
                     if t in ("HEARTBEAT", "ATTITUDE", "GLOBAL_POSITION_INT", "SYS_STATUS"))
     print(f"fcsim mission {s['mission']}: {'PASSED' if report.passed else 'FAILED'}"
           f" ({s['assertions']['passed']}/{s['assertions']['total']} assertions) at t = "
-          f"{s['sim_time_s']:.2f} s; rates Hz: {top}")
+          f"{s['sim_time_s']:.2f} s; rates Hz: {top or 'n/a (link time under 1 s)'}")
     if s["error"]:
         print(f"fcsim mission: {s['error']}", file=sys.stderr)
     if args.json:

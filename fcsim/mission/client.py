@@ -32,6 +32,7 @@ GCS_SYSID, GCS_COMPID = 255, mavlink.MAV_COMP_ID_MISSIONPLANNER   # QGC's ids (1
 HEARTBEAT_US = 1_000_000
 POLL_S = 0.02
 LINK_LOST_POLLS = 250                 # 5 s of empty 20 ms polls
+MIN_RATE_WINDOW_S = 1.0
 TYPE_MASK_ATTITUDE_THRUST = 7         # ignore body rates (MAVSDK set_attitude)
 
 
@@ -222,9 +223,12 @@ class GcsLink:
         return True
 
     def rates_hz(self) -> dict[str, float]:
-        """Messages per second of link time, per type."""
+        """Messages per second of link time, per type; empty below ``MIN_RATE_WINDOW_S``
+        (a 1 Hz stream seen once in 10 ms is not "100 Hz")."""
         dt = self.elapsed_s()
-        return {t: round(n / dt, 2) if dt > 0 else 0.0 for t, n in sorted(self.counts.items())}
+        if dt < MIN_RATE_WINDOW_S:
+            return {}
+        return {t: round(n / dt, 2) for t, n in sorted(self.counts.items())}
 
     def close(self) -> None:
         if self.tlog is not None:

@@ -137,7 +137,7 @@ def _wait_until(link: GcsLink, step: MissionStep) -> Outcome:
 def _assert(link: GcsLink, step: MissionStep) -> Outcome:
     cond = step.condition
     within, hold = step.opt("within_s", 0.0), step.opt("for_s", 0.0)
-    ok, w = _watch_until(link, step, within) if within > 0 else _watch_until(link, step, 0.0)
+    ok, w = _watch_until(link, step, within)
     detail = cond.describe()
     if not ok:
         return {"passed": False, "measured": w.summary(),
