@@ -19,9 +19,58 @@ import numpy as np
 from fcsim import plant_kernel as K
 from fcsim import plant_layout as L
 from fcsim.config import VehicleConfig
+from fcsim.jit import jit
 from fcsim.plant_params import delay_steps, pack_params
 
 Vec3 = tuple[float, float, float]
+
+# One flat buffer per plant holds every kernel array as a view: numba's dispatch costs
+# ~0.15 µs per argument, and advance() + imu_view() run on every main-loop pass.
+_B_X = 0
+_B_PWM = _B_X + L.X_LEN
+_B_P = _B_PWM + L.MAX_MOTORS
+_B_E = _B_P + L.P_LEN
+_B_Y = _B_E + L.E_LEN
+_B_WORK = _B_Y + L.Y_LEN
+_B_SCRATCH = _B_WORK + 5 * L.X_LEN
+_B_DT = _B_SCRATCH + 64
+_B_IMU = _B_DT + 1            # accel bias 3, gyro bias 3, field NED 3, body→IMU 9 (rows), misaligned 1
+_B_VIEW = _B_IMU + 19         # out: specific force 3, rate 3, field 3 (IMU axes)
+_B_LEN = _B_VIEW + 9
+
+
+@jit
+def _advance_buf(b, n_steps, delay, head):
+    """``plant_kernel.advance`` on the views of one buffer; returns the new delay head."""
+    return K.advance(b[_B_X:_B_PWM], b[_B_PWM:_B_P], n_steps, b[_B_P:_B_E], b[_B_E:_B_Y], b[_B_DT],
+                     delay, head, b[_B_WORK:_B_SCRATCH], b[_B_SCRATCH:_B_DT], b[_B_Y:_B_WORK])
+
+
+@jit
+def _imu_view_buf(b):
+    """``_ImuView.view`` compiled, same operation order (newton_euler variant only)."""
+    w, x, y, z = b[_B_X + L.X_QW], b[_B_X + L.X_QX], b[_B_X + L.X_QY], b[_B_X + L.X_QZ]
+    c = _B_IMU
+    fn, fe, fd = b[c + 6], b[c + 7], b[c + 8]
+    m0 = (1 - 2 * (y * y + z * z)) * fn + 2 * (x * y + w * z) * fe + 2 * (x * z - w * y) * fd
+    m1 = 2 * (x * y - w * z) * fn + (1 - 2 * (x * x + z * z)) * fe + 2 * (y * z + w * x) * fd
+    m2 = 2 * (x * z + w * y) * fn + 2 * (y * z - w * x) * fe + (1 - 2 * (x * x + y * y)) * fd
+    s0, s1, s2 = b[_B_Y + L.Y_SF_X], b[_B_Y + L.Y_SF_Y], b[_B_Y + L.Y_SF_Z]
+    r0, r1, r2 = b[_B_X + L.X_WX], b[_B_X + L.X_WY], b[_B_X + L.X_WZ]
+    if b[c + 18] != 0.0:
+        a00, a01, a02 = b[c + 9], b[c + 10], b[c + 11]
+        a10, a11, a12 = b[c + 12], b[c + 13], b[c + 14]
+        a20, a21, a22 = b[c + 15], b[c + 16], b[c + 17]
+        s0, s1, s2 = (a00 * s0 + a01 * s1 + a02 * s2, a10 * s0 + a11 * s1 + a12 * s2,
+                      a20 * s0 + a21 * s1 + a22 * s2)
+        r0, r1, r2 = (a00 * r0 + a01 * r1 + a02 * r2, a10 * r0 + a11 * r1 + a12 * r2,
+                      a20 * r0 + a21 * r1 + a22 * r2)
+        m0, m1, m2 = (a00 * m0 + a01 * m1 + a02 * m2, a10 * m0 + a11 * m1 + a12 * m2,
+                      a20 * m0 + a21 * m1 + a22 * m2)
+    v = _B_VIEW
+    b[v], b[v + 1], b[v + 2] = s0 + b[c], s1 + b[c + 1], s2 + b[c + 2]
+    b[v + 3], b[v + 4], b[v + 5] = r0 + b[c + 3], r1 + b[c + 4], r2 + b[c + 5]
+    b[v + 6], b[v + 7], b[v + 8] = m0, m1, m2
 
 
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
@@ -53,21 +102,25 @@ class Plant:
 
     def __init__(self, cfg: VehicleConfig):
         self.cfg = cfg
-        self.p = pack_params(cfg)
-        self.e = np.zeros(L.E_LEN)
+        self._buf = b = np.zeros(_B_LEN)
+        self.x = b[_B_X:_B_PWM]
+        self._pwm = b[_B_PWM:_B_P]
+        self.p = b[_B_P:_B_E]
+        self.e = b[_B_E:_B_Y]
+        self.y = b[_B_Y:_B_WORK]
+        self._view = b[_B_VIEW:_B_LEN]
+        self.p[:] = pack_params(cfg)
         self.e[L.E_MOTOR_MULT:L.E_MOTOR_MULT + L.MAX_MOTORS] = 1.0
-        self.x = np.zeros(L.X_LEN)
-        self.y = np.zeros(L.Y_LEN)
         self.dt_us = 1_000_000 // cfg.plant.rate_hz
         self.dt_s = self.dt_us * 1e-6
+        b[_B_DT] = self.dt_s
         self.n_motors = len(cfg.frame.motors)
         self._channel_of_motor = [m.pwm_channel for m in cfg.frame.motors]
         self._delay = np.zeros((delay_steps(cfg) + 1, L.MAX_MOTORS))
         self._delay_head = 0
-        self._work = np.zeros(5 * L.X_LEN)
-        self._scratch = np.zeros(64)
-        self._pwm = np.full(L.MAX_MOTORS, float(cfg.esc.pwm_min_us))
+        self._pwm[:] = float(cfg.esc.pwm_min_us)
         self._imu = _ImuView(cfg)
+        self._imu.pack_into(b[_B_IMU:_B_VIEW])
         self.time_us = 0
         self.reset()
 
@@ -132,8 +185,7 @@ class Plant:
     # -- stepping ---------------------------------------------------------------------
     def advance(self, n_steps: int = 1) -> None:
         """Integrate ``n_steps`` fixed RK4 steps holding the current pulses."""
-        self._delay_head = K.advance(self.x, self._pwm, n_steps, self.p, self.e, self.dt_s,
-                                     self._delay, self._delay_head, self._work, self._scratch, self.y)
+        self._delay_head = _advance_buf(self._buf, n_steps, self._delay, self._delay_head)
         self.time_us += n_steps * self.dt_us
 
     # -- truth ------------------------------------------------------------------------
@@ -220,14 +272,14 @@ class Plant:
         The IMU axes are the body FRD axes rotated by the ``imu_misalignment``
         effect; ``accel_bias`` and ``gyro_bias`` are added.  Chip noise,
         filtering and quantisation belong to the emulated chips.  Runs every
-        loop pass, so it works on plain floats (``_ImuView.view_numpy`` is the
-        numpy reference; tests/perf checks they agree).
+        loop pass, so it is one compiled call (``_ImuView.view`` in plain floats and
+        ``_ImuView.view_numpy`` are its references; tests/perf checks they agree).
         """
         if self.thesis:
             return self._imu.view_numpy(self.specific_force_frd_m_s2, self.rates_frd_rad_s, self.q_ned_frd)
-        x = self.x.tolist()
-        y = self.y.tolist()
-        return self._imu.view(y[L.Y_SF_X:L.Y_SF_Z + 1], x[L.X_WX:L.X_WZ + 1], x[L.X_QW:L.X_QZ + 1])
+        _imu_view_buf(self._buf)
+        v = self._view.tolist()
+        return (v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8])
 
     def total_energy_j(self) -> float:
         """Kinetic + potential energy of the rigid body (for conservation checks)."""
@@ -257,6 +309,12 @@ class _ImuView:
         self._gb_f = tuple(self._gb.tolist())
         self._field_f = tuple(self._field_ned.tolist())
         self._rt_f = tuple(tuple(row) for row in self._r_body_imu.T.tolist())  # body → IMU
+
+    def pack_into(self, out: np.ndarray) -> None:
+        """The 19 constants of ``_imu_view_buf``: biases, field, body→IMU rows, misaligned flag."""
+        out[0:3], out[3:6], out[6:9] = self._ab_f, self._gb_f, self._field_f
+        out[9:18] = np.array(self._rt_f).ravel()
+        out[18] = 0.0 if self._identity else 1.0
 
     def view(self, sf: Sequence[float], rate: Sequence[float],
              q: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:

@@ -40,6 +40,20 @@ def test_imu_view_plain_floats_equal_numpy_reference(effects):
         np.testing.assert_allclose(np.array(fast), np.array(ref), rtol=1e-13, atol=1e-14)
 
 
+@pytest.mark.parametrize("effects", [False, True])
+def test_compiled_imu_view_equals_numpy_reference(effects):
+    pl = Plant(_biased_misaligned() if effects else load_vehicle())
+    rng = np.random.default_rng(8)
+    for _ in range(100):
+        q = rng.standard_normal(4)
+        q /= np.linalg.norm(q)
+        pl.x[L.X_QW:L.X_QZ + 1] = q
+        pl.x[L.X_WX:L.X_WZ + 1] = rng.standard_normal(3)
+        pl.y[L.Y_SF_X:L.Y_SF_Z + 1] = rng.standard_normal(3) * 9
+        ref = pl._imu.view_numpy(pl.specific_force_frd_m_s2, pl.rates_frd_rad_s, pl.q_ned_frd)
+        np.testing.assert_allclose(np.array(pl.imu_view()), np.array(ref), rtol=1e-13, atol=1e-14)
+
+
 class _FilterpyHeight:
     """filterpy's KalmanFilter behind HeightKalman's interface (the reference)."""
 
