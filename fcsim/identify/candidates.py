@@ -62,7 +62,7 @@ LIBRARY: tuple[Candidate, ...] = (
     Candidate("actuator_delay", (_p("delay_s", 0.01, 0.0, 0.15, 0.0, 0.01),), ("az", *TORQUE),
               ("cmd", "dynamic"), 0.008),
     Candidate("thrust_scale", (_p("scale", 1.0, 0.3, 3.0, 1.0, 0.05),), ("az",), (), 0.03),
-    Candidate("weak_motor", (_p("efficiency", 0.95, 0.3, 1.5, 1.0, 0.05),), ("az", *TORQUE),
+    Candidate("weak_motor", (_p("efficiency", 0.95, 0.3, 1.0, 1.0, 0.05),), ("az", *TORQUE),
               (), 0.03),
     # in steady hover a CoM offset and a weak motor give the same roll/pitch torque (both
     # ∝ a constant thrust); only thrust variation separates them (brief §2.2)

@@ -4,8 +4,8 @@ Identical for every seed (identification.md §5 "Standard manoeuvre"): boot and
 gyro calibration on the ground, arm, take-off, hovers near the ground (CoM at
 0.25, 0.12, 0.06 m), hover at 1 m, yaw spins both ways, roll/pitch/yaw chirps
 (exponential sweeps with raised-cosine fades, ArduPilot ``chirp.cpp`` shape),
-out-and-back legs at 3.5, 2 and 1 m/s towards N/S, E/W and NE/SW, a climb and
-a descent, and the landing.
+out-and-back legs at 5, 2 and 1 m/s towards N/S, E/W and NE/SW, a climb and
+a descent, the near-ground hovers again, and the landing.
 
 The firmware flies ALT_HOLD on its range finder; there is no horizontal
 position controller, so a *pilot* closes the outer loop the way a person with
@@ -95,13 +95,19 @@ def _fly(sim, ps: PilotState, dur_s: float, each=None) -> bool:
 
 
 # -- segments: each is (name, function(sim, ps, scale) -> duration flown) ------------------
-def _hover_heights(sim, ps, scale):
+def _hover_heights(sim, ps, scale, heights=(0.25, 0.12, 0.06), first_extra_s=0.0):
     total = 0.0
-    for h in (0.25, 0.12, 0.06):
+    for i, h in enumerate(heights):
         ps.height_ref_m = h
-        _fly(sim, ps, 2.5 * scale)
-        total += 2.5 * scale
+        dur = max(1.5, 2.5 * scale) + (first_extra_s if i == 0 else 0.0)
+        _fly(sim, ps, dur)
+        total += dur
     return total
+
+
+def _near_ground_final(sim, ps, scale):
+    """The same heights again before landing, from 1 m (held-out blocks see both)."""
+    return _hover_heights(sim, ps, scale, first_extra_s=2.0)
 
 
 def _climb_to_1m(sim, ps, scale):
@@ -123,7 +129,7 @@ def _yaw_spins(sim, ps, scale):
 
 
 def _chirps(sim, ps, scale):
-    dur = 7.0 * scale
+    dur = 6.0 * scale
     amp_angle_us = math.radians(6.0) / ANGLE_RAD_PER_US
     amp_yaw_us = 1.2 / RATE_RAD_S_PER_US
 
@@ -167,7 +173,7 @@ def _leg(sim, ps, heading_deg: float, speed: float, cruise_s: float) -> float:
 
 def _legs(sim, ps, scale):
     total = 0.0
-    for heading, speed in ((0.0, 3.5), (90.0, 2.0), (45.0, 1.0)):
+    for heading, speed in ((0.0, 5.0), (90.0, 2.0), (45.0, 1.0)):
         total += _leg(sim, ps, heading, speed, 1.0 * scale)
     return total
 
@@ -187,6 +193,7 @@ SEGMENTS = (
     ("chirps", _chirps),
     ("legs", _legs),
     ("climb_descent", _climb_descent),
+    ("near_ground_final", _near_ground_final),
 )
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from scoring import score
-from truth_hooks import OcvCurve, TruthModel, TruthParams, sanchez_cuevas_gain
+from truth_hooks import OcvCurve, TruthModel, TruthParams, multirotor_ge_gain
 from truth_models import DRAWS, answer_key, draw_truth
 
 from fcsim.config import load_vehicle
@@ -64,11 +64,12 @@ def test_truth_nominal_parameters_perturbed_in_clean_logs():
 
 
 def test_truth_ground_effect_stronger_than_cheeseman_bennett():
-    r, d = 0.06, 0.125 * math.sqrt(2.0)
+    r, k = 0.06, 1.5
     for h in (0.06, 0.12, 0.25):
         cb = 1.0 / (1.0 - (r / (4 * h)) ** 2)
-        assert sanchez_cuevas_gain(h, r, d) - 1.0 > 1.2 * (cb - 1.0)
-    assert sanchez_cuevas_gain(5.0, r, d) == pytest.approx(1.0, abs=1e-3)
+        assert multirotor_ge_gain(h, r, k) - 1.0 == pytest.approx(k * (cb - 1.0), rel=0.1)
+        assert multirotor_ge_gain(h, r, k) == pytest.approx(1.0 / (1.0 - (r * math.sqrt(k) / (4 * h)) ** 2))
+    assert multirotor_ge_gain(5.0, r, k) == pytest.approx(1.0, abs=1e-3)
 
 
 def test_truth_battery_curve_is_not_the_plant_table():
@@ -95,6 +96,7 @@ class _FakeSim:
 def _chain(tp, steps_up, steps_down):
     tm = TruthModel(tp, np.random.default_rng(0), max_duration_s=1.0)
     tm._motors = [(0.0, 0.0, ch, 1.0) for ch in range(4)]
+    tm._wdot, tm._rad_s_per_us = [0.0] * 4, 2.618
     sim = _FakeSim()
     out = []
     for k in range(steps_up + steps_down):

@@ -8,9 +8,9 @@ terms (identification.md §5 "Avoid circularity"):
   rotor's speed, with each hub's own air velocity v_b + ω×r_i (RotorPy's
   H-force shape), not a lumped −k·v_b;
 * quadratic drag has a direction-dependent reference area;
-* ground effect is per rotor, at each hub's own height under tilt, with the
-  Sanchez-Cuevas et al. (2017) multirotor terms (neighbour and diagonal rotors)
-  on top of Cheeseman–Bennett;
+* ground effect is per rotor, at each hub's own height under tilt (partial
+  ground effect and its moment), stronger than Cheeseman–Bennett by a
+  multirotor factor (Sanchez-Cuevas et al. 2017);
 * motor lag is asymmetric (τ_up ≠ τ_down), a transport delay is a time-stamped
   command queue, battery sag uses its own open-circuit curve plus an RC
   polarisation branch, and the ESC output scales with the loaded voltage;
@@ -32,10 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: rotor hubs above the centre of mass, m: used for each rotor's ground-effect height only;
-#: drag forces act in the centre-of-mass plane as in the vehicle file's motor positions (a
-#: hub offset would turn the H-force into a flapping-like moment and blur the answer key)
-HUB_ABOVE_COM_M = 0.015
+#: rotor hubs above the centre of mass, m: 0, as the vehicle file's motor positions (a hub
+#: offset would turn the H-force into a flapping-like moment and reshape the ground effect
+#: away from any single candidate radius, blurring the answer key)
+HUB_ABOVE_COM_M = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,6 +58,7 @@ class TruthParams:
     weak_thrust: float = 1.0
     weak_torque: float = 1.0
     ge_radius_m: float = 0.0
+    ge_multi: float = 1.0
     sag_r0_ohm: float = 0.0
     sag_rp_ohm: float = 0.0
     sag_tau_p_s: float = 2.0
@@ -69,18 +70,17 @@ class TruthParams:
     vib_gyro_rad_s: float = 0.005
 
 
-def sanchez_cuevas_gain(h_m: float, radius_m: float, d_m: float) -> float:
-    """T_IGE/T_OGE of one rotor of a quad at hub height ``h_m`` (Sanchez-Cuevas 2017).
+def multirotor_ge_gain(h_m: float, radius_m: float, k_multi: float) -> float:
+    """T_IGE/T_OGE of one rotor with its hub ``h_m`` above ground: 1/(1 − k·(R/4h)²).
 
-    1/(1 − (R/4h)² − R²·h/(d²+4h²)^1.5 − ½R²·h/(2d²+4h²)^1.5), ``d_m`` the
-    distance between adjacent rotors; the body term is left out.  The
-    denominator is floored at 0.5 (the formula is not valid in contact).
+    Cheeseman–Bennett strengthened by the multirotor factor ``k_multi`` ≥ 1
+    (neighbouring rotors' fountain flow; Sanchez-Cuevas et al. 2017 measure a
+    stronger effect on quads than the single-rotor formula).  Evaluated per
+    rotor at its own height, so a tilt near the ground gives a partial effect
+    and a roll/pitch moment.  h is floored at R·√k/2, the denominator at 0.5.
     """
-    h = max(h_m, 0.25 * radius_m)
-    r2 = radius_m * radius_m
-    den = (1.0 - r2 / (16.0 * h * h) - r2 * h / (d_m * d_m + 4.0 * h * h) ** 1.5
-           - 0.5 * r2 * h / (2.0 * d_m * d_m + 4.0 * h * h) ** 1.5)
-    return 1.0 / max(den, 0.5)
+    h = max(h_m, 0.5 * radius_m * math.sqrt(k_multi))
+    return 1.0 / max(1.0 - k_multi * (radius_m / (4.0 * h)) ** 2, 0.5)
 
 
 class OcvCurve:
@@ -134,12 +134,14 @@ class TruthModel:
         self._kf = cfg.rotor.kf_n_s2_rad2
         self._kt = cfg.rotor.kt_nm_s2_rad2
         self._w_hover = cfg.hover_speed_rad_s()
-        self._d_adj = cfg.frame.arm_m * math.sqrt(2.0)
         b = cfg.battery
         self._cells, self._cap_as = b.cells, b.capacity_mah * 3.6
         self._v_full = b.cells * b.cell_full_v
         self._eta, self._i_av = b.motor_efficiency, b.avionics_current_a
         self._vbat = self._v_full
+        self._jr = cfg.rotor.inertia_kg_m2
+        self._rad_s_per_us = cfg.rotor.max_speed_rad_s / (cfg.esc.pwm_max_us - cfg.esc.pwm_min_us)
+        self._wdot = [0.0] * len(self._motors)
         tp = self.tp
         if tp.weak_motor:
             sim.plant.set_motor_multiplier(tp.weak_motor - 1, tp.weak_thrust)
@@ -201,7 +203,7 @@ class TruthModel:
                 my += tp.k_flap_nm_s2_m_rad * w * ux
             if tp.ge_radius_m:
                 hub_h = height - r[2][0] * mxp - r[2][1] * myp + r[2][2] * HUB_ABOVE_COM_M
-                extra = (sanchez_cuevas_gain(hub_h, tp.ge_radius_m, self._d_adj) - 1.0) * self._kf * w * w
+                extra = (multirotor_ge_gain(hub_h, tp.ge_radius_m, tp.ge_multi) - 1.0) * self._kf * w * w
                 if tp.weak_motor == i + 1:
                     extra *= tp.weak_thrust
                 fz -= extra
@@ -217,6 +219,9 @@ class TruthModel:
                 fx -= c * spd * vbx
                 fy -= c * spd * vby
                 fz -= c * spd * vbz
+        if tp.tau_up_s > 0.0:
+            # the plant's ideal motors carry no spin-up reaction torque; lagged rotors do
+            mz += self._jr * sum(m[3] * wd for m, wd in zip(self._motors, self._wdot))
         if tp.com_dx_m or tp.com_dy_m:
             thrust = pl.thrust_n - fz
             mx += tp.com_dy_m * thrust
@@ -244,6 +249,8 @@ class TruthModel:
             lag = self._lag
             for i in range(len(lag)):
                 e = u[i] - lag[i]
+                # rotor acceleration at the start of the step, for its reaction torque
+                self._wdot[i] = self._rad_s_per_us * e / (tp.tau_up_s if e > 0.0 else tp.tau_down_s)
                 lag[i] += (a_up if e > 0.0 else a_dn) * e
             u = lag
         if tp.sag_r0_ohm > 0.0:

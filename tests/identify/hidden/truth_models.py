@@ -18,12 +18,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fcsim.config import VehicleConfig
-from truth_hooks import TruthParams, sanchez_cuevas_gain, HUB_ABOVE_COM_M
+from truth_hooks import TruthParams
 
 #: fractional spread of every nominal parameter in every log (uniform ±)
 NOMINAL_SPREAD = 0.01
-#: CoM heights of the near-ground hovers of the standard manoeuvre, m (manoeuvre.py)
-GROUND_HOVER_HEIGHTS_M = (0.06, 0.12, 0.25)
 #: parameters scored by relative error "of the deviation from neutral" (scales)
 NEUTRAL_ONE = ("scale", "efficiency", "sx", "sy", "sz")
 
@@ -58,7 +56,9 @@ class Truth:
 
 # -- draws (one function per effect; magnitude ranges in the comments) -------------------
 def _rotor_drag(rng, tp, w_sum):
-    k_over_m = log_uniform(rng, 0.15, 0.5)          # s⁻¹ (E1: 0.1–0.5)
+    # s⁻¹ (E1: 0.1–0.5; this quad 0.2–0.5). Below ≈ 0.22 even the true model gains < 30 %
+    # on ax/ay over the whole log (vibration noise in the hovers), so the floor is 0.25
+    k_over_m = log_uniform(rng, 0.25, 0.5)
     k_xy = k_over_m * 0.238
     return replace(tp, k_d_n_s2_m_rad=k_xy / w_sum), {"k_over_m_s": k_over_m}, {}
 
@@ -78,7 +78,7 @@ def _quadratic(rng, tp, w_sum):
 def _wind(rng, tp, w_sum):
     speed = log_uniform(rng, 1.0, 4.0)               # m/s mean (E12: 1–5), gusts 10–20 %
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
-    k_over_m = log_uniform(rng, 0.2, 0.5)            # wind is seen through rotor drag
+    k_over_m = log_uniform(rng, 0.25, 0.5)           # wind is seen through rotor drag
     tp = replace(tp, wind_mean_ned_m_s=(speed * math.cos(heading), speed * math.sin(heading), 0.0),
                  gust_sigma_m_s=float(rng.uniform(0.1, 0.2)) * speed,
                  k_d_n_s2_m_rad=k_over_m * 0.238 / w_sum)
@@ -116,7 +116,9 @@ def _com_offset(rng, tp, w_sum):
 
 def _ground_effect(rng, tp, w_sum):
     radius = log_uniform(rng, 0.045, 0.07)           # m, prop radius of the truth
-    return replace(tp, ge_radius_m=radius), {"prop_radius_m": radius}, {}
+    k_multi = log_uniform(rng, 1.3, 2.0)             # E6: [0.5, 2]× CB; here always stronger
+    return (replace(tp, ge_radius_m=radius, ge_multi=k_multi),
+            {"prop_radius_m": radius, "k_multi": k_multi}, {})
 
 
 def _battery(rng, tp, w_sum):
@@ -193,20 +195,6 @@ def truth_vehicle(base: VehicleConfig, truth: Truth) -> VehicleConfig:
         effects={})
 
 
-def _equivalent_ge_radius(radius_m: float, arm_m: float) -> float:
-    """Cheeseman–Bennett radius (CoM height, level) matching the truth at the hover heights.
-
-    Least squares over ``GROUND_HOVER_HEIGHTS_M`` of 1/(1−(R/4h)²) against the
-    truth's level per-rotor gain (hubs ``HUB_ABOVE_COM_M`` above the CoM).
-    """
-    d = arm_m * math.sqrt(2.0)
-    target = [sanchez_cuevas_gain(h + HUB_ABOVE_COM_M, radius_m, d) for h in GROUND_HOVER_HEIGHTS_M]
-    grid = np.linspace(0.3 * radius_m, 3.0 * radius_m, 2701)
-    cost = [sum((1.0 / (1.0 - (g / (4.0 * max(h, 0.5 * g))) ** 2) - t) ** 2
-                for h, t in zip(GROUND_HOVER_HEIGHTS_M, target)) for g in grid]
-    return float(grid[int(np.argmin(cost))])
-
-
 def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
     """The spec-vocabulary effects (name → params) the truth stands for.
 
@@ -250,7 +238,8 @@ def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
     if name == "com_offset":
         e[name] = {"dx_m": tp.com_dx_m, "dy_m": tp.com_dy_m}
     if name == "ground_effect":
-        e[name] = {"rotor_radius_m": _equivalent_ge_radius(tp.ge_radius_m, veh.frame.arm_m)}
+        # level: 1 − k(R/4h)² = 1 − (R√k/4h)², exactly Cheeseman–Bennett with R√k
+        e[name] = {"rotor_radius_m": tp.ge_radius_m * math.sqrt(tp.ge_multi)}
     if name == "battery_sag":
         e[name] = {"r_int_ohm": tp.sag_r0_ohm + tp.sag_rp_ohm}
     if name == "gyro_bias":

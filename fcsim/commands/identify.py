@@ -1,0 +1,32 @@
+"""``fcsim identify``: what the model gets wrong (``../shared/spec/identify.md``)."""
+from __future__ import annotations
+
+import sys
+
+from fcsim.commands.common import write_json
+
+NAME = "identify"
+HELP = "show where the simulation disagrees with measured logs, name the cause, extend the model"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("logs", nargs="+", metavar="LOG", help="flight or thrust-stand logs")
+    parser.add_argument("--vehicle", metavar="FILE", default=None,
+                        help="baseline vehicle (default: the log's sidecar, else daza-quad)")
+    parser.add_argument("--json", metavar="OUT", default=None, help="write the result JSON")
+    parser.add_argument("--report", metavar="DIR", default=None,
+                        help="write report.md, plots and the extended vehicle here")
+
+
+def run(args) -> int:
+    from fcsim.identify.pipeline import identify
+    out = identify(args.logs, vehicle_path=args.vehicle, progress=sys.stderr.isatty(),
+                   report_dir=args.report)
+    if args.json:
+        write_json(args.json, out)
+    names = ", ".join(v["effect"] for v in out["verdict"]) or "nothing missing"
+    print(f"{out['vehicle']}: {names}; held-out gain {out['gain']['heldout_gain']:.1%} on "
+          f"{', '.join(out['gain']['channels'])}")
+    if out.get("extended_vehicle"):
+        print(f"extended vehicle: {out['extended_vehicle']}")
+    return 0

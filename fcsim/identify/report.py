@@ -1,0 +1,142 @@
+"""The report directory: ``report.md`` with PNG plots (matplotlib, Agg backend).
+
+Sections (identification.md §6): header and data quality; measured vs simulated before
+and after on held-out data; residuals; the ranked candidate table; fitted parameters with
+95 % intervals; one paragraph in words, naming the channels each gain is measured on.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fcsim.identify.residuals import predict
+
+UNITS = {"ax": "m/s²", "ay": "m/s²", "az": "m/s²", "p_dot": "rad/s²", "q_dot": "rad/s²",
+         "r_dot": "rad/s²", "gx": "rad/s", "gy": "rad/s", "gz": "rad/s", "thrust": "N"}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _plot_channels(path: Path, prep, base, ext, test, channels, kind: str) -> None:
+    plt = _plt()
+    idx = np.flatnonzero(test)
+    idx = idx[: min(len(idx), 1500)]
+    t = prep.t_s[idx]
+    fig, axes = plt.subplots(len(channels), 1, figsize=(10, 1.9 * len(channels)), sharex=True,
+                             squeeze=False)
+    for ax, ch in zip(axes[:, 0], channels):
+        meas = prep.meas[ch][idx]
+        if kind == "fit":
+            ax.plot(t, meas, ".", ms=2, color="k", label="measured")
+            ax.plot(t, base[ch][idx], lw=0.8, label="baseline")
+            ax.plot(t, ext[ch][idx], lw=0.8, label="extended")
+        else:
+            ax.plot(t, meas - base[ch][idx], lw=0.7, label="baseline residual")
+            ax.plot(t, meas - ext[ch][idx], lw=0.7, label="extended residual")
+        ax.set_ylabel(f"{ch} [{UNITS.get(ch, '')}]", fontsize=8)
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s, held-out samples)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _fmt(v):
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _paragraph(out: dict) -> str:
+    v = out["verdict"]
+    g = out["gain"]
+    if not v:
+        tested = [c for c in out["candidates"] if c.get("testable", True) and c["delta_bic"] is not None]
+        hint = max(tested, key=lambda c: c["delta_bic"]) if tested else None
+        extra = (f" The strongest sub-threshold candidate is {hint['effect']} "
+                 f"(ΔBIC {hint['delta_bic']:.1f}, held-out gain {hint['heldout_gain']:.1%}), "
+                 "which does not pass the gate.") if hint else ""
+        return ("The data give no reason to change the model: no candidate effect passes the "
+                "prewhitened ΔBIC, held-out gain and materiality gate." + extra)
+    names = ", ".join(f"{e['effect']} (" + ", ".join(f"{k} = {_fmt(x)}" for k, x in e["params"].items())
+                      + ")" for e in v)
+    return (f"The simulation misses {names}. With these effects the held-out RMSE over "
+            f"{', '.join(g['channels'])} falls by {g['heldout_gain']:.1%} against the baseline "
+            f"vehicle ({out['vehicle']}). Each candidate's gain is measured on the channels it "
+            "acts on (column 'channels'); effects flagged as confounded could not be separated "
+            "by these data.")
+
+
+def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
+    """``report.md`` + ``fit.png`` + ``residuals.png`` in ``rd``."""
+    base = predict(prep, {})
+    ext = predict(prep, ext_fx)
+    chans = [c for c in prep.channels if c in ("ax", "ay", "az", "p_dot", "q_dot", "r_dot")]
+    _plot_channels(rd / "fit.png", prep, base, ext, test, chans, "fit")
+    _plot_channels(rd / "residuals.png", prep, base, ext, test, chans, "resid")
+    lines = [f"# fcsim identify: {out['vehicle']}", "",
+             f"Logs: {', '.join(out['logs'])}; {out['duration_s']:.1f} s; mode "
+             f"{out['method']['mode']}, driven by {out['method']['drive']}; "
+             f"{out['method']['samples_used']} samples used, {out['method']['heldout_samples']} "
+             "held out (alternating contiguous blocks).", "", "## Data quality", ""]
+    dq = out["data_quality"]
+    lines += [f"- excluded {e['t0']:.2f}–{e['t1']:.2f} s of {e['log']}: {e['reason']}"
+              for e in dq["excluded"]] or ["- nothing excluded"]
+    lines += [f"- {n}" for n in dq["notes"]]
+    lines += ["", "## Verdict", "", _paragraph(out), "",
+              "## Measured vs simulated (held-out data)", "", "![fit](fit.png)", "",
+              "![residuals](residuals.png)", "", "## Held-out RMSE", "",
+              "| channel | baseline | extended |", "|---|---|---|"]
+    ext_r = out["gain"]["heldout_rmse_extended"]
+    for ch, v in out["baseline"]["heldout_rmse"].items():
+        lines.append(f"| {ch} [{UNITS.get(ch, '')}] | {v:.4g} | {_fmt(ext_r.get(ch))} |")
+    lines += ["", "## Candidates (ranked)", "",
+              "| effect | params | 95 % CI | ΔBIC | held-out gain | channels | accepted | confounded with |",
+              "|---|---|---|---|---|---|---|---|"]
+    for c in out["candidates"]:
+        if c["params"] is None:
+            lines.append(f"| {c['effect']} | – | – | – | – | – | {c.get('note', '')} | |")
+            continue
+        ps = ", ".join(f"{k} = {_fmt(v)}" for k, v in c["params"].items())
+        cis = ", ".join(f"{k} [{_fmt(v[0])}, {_fmt(v[1])}]" for k, v in (c["ci95"] or {}).items() if v)
+        lines.append(f"| {c['effect']} | {ps} | {cis} | {_fmt(c['delta_bic'])} | "
+                     f"{_fmt(c['heldout_gain'])} | {', '.join(c.get('channels', []))} | "
+                     f"{'yes' if c['accepted'] else 'no'} | {', '.join(c['confounded_with'])} |")
+    lines += ["", f"Extended vehicle: `{out['extended_vehicle']}`", ""]
+    (rd / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def write_stand_report(report_dir, out: dict, logs) -> None:
+    """``report.md`` + ``stand.png`` (thrust vs command, baseline and extended map)."""
+    from fcsim.bench.fit import predict_command_map
+    rd = Path(report_dir)
+    rd.mkdir(parents=True, exist_ok=True)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for g in logs:
+        ax.plot(g.command, g.thrust_n, ".", ms=3, label=g.name)
+    ax.set_xlabel(f"command [{logs[0].command_units}]")
+    ax.set_ylabel("thrust per motor [N]")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(rd / "stand.png", dpi=90)
+    plt.close(fig)
+    lines = [f"# fcsim identify (thrust stand): {', '.join(g.name for g in logs)}", "",
+             "## What Kf·ω² misses", ""]
+    lines += [f"- **{f['finding']}**: {f['text']}" for f in out["stand"]["what_kf_w2_misses"]] \
+        or ["- nothing beyond Kf·ω²"]
+    lines += ["", "## Held-out gain of the extended command map (every other command step held out)", "",
+              "| group | baseline RMSE (N) | extended RMSE (N) | gain |", "|---|---|---|---|"]
+    for k, g in out["stand"]["groups"].items():
+        lines.append(f"| {k} | {g['baseline_rmse_n']:.4g} | {g['extended_rmse_n']:.4g} | "
+                     f"{g['heldout_gain']:.1%} |")
+    lines += ["", "![stand](stand.png)", "", out["stand"]["note"], ""]
+    (rd / "report.md").write_text("\n".join(lines) + "\n")

@@ -1,0 +1,103 @@
+"""Statistical batch of the hidden-effect tests (opt-in: ``pytest -m slow``).
+
+N seeds per effect (``HIDDEN_BATCH_SEEDS``, default 6) plus clean logs making
+up 20 % of the batch, full-length standard manoeuvre.  Writes
+``hidden-batch.json`` (``HIDDEN_BATCH_OUT`` to choose the path) with, per
+effect: detection rate, parameter error median / 90th percentile, held-out
+gain median, and overall: detection rate, false-alarm rate on clean logs,
+runtime; then asserts the acceptance thresholds of identification.md §5:
+
+* single-effect logs: correct name ≥ 90 %;
+* clean logs: any effect named ≤ 5 % (with few clean logs: at most
+  ``max(1, 5 %·n)``, the small-sample margin of §5);
+* correctly named: parameters within 20 % in ≥ 90 % of cases, median ≤ 7 %;
+* held-out gain ≥ 30 % in ≥ 90 % of the correctly named cases.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scoring import score
+from truth_models import DRAWS
+
+pytestmark = pytest.mark.slow
+
+SEEDS_PER_EFFECT = int(os.environ.get("HIDDEN_BATCH_SEEDS", "6"))
+BATCH_SCALE = float(os.environ.get("HIDDEN_BATCH_SCALE", "1.0"))
+FIRST_SEED = 1000
+
+
+def _cases() -> list[tuple[str | None, int]]:
+    cases = [(e, FIRST_SEED + i) for e in sorted(DRAWS) for i in range(SEEDS_PER_EFFECT)]
+    n_clean = max(2, int(math.ceil(0.25 * len(cases))))   # 20 % of the whole batch
+    return cases + [(None, FIRST_SEED + 500 + i) for i in range(n_clean)]
+
+
+def _pct(xs, q):
+    return float(np.percentile(xs, q)) if xs else None
+
+
+def test_hidden_batch_meets_acceptance(hidden_cases, tmp_path):
+    rows = []
+    for effect, seed in _cases():
+        try:
+            result, key = hidden_cases.result(effect, seed, BATCH_SCALE)
+        except RuntimeError as exc:           # a crash of the manoeuvre is a generator failure
+            pytest.fail(f"{effect} seed {seed}: {exc}")
+        sc = score(result, key)
+        rows.append({"effect": effect, "seed": seed, "named": sc.named, "named_ok": sc.named_ok,
+                     "params_ok": sc.params_ok, "param_errors": sc.param_errors, "gain": sc.gain,
+                     "gain_ok": sc.gain_ok, "ok": sc.ok, "notes": sc.notes,
+                     "sim_per_wall": key["sim_per_wall"], "expected": key["expected"]})
+    per_effect = {}
+    for effect in sorted(DRAWS):
+        rs = [r for r in rows if r["effect"] == effect]
+        named = [r for r in rs if r["named_ok"]]
+        errs = [max(r["param_errors"].values(), default=0.0) for r in named]
+        gains = [r["gain"] for r in named if r["gain"] is not None]
+        per_effect[effect] = {
+            "n": len(rs), "detection_rate": len(named) / len(rs),
+            "param_err_median": _pct(errs, 50), "param_err_p90": _pct(errs, 90),
+            "params_within_20pct": (sum(r["params_ok"] for r in named) / len(named)) if named else None,
+            "gain_median": _pct(gains, 50),
+            "failures": [{"seed": r["seed"], "named": r["named"], "errors": r["param_errors"],
+                          "gain": r["gain"]} for r in rs if not r["ok"]]}
+    singles = [r for r in rows if r["effect"] is not None]
+    clean = [r for r in rows if r["effect"] is None]
+    named_ok = [r for r in singles if r["named_ok"]]
+    all_errs = [max(r["param_errors"].values(), default=0.0) for r in named_ok]
+    summary = {
+        "seeds_per_effect": SEEDS_PER_EFFECT, "scale": BATCH_SCALE,
+        "detection_rate": len(named_ok) / len(singles),
+        "false_alarm_rate": sum(bool(r["named"]) for r in clean) / len(clean),
+        "false_alarms": [{"seed": r["seed"], "named": r["named"]} for r in clean if r["named"]],
+        "params_within_20pct": sum(r["params_ok"] for r in named_ok) / max(len(named_ok), 1),
+        "param_err_median": _pct(all_errs, 50), "param_err_p90": _pct(all_errs, 90),
+        "gain_ok_rate": sum(r["gain_ok"] for r in named_ok) / max(len(named_ok), 1),
+        "sim_per_wall_median": _pct([r["sim_per_wall"] for r in rows], 50),
+        "per_effect": per_effect,
+    }
+    out = Path(os.environ.get("HIDDEN_BATCH_OUT", tmp_path / "hidden-batch.json"))
+    out.write_text(json.dumps({"summary": summary, "rows": rows}, indent=1, default=float))
+    print(f"\nhidden-effect batch report: {out}")
+    allowed_fa = max(1, int(0.05 * len(clean)))
+    problems = []
+    if summary["detection_rate"] < 0.90:
+        problems.append(f"detection rate {summary['detection_rate']:.2f} < 0.90")
+    if len(summary["false_alarms"]) > allowed_fa:
+        problems.append(f"{len(summary['false_alarms'])} false alarms on {len(clean)} clean logs "
+                        f"(allowed {allowed_fa}): {summary['false_alarms']}")
+    if summary["params_within_20pct"] < 0.90:
+        problems.append(f"parameters within 20 % in {summary['params_within_20pct']:.2f} < 0.90")
+    if summary["param_err_median"] is not None and summary["param_err_median"] > 0.07:
+        problems.append(f"median parameter error {summary['param_err_median']:.3f} > 0.07")
+    if summary["gain_ok_rate"] < 0.90:
+        problems.append(f"held-out gain ≥ 30 % in {summary['gain_ok_rate']:.2f} < 0.90")
+    weak = {e: v["detection_rate"] for e, v in per_effect.items() if v["detection_rate"] < 0.9}
+    assert not problems, f"{'; '.join(problems)}; weak effects {weak}; report {out}"

@@ -1,0 +1,63 @@
+"""Real measurements nobody on this project wrote (tests/data, MIT, licences beside)."""
+import pytest
+
+from fcsim.cli import main
+from fcsim.identify.pipeline import identify
+
+from pathlib import Path
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+
+RCB = DATA / "stands" / "rcbenchmark"
+BITCRAZE = DATA / "stands" / "bitcraze"
+CRAZYPAD = DATA / "crazypad"
+
+
+def _findings(out):
+    return {f["finding"] for f in out["stand"]["what_kf_w2_misses"]}
+
+
+def test_real_stand_2s_3s_voltage_curve_and_saturation(tmp_path):
+    out = identify([RCB / "a1_7.csv", RCB / "a1_11.csv"], report_dir=tmp_path)
+    assert _findings(out) == {"command_curve", "voltage_dependence", "saturation"}
+    grp = out["stand"]["groups"]["a1"]
+    assert grp["heldout_gain"] > 0.5
+    # the same pulse gives about twice the thrust on 3S (data README)
+    assert min(grp["ratio_3s_over_2s"]["ratio"]) > 1.8
+    assert out["gain"]["heldout_gain"] > 0.0
+    assert "battery_sag" in [v["effect"] for v in out["verdict"]]
+    assert "voltage_dependence" in (tmp_path / "report.md").read_text()
+
+
+def test_real_stand_bitcraze_command_curve_gain(crazyflie):
+    out = identify([BITCRAZE / "cf2.1-stock-prop.csv"], vehicle_path=crazyflie)
+    assert "command_curve" in _findings(out)
+    assert out["gain"]["heldout_gain"] > 0.3
+    # Kf of the vehicle file is the stand's (within the 3 % materiality)
+    assert "thrust_scale" not in [v["effect"] for v in out["verdict"]]
+
+
+def test_real_crazypad_damaged_names_weak_motor_3(crazyflie):
+    out = identify([CRAZYPAD / "cut_propeller_M3_3mm_E8_log01"], vehicle_path=crazyflie,
+                   progress=False)
+    wm = [v for v in out["verdict"] if v["effect"] == "weak_motor"]
+    assert len(wm) == 1
+    assert wm[0]["params"]["motor"] == 3
+    assert 0.7 < wm[0]["params"]["efficiency"] < 0.95
+    assert out["method"]["mode"] == "hover"
+    assert any("hover-balance mode" in n for n in out["data_quality"]["notes"])
+    cands = {c["effect"]: c for c in out["candidates"]}
+    assert cands["ground_effect"]["testable"] is True or cands["ground_effect"]["params"] is None
+    assert cands["rotor_drag"]["params"] is None
+    assert "not testable with this log" in cands["rotor_drag"]["note"]
+
+
+def test_real_crazypad_intact_not_accused(crazyflie):
+    out = identify([CRAZYPAD / "normal_flight_E8_log00"], vehicle_path=crazyflie, progress=False)
+    assert "weak_motor" not in [v["effect"] for v in out["verdict"]]
+
+
+def test_real_crazypad_wrong_vehicle_units_exit_2(capsys):
+    assert main(["identify", str(CRAZYPAD / "normal_flight_E8_log00")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "crazyflie21" in err[0]
