@@ -253,6 +253,8 @@ class MavlinkBridge:
         if t == "BAD_DATA":
             self._bad += 1
             return
+        if t.startswith("UNKNOWN_"):
+            t = "UNKNOWN"            # one counter: 2**24 ids would grow the dicts without bound
         if self._tlog is not None:
             self._tlog.write(self._api.now_us(), m.get_msgbuf())
         self._rx[t] = self._rx.get(t, 0) + 1

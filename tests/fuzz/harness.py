@@ -1,0 +1,104 @@
+"""Drive a SITL vehicle's bridge with fuzz frames in lockstep and check what must hold."""
+from __future__ import annotations
+
+import gc
+import sys
+import tracemalloc
+from dataclasses import dataclass
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from tests.faults.rig import SitlRig
+from tests.fuzz.frames import FrameFuzzer
+from tests.sim.conftest import ready
+
+
+TRACED_FRAMES = 15_000
+#: the fuzzer's own allocations (value pools, recent frames) are not the vehicle's
+_NOT_VEHICLE = (tracemalloc.Filter(False, "*/tests/fuzz/*"), tracemalloc.Filter(False, tracemalloc.__file__))
+
+
+def _vehicle_bytes() -> int:
+    snap = tracemalloc.take_snapshot().filter_traces(_NOT_VEHICLE)
+    return sum(s.size for s in snap.statistics("filename"))
+
+
+@dataclass
+class FuzzResult:
+    frames: int
+    counts: dict
+    bad_packets: int
+    handler_errors: int
+    valid_rx: int
+    mem_before_b: int       # traced bytes (not the fuzzer's) at the start of the traced window
+    mem_after_b: int
+    traced_frames: int
+    blocks_before: int      # sys.getallocatedblocks() after warm-up and at the end
+    blocks_after: int
+    changed: dict           # parameter → (before, after)
+    illegal_changes: dict   # changes no valid PARAM_SET explains
+
+
+def start_vehicle(seed: int = 7) -> SitlRig:
+    rig = SitlRig(seed=seed)
+    assert rig.sim.run_until(ready, 5.0)
+    return rig
+
+
+def run_fuzz(rig: SitlRig, n_frames: int, seed: int, per_frame: int = 200, trace: bool = True) -> FuzzResult:
+    fz = FrameFuzzer(np.random.default_rng(seed), rig.sim.params)
+    end = rig.gcs[0].end
+    before_params = {d.name: rig.sim.params.get(d.name) for d in rig.sim.params.defs()}
+
+    def burst(n: int) -> None:
+        for _ in range(n // per_frame):
+            for _ in range(per_frame):
+                end.send(fz.frame())
+            rig.sim.step_frame()
+            end.poll()                   # the vehicle's output, discarded (memory is the vehicle's)
+
+    warm = min(2000, n_frames // 10)
+    traced = min(TRACED_FRAMES, n_frames - warm) if trace else 0
+    burst(warm)
+    gc.collect()
+    blocks0 = sys.getallocatedblocks()
+    burst(n_frames - warm - traced)
+    mem0 = mem1 = 0
+    if traced:
+        # tracemalloc slows Python about 5x: it watches the last ``traced`` frames only;
+        # the allocated-block count covers the whole run
+        gc.collect()
+        tracemalloc.start()
+        mem0 = _vehicle_bytes()
+        burst(traced)
+        gc.collect()
+        mem1 = _vehicle_bytes()
+        tracemalloc.stop()
+    gc.collect()
+    blocks1 = sys.getallocatedblocks()
+    after = {d.name: rig.sim.params.get(d.name) for d in rig.sim.params.defs()}
+    changed = {k: (before_params[k], v) for k, v in after.items() if v != before_params[k]}
+    illegal = {k: c for k, c in changed.items() if c[1] not in fz.sent_param_sets.get(k, ())}
+    st = rig.bridge.stats()
+    return FuzzResult(fz.counts["random"] + fz.counts["mutated"] + fz.counts["typed"] + fz.counts["hostile"]
+                      + fz.counts["replay"], dict(fz.counts), st.bad_packets, st.handler_errors,
+                      sum(st.rx.values()), mem0, mem1, traced, blocks0, blocks1, changed, illegal)
+
+
+def still_answers(rig: SitlRig) -> bool:
+    """Back to defaults for the SIM_ set, then HEARTBEAT + PARAM_REQUEST_READ get answers."""
+    for d in rig.sim.params.defs():
+        if d.group == "SIM":
+            rig.sim.params.set(d.name, d.default)
+    g = rig.gcs[0]
+    g.parser = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    g.inbox.clear()
+    for _ in range(3):                   # the vehicle's parser may be inside a garbage "frame"
+        g.heartbeat()
+        g.param_read("ALT_P")
+        rig.step(10)
+    rig.run_s(1.1)
+    hb = [m for m in g.of("HEARTBEAT") if m.get_srcSystem() == 1]
+    pv = [m for m in g.of("PARAM_VALUE") if m.param_id == "ALT_P"]
+    return bool(hb) and bool(pv) and pv[-1].param_value == np.float32(rig.sim.params.get("ALT_P"))
