@@ -32,6 +32,11 @@ def now_s() -> float:
     return time.perf_counter()
 
 
+def cpu_s() -> float:
+    """CPU time of this process, s (all threads)."""
+    return time.process_time()
+
+
 def ratio(a: float | None, b: float | None) -> float | None:
     """a / b, None when either is missing or b is 0."""
     if a is None or b is None or b == 0:

@@ -1,0 +1,110 @@
+"""Figures (c) ``fcsim identify`` on a 90 s log and (f) start-up of ``fcsim sitl`` to the first heartbeat."""
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from benchmarks.measure import now_s, ratio
+
+LOG_S = 90.0
+
+
+def make_log(path: Path, duration_s: float = LOG_S, seed: int = 5) -> Path:
+    """A 90 s SITL flight in the flight-log CSV contract: take-off, hover, roll/pitch doublets."""
+    from fcsim.config import load_vehicle
+    from fcsim.recorder import Recorder
+    from fcsim.runner import Simulation
+    from fcsim.scenario import CHANNELS, Scenario, Step
+    steps = [Step(2_500_000, command="arm"), Step(2_600_000, command="takeoff", value=1.5),
+             Step(8_000_000, rc=((CHANNELS["aux1"], 2000), (CHANNELS["throttle"], 1500))),
+             Step(8_100_000, command="mode", value="ALT_HOLD")]
+    t = 10.0
+    k = 0
+    while t + 2.0 < duration_s:
+        ch = CHANNELS["roll"] if k % 2 == 0 else CHANNELS["pitch"]
+        amp = 120 if (k // 2) % 2 == 0 else -120
+        steps += [Step(int(t * 1e6), rc=((ch, 1500 + amp),)), Step(int((t + 0.6) * 1e6), rc=((ch, 1500 - amp),)),
+                  Step(int((t + 1.2) * 1e6), rc=((ch, 1500),))]
+        t += 3.0
+        k += 1
+    rec = Recorder()
+    sim = Simulation(load_vehicle(), seed=seed, recorder=rec, scenario=Scenario("bench-90s", duration_s, tuple(steps)))
+    sim.run()
+    rec.save_csv(path)
+    return path
+
+
+def identify_log() -> dict:
+    """Wall time of the identification on a 90 s log; reading the log alone beside it."""
+    from fcsim.cli import build_parser
+    from fcsim.io.read_any import read_any
+    with tempfile.TemporaryDirectory() as d:
+        log = make_log(Path(d) / "flight90.csv")
+        t0 = now_s()
+        read_any(str(log))
+        read_s = now_s() - t0
+        has_cli = "identify" in build_parser()._subparsers._group_actions[0].choices
+        t0 = now_s()
+        if has_cli:
+            from fcsim.cli import main
+            rc = main(["identify", str(log), "--json", str(Path(d) / "out.json")])
+            how = "fcsim identify LOG --json OUT (in process)"
+        else:
+            from fcsim.identify.pipeline import identify
+            identify([log], progress=False)
+            rc = 0
+            how = "fcsim.identify.pipeline.identify (the `fcsim identify` command module is not in this checkout)"
+        wall = now_s() - t0
+    return {"log_s": LOG_S, "identify_wall_s": wall, "exit_code": rc, "how": how,
+            "read_log_wall_s": read_s, "ratio_identify_to_read": ratio(wall, read_s)}
+
+
+def _first_heartbeat(cmd: list[str], port_sock: socket.socket, timeout_s: float = 30.0) -> float | None:
+    from pymavlink.dialects.v20 import common as mavlink
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    port_sock.settimeout(0.05)
+    t0 = now_s()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        while now_s() - t0 < timeout_s:
+            try:
+                data = port_sock.recv(65535)
+            except socket.timeout:
+                if proc.poll() is not None:
+                    return None
+                continue
+            for m in parser.parse_buffer(data) or ():
+                if m.get_type() == "HEARTBEAT":
+                    return now_s() - t0
+        return None
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def startup(repeat: int = 3) -> dict:
+    """`fcsim sitl` launched as a user would, to the first HEARTBEAT on a UDP socket (warm numba cache)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    cmd = [sys.executable, "-m", "fcsim.cli", "sitl", "--mavlink", f"udpout:127.0.0.1:{port}",
+           "--state-dir", "none", "--duration", "30"]
+    try:
+        times = [_first_heartbeat(cmd, sock) for _ in range(repeat)]
+    finally:
+        sock.close()
+    ok = [t for t in times if t is not None]
+    t0 = now_s()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    bare = now_s() - t0
+    t0 = now_s()
+    subprocess.run([sys.executable, "-c", "import fcsim.sitl_app, fcsim.runner, gcs_bridge.bridge"], check=True)
+    imports = now_s() - t0
+    best = min(ok) if ok else None
+    return {"first_heartbeat_s": best, "all_runs_s": times, "python_bare_start_s": bare,
+            "python_import_stack_s": imports, "ratio_to_bare_python": ratio(best, bare),
+            "ratio_to_imports": ratio(best, imports), "command": " ".join(cmd[1:])}
