@@ -112,20 +112,21 @@ def _near_ground_final(sim, ps, scale):
 
 def _climb_to_1m(sim, ps, scale):
     ps.height_ref_m = 1.0
-    _fly(sim, ps, 2.5 + 3.0 * scale)
-    return 2.5 + 3.0 * scale
+    _fly(sim, ps, 2.5 + 2.0 * scale)
+    return 2.5 + 2.0 * scale
 
 
 def _yaw_spins(sim, ps, scale):
     ps.height_ref_m = None
     ps.throttle_us = 1500
     spin_s = 2 * math.pi / (300 * RATE_RAD_S_PER_US)   # 1.5 rad/s for one turn
+    pause = max(0.5, 1.0 * scale)
     for sign in (1, -1):
         ps.yaw_us = 1500 + sign * 300
         _fly(sim, ps, spin_s)
         ps.yaw_us = 1500
-        _fly(sim, ps, 1.0)
-    return 2 * (spin_s + 1.0)
+        _fly(sim, ps, pause)
+    return 2 * (spin_s + pause)
 
 
 def _chirps(sim, ps, scale):
@@ -146,7 +147,7 @@ def _chirps(sim, ps, scale):
     return 3 * dur
 
 
-def _leg(sim, ps, heading_deg: float, speed: float, cruise_s: float) -> float:
+def _leg(sim, ps, heading_deg: float, speed: float, cruise_s: float, scale: float) -> float:
     """Out and back along ``heading_deg`` at ``speed``: accelerate, cruise, brake, return."""
     c, s = math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg))
     t_acc = speed / LEG_ACCEL_M_S2
@@ -165,8 +166,9 @@ def _leg(sim, ps, heading_deg: float, speed: float, cruise_s: float) -> float:
             ps.vel_ref = (d * v * c, d * v * s)
             ps.acc_ff = (d * a * c, d * a * s)
             ps.pos_ref = (ps.pos_ref[0] + ps.vel_ref[0] * FRAME_S, ps.pos_ref[1] + ps.vel_ref[1] * FRAME_S)
-        _fly(sim, ps, profile + 1.0, each)
-        total += profile + 1.0
+        settle = max(0.5, 1.0 * scale)
+        _fly(sim, ps, profile + settle, each)
+        total += profile + settle
     ps.vel_ref, ps.acc_ff = (0.0, 0.0), (0.0, 0.0)
     return total
 
@@ -174,16 +176,16 @@ def _leg(sim, ps, heading_deg: float, speed: float, cruise_s: float) -> float:
 def _legs(sim, ps, scale):
     total = 0.0
     for heading, speed in ((0.0, 5.0), (90.0, 2.0), (45.0, 1.0)):
-        total += _leg(sim, ps, heading, speed, 1.0 * scale)
+        total += _leg(sim, ps, heading, speed, 1.0 * scale, scale)
     return total
 
 
 def _climb_descent(sim, ps, scale):
     ps.height_ref_m = None
-    for thr in (1700, 1500, 1300, 1500):
+    for thr, dur in ((1700, 1.5), (1500, 0.5), (1300, 1.5), (1500, 0.5)):
         ps.throttle_us = thr
-        _fly(sim, ps, 1.5)
-    return 6.0
+        _fly(sim, ps, dur)
+    return 4.0
 
 
 SEGMENTS = (

@@ -22,8 +22,9 @@ from truth_models import DRAWS, answer_key, draw_truth
 from fcsim.config import load_vehicle
 from fcsim.effects import EFFECTS
 
-#: hovers, chirps and cruise phases at half length (≈ 60 s logs): keeps the file near 4 min
-FAST_SCALE = 0.5
+#: hovers, chirps, cruises and pauses shortened (≈ 63 s logs instead of ≈ 93 s): keeps the
+#: file near 4 min with an identifier taking ≈ 10 s per log
+FAST_SCALE = 0.35
 EFFECT_SEED = 1
 CLEAN_SEEDS = (101, 102)
 #: identifier failures still open when this file was last run: effect → reason (strict xfail)
