@@ -89,6 +89,7 @@ class Adxl345Chip:
         self.noise_m_s2 = float(noise_m_s2)
         self._noise = GaussianBlock(rng)
         self._file = RegisterFile(_RESET, _READABLE, _WRITABLE)
+        self._touches_data: dict[tuple[int, int], bool] = {}
         self._lpf = FirstOrderLowPass3(None)
         self._next_sample_us: int | None = None
         self._configure()
@@ -104,7 +105,13 @@ class Adxl345Chip:
 
     def read_registers(self, register: int, count: int) -> bytes | None:
         out = self._file.read(register, count)
-        if out is not None and not _DATA.isdisjoint(self._file.addresses(register, count)):
+        if out is None:
+            return None
+        key = (register, count)
+        touches = self._touches_data.get(key)
+        if touches is None:  # bursts repeat every loop pass: remember whether one covers DATAX0..DATAZ1
+            touches = self._touches_data[key] = not _DATA.isdisjoint(self._file.addresses(register, count))
+        if touches:
             self._file.regs[REG_INT_SOURCE] &= ~DATA_READY_BIT & 0xFF
         return out
 

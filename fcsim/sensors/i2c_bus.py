@@ -101,7 +101,13 @@ class SimI2cBus:
 
     def read(self, address: int, register: int, count: int) -> bytes | None:
         """Burst-read ``count`` bytes from ``register``; ``None`` on NACK."""
-        dev = self._begin(address)
+        # _begin inlined: two bursts per main-loop pass come through here
+        self.transactions += 1
+        st = self._stats.get(address)
+        if st is None:
+            st = self.stats(address)
+        st.transactions += 1
+        dev = None if address in self._forced_nack else self._devices.get(address)
         out = None
         if dev is not None and 0 <= register <= 0xFF and count > 0:
             out = dev.read_registers(register, count)

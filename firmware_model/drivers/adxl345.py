@@ -30,6 +30,7 @@ REG_DEVID, REG_BW_RATE, REG_POWER_CTL, REG_DATA_FORMAT, REG_DATA = 0x00, 0x2C, 0
 INIT_SEQUENCE = ((REG_POWER_CTL, 0x08), (REG_DATA_FORMAT, 0x09), (REG_BW_RATE, 0x0B))
 #: body axis i ← register pair PAIR[i] (9DOF: pairs are Y, X, Z)
 PAIR = (1, 0, 2)
+_P0, _P1, _P2 = PAIR
 DEFAULT_SCALE_M_S2_PER_LSB = (9.81 / 256.0, 9.81 / 256.0, -9.81 / 256.0)
 _LE3 = struct.Struct("<hhh")
 
@@ -96,13 +97,18 @@ class Adxl345:
 
     def measure(self) -> bool:
         """Add one burst to the oversampling sums (``measureAccelSum``)."""
-        raw = self.read_raw()
-        if raw is None:
+        # read_raw inlined: this runs on every main-loop pass
+        data = self.bus.read(self.address, REG_DATA, 6)
+        if data is None or len(data) != 6:
+            self._record(False)
             return False
+        self.consecutive_failures = 0
+        self.healthy = True
+        r = _LE3.unpack(data)
         s = self._sum
-        s[0] += raw[0]
-        s[1] += raw[1]
-        s[2] += raw[2]
+        s[0] += r[_P0]
+        s[1] += r[_P1]
+        s[2] += r[_P2]
         self._count += 1
         return True
 

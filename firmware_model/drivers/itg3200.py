@@ -29,6 +29,7 @@ REG_WHO_AM_I, REG_DLPF_FS, REG_TEMP, REG_DATA, REG_PWR_MGM = 0x00, 0x16, 0x1B, 0
 INIT_SEQUENCE = ((REG_PWR_MGM, 0x80), (REG_DLPF_FS, 0x1D), (REG_PWR_MGM, 0x01))
 #: body axis i ← register pair PAIR[i], multiplied by SIGN[i] after the zero (9DOF)
 PAIR = (1, 0, 2)
+_P0, _P1, _P2 = PAIR
 SIGN = (1, 1, -1)
 _BE3 = struct.Struct(">hhh")
 
@@ -97,13 +98,18 @@ class Itg3200:
 
     def measure(self) -> bool:
         """Add one sample to the oversampling sums (``measureGyroSum``)."""
-        raw = self.read_raw()
-        if raw is None:
+        # read_raw inlined: this runs on every main-loop pass
+        data = self.bus.read(self.address, REG_DATA, 6)
+        if data is None or len(data) != 6:
+            self._record(False)
             return False
+        self.consecutive_failures = 0
+        self.healthy = True
+        r = _BE3.unpack(data)
         s = self._sum
-        s[0] += raw[0]
-        s[1] += raw[1]
-        s[2] += raw[2]
+        s[0] += r[_P0]
+        s[1] += r[_P1]
+        s[2] += r[_P2]
         self._count += 1
         return True
 
