@@ -1,0 +1,113 @@
+"""Nothing lost: SIGKILL during parameter saves leaves the old or the new set; SIGTERM and
+SIGINT flush the tlog and the recording.  Real subprocesses; synchronised on their
+output lines (blocking pipe reads), never on sleeps."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fcsim.param_file import FileParamStorage
+from firmware_model.param_defs import FIRMWARE_PARAMS
+from firmware_model.params import ParamRegistry
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SAVER = textwrap.dedent("""
+    import sys
+    from fcsim.param_file import FileParamStorage
+    from firmware_model.param_defs import FIRMWARE_PARAMS
+    from firmware_model.params import ParamRegistry
+    storage = FileParamStorage(sys.argv[1])
+    reg = ParamRegistry(FIRMWARE_PARAMS)
+    if storage.load() is not None:
+        reg.load(storage)
+    k = int(reg.get("ALT_P"))
+    print("loaded", k, int(reg.get("ALT_I")), flush=True)
+    while True:                       # a tight loop of complete parameter sets
+        k = k % 2000 + 1
+        reg.set("ALT_P", float(k))
+        reg.set("ALT_I", float(k))
+        reg.set("ALT_ZDAMP_P", float(k))
+        reg.save(storage)
+        print("saved", k, flush=True)
+""")
+
+
+def _child(args: list[str], **kw) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env, cwd=ROOT, **kw)
+
+
+def test_nothing_lost_sigkill_during_parameter_saves_keeps_old_or_new_set(tmp_path):
+    path = tmp_path / "params.json"
+    rng = np.random.default_rng(42)
+    acknowledged = 0
+    for round_ in range(8):
+        proc = _child(["-c", SAVER, str(path)])
+        head = proc.stdout.readline().split()
+        assert head[0] == "loaded"
+        if round_:                                                   # a consistent set came back
+            assert head[1] == head[2] and int(head[1]) >= acknowledged   # and no acknowledged save lost
+        target = int(rng.integers(3, 40))
+        for _ in range(target):                                      # kill at a random save
+            line = proc.stdout.readline().split()
+            assert line[0] == "saved"
+            acknowledged = int(line[1])
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate()
+        assert proc.returncode == -signal.SIGKILL
+        reg = ParamRegistry(FIRMWARE_PARAMS)
+        report = reg.load(FileParamStorage(path))                    # raises if the file is torn
+        values = {reg.get(n) for n in ("ALT_P", "ALT_I", "ALT_ZDAMP_P")}
+        assert len(values) == 1 and values.pop() >= acknowledged, report
+
+
+SITL = textwrap.dedent("""
+    import sys
+    import fcsim.sitl_app as app
+    from fcsim.cli import main
+    _init = app.SitlApp.__init__
+    def init(self, opts):
+        _init(self, opts)
+        said = []
+        def hook(sim):
+            if not said and sim.clock.now_us() >= 2_000_000:
+                said.append(1)
+                print("running", flush=True)
+        self.sim.physics_hooks.append(hook)
+    app.SitlApp.__init__ = init
+    sys.exit(main(sys.argv[1:]))
+""")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_nothing_lost_sigterm_and_ctrl_c_flush_tlog_and_recording(tmp_path, sig):
+    from pymavlink import mavutil
+    tlog, rec = tmp_path / "run.tlog", tmp_path / "run.npz"
+    proc = _child(["-c", SITL, "sitl", "--mavlink", "none", "--tlog", str(tlog), "--record", str(rec),
+                   "--speedup", "max", "--state-dir", str(tmp_path / "state")])
+    while proc.stdout.readline().strip() != "running":
+        pass
+    proc.send_signal(sig)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    stop_s = float(err.split("stopped at t = ")[1].split()[0])
+    assert stop_s >= 2.0
+    cols = np.load(rec)
+    t = cols["t"]
+    assert len(t) > 150 and t[-1] == pytest.approx(stop_s, abs=0.02)
+    log = mavutil.mavlink_connection(str(tlog))
+    n, last_us = 0, 0
+    while (m := log.recv_msg()) is not None:
+        assert m.get_type() != "BAD_DATA"                            # no torn record at the end
+        n += 1
+        last_us = int(m._timestamp * 1e6)
+    assert n > 100 and last_us * 1e-6 == pytest.approx(stop_s, abs=0.05)
