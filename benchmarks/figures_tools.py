@@ -7,7 +7,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from benchmarks.measure import now_s, ratio
+from benchmarks.measure import cpu_s, now_s, ratio
 
 LOG_S = 90.0
 
@@ -47,7 +47,7 @@ def identify_log() -> dict:
         read_any(str(log))
         read_s = now_s() - t0
         has_cli = "identify" in build_parser()._subparsers._group_actions[0].choices
-        t0 = now_s()
+        t0, c0 = now_s(), cpu_s()
         if has_cli:
             from fcsim.cli import main
             rc = main(["identify", str(log), "--json", str(Path(d) / "out.json")])
@@ -57,8 +57,8 @@ def identify_log() -> dict:
             identify([log], progress=False)
             rc = 0
             how = "fcsim.identify.pipeline.identify (the `fcsim identify` command module is not in this checkout)"
-        wall = now_s() - t0
-    return {"log_s": LOG_S, "identify_wall_s": wall, "exit_code": rc, "how": how,
+        wall, cpu = now_s() - t0, cpu_s() - c0
+    return {"log_s": LOG_S, "identify_wall_s": wall, "identify_cpu_s": cpu, "exit_code": rc, "how": how,
             "read_log_wall_s": read_s, "ratio_identify_to_read": ratio(wall, read_s)}
 
 

@@ -107,7 +107,8 @@ def _verdicts(r: dict) -> list[dict]:
         ps.get("compiled_us_per_step_in_kernel_cpu"), 2.0, lambda x: x <= 2.0, "µs")
     add("plant step plain Python (FCSIM_JIT=0)", ps.get("plain_python_us_per_step"), None, 12.0,
         lambda x: x <= 12.0, "µs")
-    add("identify on a 90 s log", r.get("identify", {}).get("identify_wall_s"), None, 10.0, lambda x: x <= 10.0, "s")
+    add("identify on a 90 s log", r.get("identify", {}).get("identify_wall_s"),
+        r.get("identify", {}).get("identify_cpu_s"), 10.0, lambda x: x <= 10.0, "s")
     mv = r.get("many_vehicles", {})
     add("batch vehicle-steps/s (one thread)", mv.get("batch_plant_vehicle_steps_per_s"),
         mv.get("batch_plant_vehicle_steps_per_cpu_s"), 1e6, lambda x: x >= 1e6, "/s")
