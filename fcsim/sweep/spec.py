@@ -82,9 +82,17 @@ def _path(value: object, key: str, file: str, spec_dir: Path) -> str:
     raise ConfigError(f"{file}: '{key}' = {value!r}: no such file")
 
 
-def _axis_ok(name: str, file: str, where: str) -> None:
+def _axis_ok(name: str, file: str, where: str, values: list | None = None) -> None:
     from fcsim.sweep.cases import AXES
-    if name.startswith("param.") and len(name) > 6:
+    if name.startswith("param."):
+        from firmware_model.param_defs import FIRMWARE_PARAMS
+        defs = {p.name: p for p in FIRMWARE_PARAMS}
+        p = defs.get(name[6:])
+        if p is None:
+            raise ConfigError(f"{file}: '{where}.{name}': no firmware parameter {name[6:]!r}")
+        for v in values or ():
+            if not p.min <= v <= p.max:
+                raise ConfigError(f"{file}: '{where}.{name}' = {v!r} is outside {p.min}..{p.max}")
         return
     if name not in AXES:
         raise ConfigError(f"{file}: unknown axis '{where}.{name}' (known: param.<NAME>, {', '.join(AXES)})")
@@ -149,8 +157,9 @@ def load_spec(path: str | Path) -> SweepSpec:
         raise ConfigError(f"{file}: 'seeds' must be a non-empty array of integers")
     grid_axes = []
     for name, values in grid.items():
-        _axis_ok(name, file, "grid")
-        grid_axes.append((name, _number_list(values, file, f"grid.{name}")))
+        values = _number_list(values, file, f"grid.{name}")
+        _axis_ok(name, file, "grid", values)
+        grid_axes.append((name, values))
     draws = _monte_carlo(mc, file)
     points = [dict(zip([a for a, _ in grid_axes], combo))
               for combo in itertools.product(*[v for _, v in grid_axes])] or [{}]

@@ -50,6 +50,8 @@ def test_spec_monte_carlo_draws_are_seeded(tmp_path):
 @pytest.mark.parametrize("bad, key", [
     ('"vehicle.colour" = [1.0]', "grid.vehicle.colour"),
     ('"vehicle.mass_scale" = []', "grid.vehicle.mass_scale"),
+    ('"param.NOPE" = [1.0]', "grid.param.NOPE"),
+    ('"param.ATT_RLL_P" = [500.0]', "grid.param.ATT_RLL_P"),
 ])
 def test_spec_bad_axis_names_file_and_key(tmp_path, bad, key):
     text = SPEC.split("[grid]")[0] + "[grid]\n" + bad + "\n"
