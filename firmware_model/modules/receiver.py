@@ -5,7 +5,8 @@ may stand in for them: RC_CHANNELS_OVERRIDE replaces individual channels,
 MANUAL_CONTROL replaces roll/pitch/yaw/throttle; either expires after
 ``OVERRIDE_TIMEOUT_US`` without a refresh.  AeroQuad v3.2 has no receiver-loss
 detection (it holds the last pulses); here a loss is "no valid frame for
-FS_RC_TIMEOUT" and the commander decides what to do about it.
+FS_RC_TIMEOUT" or a throttle pulse below ``FS_THROTTLE_US`` (the receiver's
+own failsafe output), and the commander decides what to do about it.
 """
 from __future__ import annotations
 
@@ -18,6 +19,9 @@ from firmware_model.params import ParamRegistry
 
 CHANNELS = 8
 OVERRIDE_TIMEOUT_US = 1_000_000
+#: a throttle pulse below this is a receiver's own failsafe output, not a pilot's stick
+#: (ArduPilot FS_THR_VALUE default; receivers are set to send ~950 µs on loss)
+FS_THROTTLE_US = 975
 #: what the firmware uses for a channel that never saw a pulse, µs
 NEUTRAL_US = (1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000)
 
@@ -62,7 +66,8 @@ class ReceiverModule:
         last = self._hal.rc.last_frame_us()
         timeout_us = int(self._params.get("FS_RC_TIMEOUT") * 1e6)
         self.rc_seen = self.rc_seen or last > 0
-        self.rc_lost = self.rc_seen and now - last > timeout_us
+        thr = raw[Channel.THROTTLE]
+        self.rc_lost = self.rc_seen and (now - last > timeout_us or 0 < thr < FS_THROTTLE_US)
         merged = [r if 900 <= r <= 2100 else n for r, n in zip(raw, NEUTRAL_US)]
         if self.rc_lost:
             merged = list(self.commands_us)  # hold the last pulses, like AeroQuad
