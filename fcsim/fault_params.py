@@ -61,7 +61,7 @@ SIM_PARAMS: tuple[ParamDef, ...] = (
     _p("SIM_GPS_BIAS_E", 0.0, -1000.0, 1000.0, "m", "GPS position bias east"),
     _p("SIM_GPS_FAIL", 0, 0, 2, "", "GPS: 0 ok, 1 stuck (same fix), 2 dead (no fix)", True),
     # -- links and power (ArduPilot SIM_RC_FAIL, SIM_BATT_VOLTAGE, SIM_BATT_CAP_AH)
-    _p("SIM_RC_FAIL", 0, 0, 2, "", "Receiver: 0 ok, 1 no pulses, 2 neutral pulses", True),
+    _p("SIM_RC_FAIL", 0, 0, 2, "", "Receiver: 0 ok, 1 no pulses, 2 neutral, throttle 950 us", True),
     _p("SIM_GCS_FAIL_S", 0.0, 0.0, 3600.0, "s", "Drop all MAVLink in and out for this long"),
     _p("SIM_BATT_VOLTAGE", 0.0, 0.0, 60.0, "V", "Measured pack voltage override (0 = model)"),
     _p("SIM_BATT_CAP_AH", 0.0, 0.0, 100.0, "Ah", "Simulated pack capacity (0 = vehicle file)"),

@@ -35,8 +35,9 @@ from firmware_model.params import ParamRegistry
 if TYPE_CHECKING:  # pragma: no cover
     from fcsim.runner import Simulation
 
-#: SIM_RC_FAIL 2: every channel centred, throttle too (ArduPilot SITL "neutral")
-NEUTRAL_RC_US = (1500,) * len(DEFAULT_RC_US)
+#: SIM_RC_FAIL 2: every channel centred except throttle at 950 µs, a receiver's failsafe
+#: output (ArduPilot SITL.cpp RC_FAIL "All Channels neutral except Throttle is 950us")
+NEUTRAL_RC_US = (1500, 1500, 1500, 950) + (1500,) * (len(DEFAULT_RC_US) - 4)
 _SENSORS = ("GYR", "ACC", "MAG")
 
 

@@ -34,21 +34,21 @@ def test_failsafe_rc_fail_no_pulses_descends_lands_and_disarms():
     assert sim.plant.on_ground and not sim.plant.crashed and not sim.api.status().armed
 
 
-def test_failsafe_rc_fail_neutral_is_invisible_and_flips_the_aeroquad_switch_to_rate():
-    # Documented hazard: neutral pulses are valid pulses.  AeroQuad's mode switch reads
-    # 1500 as RATE and throttle 1500 is above hover, so the vehicle climbs level.
+def test_failsafe_rc_fail_neutral_with_failsafe_throttle_is_a_receiver_loss():
+    # ArduPilot's SIM_RC_FAIL 2: sticks centred, throttle 950 µs (the receiver's failsafe
+    # output).  Valid frames keep arriving; the throttle below 975 µs marks the loss.
     sim = hovering(extra_params=SIM_PARAMS)
     _alt_hold(sim)
-    h0 = sim.plant.height_m()
     sim.params.set("SIM_RC_FAIL", 2)
-    sim.run(2.0)
-    st = sim.api.status()
-    assert st.failsafe is None and st.mode is FlightMode.RATE
-    assert sim.plant.height_m() > h0 + 1.0
-    assert max(abs(a) for a in sim.plant.euler_rad[:2]) < math.radians(3)
-    sim.params.set("SIM_RC_FAIL", 0)      # the pilot's pulses come back (ALT_HOLD switch)
     sim.run(0.5)
-    assert sim.api.status().mode is FlightMode.ALT_HOLD
+    st = sim.api.status()
+    assert st.failsafe == "rc_loss" and st.mode is FlightMode.AUTO_LAND
+    assert sim.firmware.receiver.raw_us[3] == 950
+    sim.run(6.0)
+    assert sim.plant.on_ground and not sim.plant.crashed and not sim.api.status().armed
+    sim.params.set("SIM_RC_FAIL", 0)      # the pilot's pulses come back
+    sim.run(0.5)
+    assert not sim.firmware.receiver.rc_lost and sim.hal.rc.pulses_us[3] == 1500
 
 
 @pytest.mark.parametrize("action, mode", [(1, FlightMode.AUTO_LAND), (2, FlightMode.AUTO_LOITER)])
