@@ -360,7 +360,10 @@ def predict(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]:
     ``pack_params`` (the simulator's own parameter vector); sensor-side ones (biases,
     misalignment) map the body quantities into the IMU's axes as ``fcsim.plant._ImuView``.
     """
-    plant_fx = {k: EFFECTS[k](**v) for k, v in effects.items()}
+    # thrust_scale is the specific-thrust error (Kf/m: wrong mass, Kf, battery) and acts on
+    # the force channels; roll/pitch data pin I/(Kf·arm) separately (inertia_error)
+    plant_fx = {k: EFFECTS[k](**v) for k, v in effects.items() if k != "thrust_scale"}
+    f_scale = effects.get("thrust_scale", {}).get("scale", 1.0)
     p = pack_params(prep.cfg.with_effects(plant_fx))
     w, wd = _rotor(prep, effects)
     n = prep.n
@@ -368,7 +371,7 @@ def predict(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]:
     v = prep.v_ned if (prep.v_ned is not None and prep.rot is not None) else np.zeros((n, 3))
     pos_d = prep.pos_d if prep.pos_d is not None else np.full(n, -1e3)
     force, moment, _, h_r = body_wrench_batch(p, rot, v, pos_d, w, wd)
-    sf = force / p[0]
+    sf = force * (f_scale / p[0])
     mis = effects.get("imu_misalignment")
     r_bi = euler_rot(mis["roll_rad"], mis["pitch_rad"], mis["yaw_rad"]) if mis else None
     gb = effects.get("gyro_bias")

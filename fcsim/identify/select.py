@@ -29,7 +29,7 @@ from fcsim.identify.whiten import Whitener
 
 MIN_DELTA_BIC = 10.0
 MIN_GAIN = 0.02
-MAX_WORSE = 0.02
+MAX_WORSE = 0.10
 MAX_EFFECTS = 3
 CONFOUND_R = 0.95
 #: per-vehicle materiality overrides (effect → threshold): the normal spread of that
@@ -207,9 +207,10 @@ def _backward(prep, white, test, accepted, cur, entries, material) -> list[Term]
     return accepted
 
 
-def _correction(prep, white, fo: FitOut, ref_pred) -> np.ndarray:
+def _correction(prep, white, fo: FitOut, ref_pred, channels) -> np.ndarray:
     pred = predict(prep, fo.effects())
-    return white.vector({c: pred[c] - ref_pred[c] for c in prep.channels})
+    return np.concatenate([white._white(pred[c] - ref_pred[c], c) / white.sigma[c]
+                           for c in channels])
 
 
 def _confounding(prep, white, ref, entries, final) -> None:
@@ -218,9 +219,12 @@ def _confounding(prep, white, ref, entries, final) -> None:
     acc = [e for e in entries.values() if e.accepted and e.fit is not None]
     others = [e for e in entries.values() if e.passes and not e.accepted and e.fit is not None]
     for a in acc:
-        da = _correction(prep, white, a.fit, ref_pred)
         for o in others:
-            do = _correction(prep, white, o.fit, ref_pred)
+            # compared on the channels both act on: an inertia error's roll/pitch part must
+            # not hide that its yaw part is a yaw-torque scale
+            chans = [c for c in a.channels if c in o.channels] or list(prep.channels)
+            da = _correction(prep, white, a.fit, ref_pred, chans)
+            do = _correction(prep, white, o.fit, ref_pred, chans)
             den = np.linalg.norm(da) * np.linalg.norm(do)
             if den > 0 and abs(float(da @ do) / den) > CONFOUND_R:
                 a.confounded_with.append(o.effect)

@@ -31,6 +31,9 @@ def _lagged(e: np.ndarray, ok: np.ndarray, p: int, stride: int = 1):
 def fit_ar(e: np.ndarray, ok: np.ndarray, max_order: int = MAX_ORDER, stride: int = 1) -> np.ndarray:
     """AR coefficients a_1..a_p (e_k ≈ Σ a_j e_{k−j·stride}), p chosen by BIC."""
     best, coef = np.inf, np.zeros(0)
+    # the AR model describes the *fluctuation*: a constant offset in the baseline residual
+    # (a bias, a steady force) must stay visible through the filter, not become a unit root
+    e = e - float(np.mean(e[ok]))
     rows, x = _lagged(e, ok, max_order, stride)  # same rows for every order: comparable BIC
     for p in range(0, max_order + 1):
         y = e[rows]
@@ -67,7 +70,7 @@ class Whitener:
         coef, sigma, rows = {}, {}, {}
         for ch in channels:
             a = fit_ar(resid[ch], ok, max_order, stride=stride)
-            r, w = ar_filter(resid[ch], ok, a, stride)
+            r, w = ar_filter(resid[ch] - float(np.mean(resid[ch][ok])), ok, a, stride)
             coef[ch], rows[ch] = a, r
             sigma[ch] = float(np.std(w)) or 1.0
         return cls(tuple(channels), coef, sigma, ok, rows, stride)
