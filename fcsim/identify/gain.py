@@ -27,3 +27,22 @@ def gain(base: dict[str, float], ext: dict[str, float], channels) -> float:
 def worst_channel_change(base: dict[str, float], ext: dict[str, float]) -> float:
     """Largest relative RMSE increase over all channels (0 if none got worse)."""
     return max([0.0] + [ext[c] / base[c] - 1.0 for c in base if base[c] > 0])
+
+
+#: a held-out row counts for an effect's gain when the effect's correction there is at
+#: least this fraction of its 99th-percentile size (ground effect acts only near the
+#: ground, drag only when moving: elsewhere the rows carry noise, not the effect)
+ACTIVE_FRACTION = 0.05
+
+
+def active_rows(pred_ref: dict, pred_ext: dict, sigma: dict, channels, test: np.ndarray) -> np.ndarray:
+    """Held-out rows where the correction (ext − ref, per channel in units of σ) acts."""
+    chs = [c for c in channels if c in pred_ref]
+    if not chs:
+        return test
+    d = np.sqrt(sum(((pred_ext[c] - pred_ref[c]) / sigma[c]) ** 2 for c in chs))
+    ref = float(np.quantile(d[test], 0.99)) if test.any() else 0.0
+    if ref <= 0.0:
+        return test
+    m = test & (d >= ACTIVE_FRACTION * ref)
+    return m if m.sum() >= 20 else test

@@ -16,7 +16,9 @@ from fcsim.config import REPO_ROOT, load_vehicle
 from fcsim.errors import InputError
 from fcsim.identify.candidates import BY_NAME
 from fcsim.identify.gain import gain, rmse_by_channel
-from fcsim.identify.residuals import Prepared, prepare, residuals
+from fcsim.identify.regressors import internal_resistance
+from fcsim.identify.gain import active_rows
+from fcsim.identify.residuals import Prepared, predict, prepare, residuals
 from fcsim.identify.select import Selection, select
 from fcsim.io.flight_log import FlightLog, LogError
 
@@ -96,6 +98,10 @@ def _cand_json(e, prep) -> dict:
         out["params"] = {"motor": int(t.motor), **out["params"]}
     for k, v in cand.fixed:
         out["params"][k] = v
+    if e.effect == "battery_sag" and getattr(e, "r_int", None):
+        r, (lo, hi) = e.r_int
+        out["params"]["r_int_ohm"] = _round(r)
+        out["ci95"]["r_int_ohm"] = [_round(lo), _round(hi)]
     if e.effect == "wind":
         out["drag_alongside"] = {"k_xy_n_s_m": out["params"].pop("k_xy_n_s_m")}
         out["ci95"].pop("k_xy_n_s_m")
@@ -128,9 +134,14 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         raise IdentifyError(str(exc)) from None
     train, test = blocks(prep)
     sel = select(prep, train, test, progress=progress)
+    if sel.entries["battery_sag"].testable:
+        sel.entries["battery_sag"].r_int = internal_resistance(prep)
     ext_fx = final_effects(sel)
+    if "battery_sag" in ext_fx:
+        ext_fx["battery_sag"]["r_int_ohm"] = sel.entries["battery_sag"].r_int[0]
     ext_res = residuals(prep, ext_fx)
     ext_rmse = rmse_by_channel(ext_res, test, prep.channels)
+    base_pred, ext_pred = predict(prep, {}), predict(prep, ext_fx)
     entries = sorted(sel.entries.values(), key=lambda e: (-e.accepted, -(e.delta_bic if e.testable else -1e18)))
     verdict = []
     order = [t.cand.effect for t in sel.accepted]
@@ -146,6 +157,9 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         chans += [ch for ch in sel.entries[name].channels if ch not in chans]
     if not chans:
         chans = list(prep.channels)
+    act = active_rows(base_pred, ext_pred, sel.white.sigma, chans, test)
+    base_act = rmse_by_channel({c: prep.meas[c] - base_pred[c] for c in prep.channels}, act, chans)
+    ext_act = rmse_by_channel(ext_res, act, chans)
     out = {
         "schema": SCHEMA,
         "logs": paths,
@@ -156,8 +170,8 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         "candidates": cands,
         "verdict": verdict,
         "gain": {"heldout_rmse_extended": {k: _round(ext_rmse[k]) for k in chans},
-                 "heldout_gain": _round(gain(sel.base_rmse, ext_rmse, chans), 4),
-                 "channels": chans},
+                 "heldout_gain": _round(gain(base_act, ext_act, chans), 4),
+                 "channels": chans, "heldout_rows_where_effects_act": int(act.sum())},
         "extended_vehicle": None,
         "method": {"mode": prep.mode, "drive": prep.drive, "channels": list(prep.channels),
                    "samples_used": int(prep.n), "heldout_samples": int(test.sum()),

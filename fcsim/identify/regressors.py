@@ -138,3 +138,64 @@ def core_mask(n: int, spans, window: int) -> np.ndarray:
         if b - a > 2 * h:
             m[a + h:b - h] = True
     return m
+
+
+def internal_resistance(prep) -> tuple[float, tuple[float, float]]:
+    """Battery internal resistance (Ω) from the logged voltage and the model's current.
+
+    The plant's battery (``plant_kernel.battery_state``): current I = P/V with P the shaft
+    power Σ kt·|ω|³ over the motor efficiency plus the avionics draw; loaded voltage
+    V = V_oc − R·I. V_oc drifts slowly with the charge, so per log
+    vbat ≈ c0 + c1·t + c2·t² − R·I is solved by least squares on the used rows, with the
+    rotor speeds of the battery_sag model (ω = ω_cmd·vbat/V_full). 95 % CI from the
+    residual scatter (t-based, no autocorrelation correction: indicative).
+    """
+    best = None
+    for tau in POLARISATION_TAUS_S:
+        out = _resistance_fit(prep, tau)
+        if out is not None and (best is None or out[0] < best[0]):
+            best = out
+    if best is None:
+        return 0.0, (0.0, 0.0)
+    return best[1], best[2]
+
+
+#: time constants (s) tried for the battery's polarisation (a second, slow RC branch): the
+#: DC resistance the plant's single R stands for is the fast part plus the slow part
+POLARISATION_TAUS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 10.0)
+
+
+def _resistance_fit(prep, tau_s: float):
+    cfg = prep.cfg
+    b, r = cfg.battery, cfg.rotor
+    v_full = b.cells * b.cell_full_v
+    xs, ys = [], []
+    for i, gr in enumerate(prep.grids):
+        if gr.vbat is None or gr.cmd_speed is None or len(gr.rows) < 10:
+            continue
+        v = gr.vbat[gr.rows]
+        w = gr.cmd_speed[gr.rows] * (v / v_full)[:, None]
+        p_w = (r.kt_nm_s2_rad2 * np.abs(w) ** 3).sum(axis=1) / b.motor_efficiency
+        cur = p_w / v + b.avionics_current_a
+        t = gr.t_s[gr.rows] - gr.t_s[gr.rows][0]
+        cols = [np.zeros((len(v), len(prep.grids) * 3))]
+        cols[0][:, 3 * i:3 * i + 3] = np.column_stack((np.ones_like(t), t, t * t))
+        if tau_s > 0.0:
+            slow = first_order_lag(cur[:, None], tau_s, gr.dt_s)[:, 0]
+            xs.append(np.column_stack((cols[0], -cur, -slow)))
+        else:
+            xs.append(np.column_stack((cols[0], -cur)))
+        ys.append(v)
+    if not xs:
+        return None
+    x, y = np.vstack(xs), np.concatenate(ys)
+    coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+    res = y - x @ coef
+    dof = max(len(y) - x.shape[1], 1)
+    cov = float(res @ res) / dof * np.linalg.pinv(x.T @ x)
+    k = 2 if tau_s > 0.0 else 1
+    g = np.zeros(x.shape[1])
+    g[-k:] = 1.0
+    total = float(coef[-k:].sum())
+    half = 1.96 * float(np.sqrt(max(g @ cov @ g, 0.0)))
+    return float(res @ res), max(total, 0.0), (total - half, total + half)

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from fcsim.identify.candidates import BY_NAME, LIBRARY, Candidate, testable
 from fcsim.identify.fit import FitOut, Term, fit_terms
-from fcsim.identify.gain import gain, rmse_by_channel, worst_channel_change
+from fcsim.identify.gain import active_rows, gain, rmse_by_channel, worst_channel_change
 from fcsim.identify.residuals import Prepared, predict, residuals
 from fcsim.identify.whiten import Whitener
 
@@ -54,6 +54,8 @@ class Entry:
     accepted: bool = False
     confounded_with: list = field(default_factory=list)
     channels: tuple = ()
+    r_int: tuple | None = None      # battery_sag: (Ω, (lo, hi)) from the voltage/current fit
+    rank: float = 0.0               # held-out gain over *all* channels: comparable across effects
 
 
 @dataclass
@@ -76,30 +78,35 @@ def _material(cand: Candidate, theta, ci, threshold: float) -> bool:
 
 
 def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Term,
-           threshold: float) -> Entry:
+           threshold: float, cur_fx: dict) -> Entry:
+    cur_pred = predict(prep, cur_fx)
+    cur_res = {c: prep.meas[c] - cur_pred[c] for c in prep.channels}
     ll = fitout.loglik
     k_new = len(term.cand.params)
     dbic = 2.0 * (ll - cur_ll) - k_new * np.log(max(white.n, 2))
     ext = rmse_by_channel(residuals(prep, fitout.effects()), test, prep.channels)
     chans = tuple(c for c in term.cand.acts_on if c in prep.channels)
-    g = gain(cur_rmse, ext, chans)
+    act = active_rows(cur_pred, predict(prep, fitout.effects()), white.sigma, chans, test)
+    g = gain(rmse_by_channel(cur_res, act, chans), rmse_by_channel(
+        {c: prep.meas[c] - v for c, v in predict(prep, fitout.effects()).items()}, act, chans), chans)
     worst = worst_channel_change(cur_rmse, ext)
     mat = (_material(term.cand, fitout.theta[term.label], fitout.ci95[term.label], threshold)
            if term.cand.params else dbic > MIN_DELTA_BIC)
     e = Entry(term.cand.effect, True, fit=fitout, term=term, delta_bic=float(dbic),
-              heldout_gain=float(g), worst=float(worst), material=bool(mat), channels=chans)
+              heldout_gain=float(g), worst=float(worst), material=bool(mat), channels=chans,
+              rank=float(gain(cur_rmse, ext, prep.channels)))
     e.passes = dbic > MIN_DELTA_BIC and g > MIN_GAIN and worst <= MAX_WORSE and mat
     return e
 
 
-def _best_term(prep, white, test, cand, base_terms, x0, cur_ll, cur_rmse, thr) -> Entry:
+def _best_term(prep, white, test, cand, base_terms, x0, cur_ll, cur_rmse, thr, cur_fx) -> Entry:
     motors = range(1, prep.cfg.motor_count + 1) if cand.effect == "weak_motor" else (None,)
     best = None
     for m in motors:
         term = Term(cand, m)
         fo = fit_terms(prep, white, tuple(base_terms) + (term,),
                        x0=None if x0 is None else list(x0[:-1]) + [p.x0 for p in cand.params] + [x0[-1]])
-        e = _score(prep, white, test, fo, cur_ll, cur_rmse, term, thr)
+        e = _score(prep, white, test, fo, cur_ll, cur_rmse, term, thr, cur_fx)
         if best is None or e.delta_bic > best.delta_bic:
             best = e
     return best
@@ -143,7 +150,8 @@ def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool =
             entries[cand.effect] = Entry(cand.effect, False, reason=why)
         else:
             entries[cand.effect] = _best_term(prep, white, test, cand, (), None, ref.loglik,
-                                              ref_rmse, material.get(cand.effect, cand.material))
+                                              ref_rmse, material.get(cand.effect, cand.material),
+                                              ref.effects())
         bar.update(1)
     bar.close()
     accepted: list[Term] = []
@@ -152,12 +160,16 @@ def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool =
     while shortlist and len(accepted) < MAX_EFFECTS:
         if accepted:
             shortlist = [_best_term(prep, white, test, e.term.cand, accepted, _x(cur), cur.loglik,
-                                    cur_rmse, material.get(e.effect, e.term.cand.material))
+                                    cur_rmse, material.get(e.effect, e.term.cand.material),
+                                    cur.effects())
                          for e in shortlist]
             shortlist = [e for e in shortlist if e.passes]
         if not shortlist:
             break
-        best = max(shortlist, key=lambda e: e.delta_bic)
+        # among effects that pass the gate, the best is the one that predicts held-out data
+        # best over all channels (whitened ΔBIC favours low-frequency corrections: the AR
+        # filter of a residual dominated by one smooth effect is a strong high-pass)
+        best = max(shortlist, key=lambda e: e.rank)
         accepted.append(best.term)
         keep = entries[best.effect]
         keep.accepted, keep.term, keep.fit = True, best.term, best.fit
