@@ -114,7 +114,7 @@ class FaultInjector:
         self._last_hook_us: int | None = None
         self._link_until_us: int | None = None
         # applied state (edges)
-        self._applied: dict[str, float] = {}
+        self._applied: dict[tuple, tuple] = {}
         self._nacked: dict[str, bool] = {}
         self._imu = {s: _SensorFault() for s in _SENSORS}
         self._imu_active = False
@@ -142,19 +142,22 @@ class FaultInjector:
     def _v(self, name: str) -> float:
         return self._h[name].value
 
-    def _changed(self, name: str) -> bool:
-        v = self._h[name].value
-        if self._applied.get(name) == v:
+    def _changed(self, *names: str) -> bool:
+        """True once per change of these parameters' values (edges, not levels)."""
+        v = tuple(self._h[n].value for n in names)
+        if self._applied.get(names) == v:
             return False
-        self._applied[name] = v
+        self._applied[names] = v
         return True
 
     def _reconfigure(self) -> None:
         v, sim = self._v, self._sim
         pl = sim.plant
-        mask, mul = int(v("SIM_ENGINE_FAIL")), float(v("SIM_ENGINE_MUL"))
-        for i in range(pl.n_motors):
-            pl.set_motor_multiplier(i, mul if mask >> i & 1 else 1.0)
+        # edges only: other code (sweeps, truth models) may set multipliers and wind too
+        if self._changed("SIM_ENGINE_FAIL", "SIM_ENGINE_MUL"):
+            mask, mul = int(v("SIM_ENGINE_FAIL")), float(v("SIM_ENGINE_MUL"))
+            for i in range(pl.n_motors):
+                pl.set_motor_multiplier(i, mul if mask >> i & 1 else 1.0)
         spd, frm = v("SIM_WIND_SPD"), math.radians(v("SIM_WIND_DIR"))
         elev = math.radians(v("SIM_WIND_DIR_Z"))
         towards = frm + math.pi                        # "from" north → blows towards south
@@ -162,7 +165,8 @@ class FaultInjector:
         self._wind = (h * math.cos(towards), h * math.sin(towards), -spd * math.sin(elev))
         self._wind_heading_rad, self._wind_speed = towards, spd
         self._turb = (v("SIM_WIND_TURB"), v("SIM_WIND_TURB_L"))
-        pl.set_wind_ned(self._wind)
+        if self._changed("SIM_WIND_SPD", "SIM_WIND_DIR", "SIM_WIND_DIR_Z"):
+            pl.set_wind_ned(self._wind)
         nack = int(v("SIM_I2C_NACK"))
         chips = {"ACC": (self._board.accel, "accel"), "GYR": (self._board.gyro, "gyro"),
                  "MAG": (self._board.mag, "mag")}
@@ -197,11 +201,16 @@ class FaultInjector:
             self._apply_rc(int(v("SIM_RC_FAIL")))
         if self._changed("SIM_GCS_FAIL_S"):
             dur = v("SIM_GCS_FAIL_S")
+            if dur > 0 and self._version < 0:
+                # a value stored by a run stopped mid-outage: no outage at boot
+                self._params.set("SIM_GCS_FAIL_S", 0.0)
+                dur = 0.0
             self._link_until_us = sim.clock.now_us() + int(dur * 1e6) if dur > 0 else None
             self.link_gate.open = self._link_until_us is None
         self._batt_v = float(v("SIM_BATT_VOLTAGE"))
-        cap = v("SIM_BATT_CAP_AH")
-        pl.p[L.P_CAP_AS] = cap * 3600.0 if cap > 0 else self._cap0_as
+        if self._changed("SIM_BATT_CAP_AH"):
+            cap = v("SIM_BATT_CAP_AH")
+            pl.p[L.P_CAP_AS] = cap * 3600.0 if cap > 0 else self._cap0_as
         self._version = self._params.version
 
     def _apply_rc(self, mode: int) -> None:

@@ -180,8 +180,8 @@ class CommandProtocol:
         return ACCEPTED, ()
 
     def _get_interval(self, p: Params) -> Reply:
-        if not math.isfinite(p[0]):
-            return DENIED, ()
+        if not math.isfinite(p[0]) or not 0 <= p[0] <= 0xFFFF:
+            return DENIED, ()        # MESSAGE_INTERVAL.message_id is a uint16 (found by fuzzing)
         msg_id = int(p[0])
         iv = self._streams.interval_us(msg_id)
         return ACCEPTED, (self._ctx.mav.message_interval_encode(msg_id, iv),)

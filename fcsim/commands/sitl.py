@@ -126,18 +126,26 @@ def run(args) -> int:
         print(f"fcsim sitl: {warning}", file=sys.stderr)
     pacer = WallPacer(speed)
 
-    def _term(signum, frame):
-        raise KeyboardInterrupt
-    old = signal.signal(signal.SIGTERM, _term)
+    # SIGTERM and Ctrl-C stop the loop at the next frame boundary: an exception raised
+    # asynchronously could tear a tlog record (timestamp written, packet not)
+    stop: list[int] = []
+
+    def _stop(signum, frame):
+        stop.append(signum)
+    old = {s: signal.signal(s, _stop) for s in (signal.SIGTERM, signal.SIGINT)}
     duration = args.duration if args.duration is not None else (
         opts.scenario.duration_s if opts.scenario else math.inf)
     try:
-        outcome = app.sim.run(duration, pacer=pacer)
-        print(f"fcsim sitl: {outcome.value} at t = {app.sim.time_s:.2f} s "
-              f"({app.sim.frames} frames, {pacer.wall_elapsed_s():.2f} s wall)")
+        outcome = app.sim.run(duration, pacer=pacer, until=lambda sim: bool(stop))
+        if stop:
+            print(f"\nfcsim sitl: stopped at t = {app.sim.time_s:.2f} s", file=sys.stderr)
+        else:
+            print(f"fcsim sitl: {outcome.value} at t = {app.sim.time_s:.2f} s "
+                  f"({app.sim.frames} frames, {pacer.wall_elapsed_s():.2f} s wall)")
     except KeyboardInterrupt:
         print(f"\nfcsim sitl: stopped at t = {app.sim.time_s:.2f} s", file=sys.stderr)
     finally:
         app.close()
-        signal.signal(signal.SIGTERM, old)
+        for s, h in old.items():
+            signal.signal(s, h)
     return 0

@@ -101,3 +101,14 @@ def test_fault_params_bad_scenario_fault_step_is_one_line_naming_the_key(tmp_pat
         load_scenario(path)
     msg = str(exc.value)
     assert needle in msg and str(path) in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("msg_id", [1e9, -1.0, 65536.0])
+def test_fault_params_get_message_interval_with_an_id_beyond_uint16_is_denied(rig, msg_id):
+    # found by the 1e6-frame fuzz: the MESSAGE_INTERVAL reply could not be packed
+    g = rig.gcs[0]
+    g.command(mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, msg_id)
+    rig.step(2)
+    ack = [m for m in g.of("COMMAND_ACK") if m.command == mavlink.MAV_CMD_GET_MESSAGE_INTERVAL]
+    assert [a.result for a in ack] == [mavlink.MAV_RESULT_DENIED]
+    assert rig.bridge.stats().handler_errors == 0

@@ -31,7 +31,7 @@ class FuzzResult:
     bad_packets: int
     handler_errors: int
     valid_rx: int
-    mem_before_b: int       # traced bytes (not the fuzzer's) at the start of the traced window
+    mem_before_b: int       # traced bytes (not the fuzzer's) after the first third of the window
     mem_after_b: int
     traced_frames: int
     blocks_before: int      # sys.getallocatedblocks() after warm-up and at the end
@@ -70,8 +70,11 @@ def run_fuzz(rig: SitlRig, n_frames: int, seed: int, per_frame: int = 200, trace
         # the allocated-block count covers the whole run
         gc.collect()
         tracemalloc.start()
+        settle = traced // 3                 # caches that fill once, texts kept for 1 s
+        burst(settle)
+        gc.collect()
         mem0 = _vehicle_bytes()
-        burst(traced)
+        burst(traced - settle)
         gc.collect()
         mem1 = _vehicle_bytes()
         tracemalloc.stop()

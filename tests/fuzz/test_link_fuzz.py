@@ -11,7 +11,9 @@ from pymavlink.dialects.v20 import common as mavlink
 from tests.fuzz.harness import run_fuzz, start_vehicle, still_answers
 
 CI_FRAMES = 100_000
-MEMORY_BOUND_B = 200_000      # over the traced window (15 000 frames): < 14 B per frame
+#: over the last 10 000 traced frames; the chips refill their noise blocks (a list of
+#: Generator draws, ~100 kB each) now and then, which is not growth
+MEMORY_BOUND_B = 400_000
 BLOCKS_BOUND = 20_000         # allocated blocks over the whole run: < 0.2 per frame
 
 
@@ -57,7 +59,7 @@ def test_fuzz_link_hypothesis_hostile_fields():
               suppress_health_check=list(HealthCheck))
     @given(kind=st.integers(0, 3), name=st.sampled_from(_NAMES), value=_floats,
            target=st.sampled_from((1, 0, 2, 255)), comp=st.sampled_from((0, 1, 5)),
-           command=st.sampled_from((400, 176, 22, 21, 300, 420, 511, 512, 0, 65535)),
+           command=st.sampled_from((400, 176, 22, 21, 300, 420, 510, 511, 512, 0, 65535)),
            p=st.lists(_floats, min_size=7, max_size=7), count=st.integers(0, 65535),
            ptype=st.integers(0, 255))
     def one(kind, name, value, target, comp, command, p, count, ptype):

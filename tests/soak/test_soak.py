@@ -29,4 +29,4 @@ def test_soak_one_hour_three_gcs_parameter_traffic_and_fault_toggles(tmp_path):
     r = soak(3600.0, tmp_path / "soak.tlog")
     print(r)
     _check(r, 60.0)
-    assert r.flights == 12 and r.outages >= 15
+    assert r.flights == 12 and r.outages == 10      # every other toggle of SIM_GCS_FAIL_S

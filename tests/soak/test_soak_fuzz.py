@@ -15,7 +15,7 @@ def test_soak_fuzz_1e6_frames_leave_the_vehicle_intact():
         r = run_fuzz(rig, LONG_FRAMES, seed=20261215)
         print(r)
         assert r.frames >= LONG_FRAMES and r.handler_errors == 0
-        assert r.mem_after_b - r.mem_before_b < 200_000
+        assert r.mem_after_b - r.mem_before_b < 400_000     # see tests/fuzz/test_link_fuzz.py
         assert r.blocks_after - r.blocks_before < 50_000
         assert r.illegal_changes == {}
         assert still_answers(rig)
