@@ -66,11 +66,10 @@ def _num(v) -> float:
 
 def summary_plot(spec: SweepSpec, rows: list[dict], path: Path) -> Path:
     """The summary metric against the first axis, one line per value of the second (means)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no global backend or figure registry touched
     metric = spec.summary
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.subplots()
     axes = [a for a in spec.axes if a != "log"]
     if spec.kind == "identify":
         names = [Path(str(r["log"])).name for r in rows]
@@ -97,5 +96,4 @@ def summary_plot(spec: SweepSpec, rows: list[dict], path: Path) -> Path:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
