@@ -67,7 +67,7 @@ def _assemble(terms, x, nuisance: bool):
 
 
 def fit_terms(prep: Prepared, white: Whitener, terms: tuple[Term, ...], x0=None,
-              nuisance: bool = True, max_nfev: int = 60, ml_weights: bool | None = None) -> FitOut:
+              nuisance: bool = True, max_nfev: int = 30, ml_weights: bool | None = None) -> FitOut:
     """Fit ``terms`` (+ the thrust-scale nuisance) on the whitener's rows.
 
     ``ml_weights`` (default: hover-balance mode) adds a second pass weighting each channel by

@@ -46,3 +46,17 @@ def active_rows(pred_ref: dict, pred_ext: dict, sigma: dict, channels, test: np.
         return test
     m = test & (d >= ACTIVE_FRACTION * ref)
     return m if m.sum() >= 20 else test
+
+
+def active_channels(pred_ref: dict, pred_ext: dict, base_rmse: dict, channels, mask) -> list:
+    """Channels an effect visibly acts on: its correction's RMS there is at least
+    ``ACTIVE_FRACTION`` of that channel's reference residual RMS (rotor drag with k_z ≈ 0
+    does not act on az, so az does not dilute its gain)."""
+    out = []
+    for c in channels:
+        if c not in pred_ref or base_rmse.get(c, 0.0) <= 0.0:
+            continue
+        corr = float(np.sqrt(np.mean((pred_ext[c][mask] - pred_ref[c][mask]) ** 2)))
+        if corr >= ACTIVE_FRACTION * base_rmse[c]:
+            out.append(c)
+    return out or list(channels)

@@ -17,7 +17,7 @@ from fcsim.errors import InputError
 from fcsim.identify.candidates import BY_NAME
 from fcsim.identify.gain import gain, rmse_by_channel
 from fcsim.identify.regressors import internal_resistance
-from fcsim.identify.gain import active_rows
+from fcsim.identify.gain import active_channels, active_rows
 from fcsim.identify.residuals import Prepared, predict, prepare, residuals
 from fcsim.identify.select import Selection, select
 from fcsim.io.flight_log import FlightLog, LogError
@@ -157,6 +157,7 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         chans += [ch for ch in sel.entries[name].channels if ch not in chans]
     if not chans:
         chans = list(prep.channels)
+    chans = active_channels(base_pred, ext_pred, sel.base_rmse, chans, test)
     act = active_rows(base_pred, ext_pred, sel.white.sigma, chans, test)
     base_act = rmse_by_channel({c: prep.meas[c] - base_pred[c] for c in prep.channels}, act, chans)
     ext_act = rmse_by_channel(ext_res, act, chans)

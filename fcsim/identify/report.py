@@ -98,6 +98,14 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
     ext_r = out["gain"]["heldout_rmse_extended"]
     for ch, v in out["baseline"]["heldout_rmse"].items():
         lines.append(f"| {ch} [{UNITS.get(ch, '')}] | {v:.4g} | {_fmt(ext_r.get(ch))} |")
+    from fcsim.identify.kstep import kstep_errors
+    kb, ke = kstep_errors(prep, {}), kstep_errors(prep, ext_fx)
+    if kb:
+        lines += ["", "## k-step prediction error of the body rates (rad/s, whole log)", "",
+                  "| horizon (samples) | baseline p, q, r | extended p, q, r |", "|---|---|---|"]
+        for h in kb:
+            lines.append(f"| {h} | " + ", ".join(f"{v:.4g}" for v in kb[h].values()) + " | "
+                         + ", ".join(f"{v:.4g}" for v in ke[h].values()) + " |")
     lines += ["", "## Candidates (ranked)", "",
               "| effect | params | 95 % CI | ΔBIC | held-out gain | channels | accepted | confounded with |",
               "|---|---|---|---|---|---|---|---|"]

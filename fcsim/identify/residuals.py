@@ -289,22 +289,6 @@ def _pool(cfg, mode, drive, grids, parts, window, excluded, notes) -> Prepared:
                     R.core_mask(off, spans, window))
 
 
-#: IMU latency search grid (samples): filters and frame averaging delay the gyro against
-#: the attitude (mocap / truth); 0..4 samples in quarter steps.
-LATENCY_GRID = np.arange(0.0, 4.01, 0.25)
-
-
-def imu_latency_samples(gyr: np.ndarray, q_rates: np.ndarray, rows: np.ndarray) -> float:
-    """Shift (samples) that best aligns the gyro with the quaternion-derived rates."""
-    best, arg = np.inf, 0.0
-    for s in LATENCY_GRID:
-        e = R.shift_samples(gyr, -s)[rows] - q_rates
-        v = float(np.nanmean(e * e))
-        if v < best:
-            best, arg = v, float(s)
-    return arg
-
-
 def _rotor(prep: Prepared, effects: dict) -> tuple[np.ndarray, np.ndarray]:
     """Rotor speed and acceleration (rad/s, rad/s²) at the used rows for ``effects``."""
     ws, wds = [], []
@@ -376,13 +360,15 @@ def predict(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]:
     r_bi = euler_rot(mis["roll_rad"], mis["pitch_rad"], mis["yaw_rad"]) if mis else None
     gb = effects.get("gyro_bias")
     gbias = np.array([gb["bx_rad_s"], gb["by_rad_s"], gb["bz_rad_s"]]) if gb else np.zeros(3)
-    rates = prep.rates - gbias
-    if r_bi is not None:
+    from_gyro = prep.q_rates is None   # else the rates and ω̇ come from the attitude
+    rates = prep.rates - gbias if from_gyro else prep.rates
+    if r_bi is not None and from_gyro:
         rates = rates @ r_bi.T
     wdot = angular_accel(p, moment, rates, h_r)
     if r_bi is not None:
         sf = sf @ r_bi
-        wdot = wdot @ r_bi
+        if from_gyro:
+            wdot = wdot @ r_bi
     ab = effects.get("accel_bias")
     if ab:
         sf = sf + np.array([ab["bx_m_s2"], ab["by_m_s2"], ab["bz_m_s2"]])
@@ -411,30 +397,3 @@ def residuals(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]
     """Measured minus predicted, per channel (see module doc for units)."""
     pred = predict(prep, effects)
     return {ch: prep.meas[ch] - pred[ch] for ch in prep.channels}
-
-
-def kstep_errors(prep: Prepared, effects: dict[str, dict], horizons=(1, 10, 50)) -> dict:
-    """k-step prediction RMSE of the body rates (rad/s) per horizon (full mode only).
-
-    ŷ_{k+h|k} = ω_k + Σ_{j<h} ω̇_pred,j·dt, re-initialised from the measured rate at every
-    k within a contiguous span (identification.md §3a.2).
-    """
-    if prep.mode != "full":
-        return {}
-    pred = predict(prep, effects)
-    wd = np.column_stack([pred[c] for c in ("p_dot", "q_dot", "r_dot")])
-    dt = prep.grids[0].dt_s
-    out = {}
-    for h in horizons:
-        errs = []
-        for a, b in prep.spans:
-            if b - a <= h:
-                continue
-            cs = np.vstack((np.zeros(3), np.cumsum(wd[a:b], axis=0))) * dt
-            yhat = prep.rates[a:b - h] + cs[h:b - a] - cs[:b - a - h]
-            errs.append(prep.rates[a + h:b] - yhat)
-        if errs:
-            e = np.vstack(errs)
-            out[h] = {c: float(np.sqrt(np.mean(e[:, j] ** 2))) for j, c in
-                      enumerate(("p", "q", "r"))}
-    return out

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from fcsim.identify.candidates import BY_NAME, LIBRARY, Candidate, testable
 from fcsim.identify.fit import FitOut, Term, fit_terms
-from fcsim.identify.gain import active_rows, gain, rmse_by_channel, worst_channel_change
+from fcsim.identify.gain import active_channels, active_rows, gain, rmse_by_channel, worst_channel_change
 from fcsim.identify.residuals import Prepared, predict, residuals
 from fcsim.identify.whiten import Whitener
 
@@ -86,9 +86,11 @@ def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Ter
     dbic = 2.0 * (ll - cur_ll) - k_new * np.log(max(white.n, 2))
     ext = rmse_by_channel(residuals(prep, fitout.effects()), test, prep.channels)
     chans = tuple(c for c in term.cand.acts_on if c in prep.channels)
-    act = active_rows(cur_pred, predict(prep, fitout.effects()), white.sigma, chans, test)
+    pred = predict(prep, fitout.effects())
+    chans = tuple(active_channels(cur_pred, pred, cur_rmse, chans, test))
+    act = active_rows(cur_pred, pred, white.sigma, chans, test)
     g = gain(rmse_by_channel(cur_res, act, chans), rmse_by_channel(
-        {c: prep.meas[c] - v for c, v in predict(prep, fitout.effects()).items()}, act, chans), chans)
+        {c: prep.meas[c] - v for c, v in pred.items()}, act, chans), chans)
     worst = worst_channel_change(cur_rmse, ext)
     mat = (_material(term.cand, fitout.theta[term.label], fitout.ci95[term.label], threshold)
            if term.cand.params else dbic > MIN_DELTA_BIC)
@@ -100,7 +102,15 @@ def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Ter
 
 
 def _best_term(prep, white, test, cand, base_terms, x0, cur_ll, cur_rmse, thr, cur_fx) -> Entry:
-    motors = range(1, prep.cfg.motor_count + 1) if cand.effect == "weak_motor" else (None,)
+    motors = (None,)
+    if cand.effect == "weak_motor":
+        # screen: the motor whose 10 % deficit explains most, then fit only that one
+        fx0 = dict(cur_fx)
+        ll = []
+        for m in range(1, prep.cfg.motor_count + 1):
+            fx0["weak_motor"] = {"motor": m, "efficiency": 0.9}
+            ll.append(white.loglik(residuals(prep, fx0)))
+        motors = (int(np.argmax(ll)) + 1,)
     best = None
     for m in motors:
         term = Term(cand, m)
