@@ -43,6 +43,11 @@ LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 # name, method, rate_hz (LOOP = loop rate), budget_us, priority.  Priorities put rx
 # before every firmware task (which use small non-negative numbers) and the senders
 # after them; the composition root may override them with ``tasks(priorities=...)``.
+#: telemetry ticks between checks for a heartbeat-worthy status change (5 = 50 ms at 100 Hz)
+STATUS_CHECK_EVERY = 5
+#: messages after which the next telemetry tick checks the status at once
+_STATE_CHANGING = frozenset(("COMMAND_LONG", "COMMAND_INT", "SET_MODE"))
+
 TASKS: tuple[tuple[str, str, int, int, int], ...] = (
     ("gcs_rx",        "rx_task",           LOOP, 500, -100),
     ("gcs_telemetry", "telemetry_task",    LOOP, 500, 1000),
@@ -130,6 +135,7 @@ class MavlinkBridge:
         self._text_id = 0
         self._recent_text: dict[str, int] = {}
         self._hb_key: tuple | None = None
+        self._status_tick = -1
         self._home_key: tuple | None = None
         self.ctx = TelemetryContext(api, self._mav, sysid=sysid, compid=compid,
                                     capabilities=identity.capabilities(param_encoding),
@@ -268,16 +274,23 @@ class MavlinkBridge:
             handler(m)
         except Exception:
             self._errors += 1
+        if t in _STATE_CHANGING:
+            self._status_tick = -1   # a command may arm or switch modes: look at once
 
     def telemetry_task(self) -> None:
         """Heartbeat on change, home on change, operator text, due streams, mission progress."""
         api = self._api
         try:
-            st = api.status()
-            key = heartbeat_key(st)
-            if key != self._hb_key:
-                self._hb_key = key
-                self.send(build_heartbeat(self._mav, st))
+            # VehicleStatus is the costliest getter (pre-arm checks); looking for an
+            # arm/mode change every STATUS_CHECK_EVERY ticks keeps the extra heartbeat
+            # within 50 ms of the change at a fifth of the cost
+            self._status_tick = (self._status_tick + 1) % STATUS_CHECK_EVERY
+            if self._status_tick == 0:
+                st = api.status()
+                key = heartbeat_key(st)
+                if key != self._hb_key:
+                    self._hb_key = key
+                    self.send(build_heartbeat(self._mav, st))
             home = api.home()
             hk = None if home is None else (home.latitude_deg, home.longitude_deg,
                                             home.altitude_msl_m)

@@ -1,10 +1,7 @@
 """``fcsim linearize``: A, B about hover and the four transfer functions."""
 from __future__ import annotations
 
-import numpy as np
-
 from fcsim.commands.common import add_vehicle_argument, vehicle_from_args, write_json
-from fcsim.linearize import INPUT_NAMES, STATE_NAMES, linearize
 
 NAME = "linearize"
 HELP = "linearise the plant about hover: Jacobians A, B and the transfer functions (thesis eq. 2.43-2.51)"
@@ -19,6 +16,9 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    import numpy as np  # noqa: PLC0415 - scipy.signal (via fcsim.linearize) costs ~1 s at start-up
+
+    from fcsim.linearize import INPUT_NAMES, STATE_NAMES, linearize
     cfg = vehicle_from_args(args)
     lin = linearize(cfg)
     print(f"vehicle {cfg.name}: hover rotor speed {lin.hover_speed_rad_s:.1f} rad/s, "
