@@ -73,15 +73,27 @@ def first_order_lag(u: np.ndarray, tau_s: float, dt_s: float) -> np.ndarray:
     return np.vstack((u[:1], y[:-1]))
 
 
+def _int_shift(x: np.ndarray, i: int) -> np.ndarray:
+    n = len(x)
+    if i == 0:
+        return x
+    if abs(i) >= n:
+        return np.repeat(x[:1] if i > 0 else x[-1:], n, axis=0)
+    if i > 0:
+        return np.concatenate((np.repeat(x[:1], i, axis=0), x[:n - i]))
+    return np.concatenate((x[-i:], np.repeat(x[-1:], -i, axis=0)))
+
+
 def shift_samples(x: np.ndarray, shift: float) -> np.ndarray:
     """x(t − shift·dt) by linear interpolation along axis 0 (edge values held)."""
     if shift == 0.0:
         return x
-    idx = np.arange(len(x)) - shift
-    i0 = np.clip(np.floor(idx).astype(int), 0, len(x) - 1)
-    i1 = np.clip(i0 + 1, 0, len(x) - 1)
-    f = np.clip(idx - np.floor(idx), 0.0, 1.0)[:, None]
-    return x[i0] * (1.0 - f) + x[i1] * f
+    i = int(np.floor(shift))
+    f = shift - i
+    a = _int_shift(x, i)
+    if f == 0.0:
+        return a
+    return a * (1.0 - f) + _int_shift(x, i + 1) * f
 
 
 def sensor_filter_spans(x: np.ndarray, spans, tau_s: float, shift: float, dt_s: float) -> np.ndarray:
