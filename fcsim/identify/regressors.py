@@ -211,3 +211,21 @@ def _resistance_fit(prep, tau_s: float):
     total = float(coef[-k:].sum())
     half = 1.96 * float(np.sqrt(max(g @ cov @ g, 0.0)))
     return float(res @ res), max(total, 0.0), (total - half, total + half)
+
+
+def centred_integral(x: np.ndarray, dt: float) -> np.ndarray:
+    """Running integral centred on each sample (cumsum minus half the sample): a plain
+    cumsum would lead by half a sample and show up as a fake actuator delay."""
+    return (np.cumsum(x, axis=0) - 0.5 * x) * dt
+
+
+def sg_derivative_of_integral(x: np.ndarray, window: int, dt: float,
+                              twice: bool = False) -> np.ndarray:
+    """The measured ω̇ is an SG *derivative* of the gyro; an SG smoother of the predicted ω̇
+    has a different frequency response (order-2 smoothing vs slope), so the prediction is
+    integrated and passed through the very same derivative filter."""
+    integ = centred_integral(x, dt)
+    if twice:
+        # measured ω̇ = SG-derivative of SG-derivative of the attitude: same chain here
+        integ = sg_pooled(centred_integral(integ, dt), window, 1, dt)
+    return sg_pooled(integ, window, 1, dt)

@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from fcsim.config import VehicleConfig
 from fcsim.effects import EFFECTS
@@ -266,6 +265,10 @@ def _pool(cfg, mode, drive, grids, parts, window, excluded, notes) -> Prepared:
     qr = np.concatenate(qrates) if qrates else None
     if qr is not None:
         channels = channels + GYRO_CHANNELS
+        gw = R.sg_window(grids[0].dt_s, GYRO_CHANNEL_WINDOW_S)
+        sm = R.sg_pooled(np.column_stack([m[c] for c in GYRO_CHANNELS]), gw)
+        for j, c in enumerate(GYRO_CHANNELS):
+            m[c] = sm[:, j]
     else:
         for ch in GYRO_CHANNELS:
             m.pop(ch, None)
@@ -286,7 +289,9 @@ def _pool(cfg, mode, drive, grids, parts, window, excluded, notes) -> Prepared:
     return Prepared(cfg, mode, drive, grids, np.concatenate(t), np.concatenate(li), spans,
                     window, cat.get("rot"), cat.get("v"), cat.get("z"),
                     np.concatenate(rates), qr, m, channels, has, excluded, notes, filt,
-                    R.core_mask(off, spans, window))
+                    R.core_mask(off, spans, max(window, R.sg_window(grids[0].dt_s,
+                                                                     GYRO_CHANNEL_WINDOW_S)
+                                                    if qr is not None else window)))
 
 
 def _rotor(prep: Prepared, effects: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -315,26 +320,17 @@ def _rotor(prep: Prepared, effects: dict) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(ws), np.concatenate(wds)
 
 
+#: the gyro-vs-attitude channels carry slow effects only (bias, misalignment in turns):
+#: a longer common smoother removes the IMU path's filter mismatch from them
+GYRO_CHANNEL_WINDOW_S = 0.41
+
+
+def _gyro_window(prep: Prepared) -> int:
+    return R.sg_window(prep.grids[0].dt_s, GYRO_CHANNEL_WINDOW_S)
+
+
 def _smooth(prep: Prepared, x: np.ndarray) -> np.ndarray:
     return R.sg_pooled(x, prep.window)
-
-
-def _integral(x: np.ndarray, dt: float) -> np.ndarray:
-    """Running integral centred on each sample (cumsum minus half the sample): a plain
-    cumsum would lead by half a sample and show up as a fake actuator delay."""
-    return (np.cumsum(x, axis=0) - 0.5 * x) * dt
-
-
-def _sg_derivative_of_integral(prep: Prepared, x: np.ndarray, dt: float,
-                               twice: bool = False) -> np.ndarray:
-    """The measured ω̇ is an SG *derivative* of the gyro; an SG smoother of the predicted ω̇
-    has a different frequency response (order-2 smoothing vs slope), so the prediction is
-    integrated and passed through the very same derivative filter."""
-    integ = _integral(x, dt)
-    if twice:
-        # measured ω̇ = SG-derivative of SG-derivative of the attitude: same chain here
-        integ = R.sg_pooled(_integral(integ, dt), prep.window, 1, dt)
-    return R.sg_pooled(integ, prep.window, 1, dt)
 
 
 def predict(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]:
@@ -378,7 +374,7 @@ def predict(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]:
         sf = R.sensor_filter_spans(sf, prep.spans, *prep.sensor["accel"], dt)
     if "gyro" in prep.sensor and prep.q_rates is None:
         wdot = R.sensor_filter_spans(wdot, prep.spans, *prep.sensor["gyro"], dt)
-    wdot = _sg_derivative_of_integral(prep, wdot, dt, twice=prep.q_rates is not None)
+    wdot = R.sg_derivative_of_integral(wdot, prep.window, dt, twice=prep.q_rates is not None)
     if prep.mode == "full":
         s = np.hstack((_smooth(prep, sf), wdot))
         out.update(zip(FULL_CHANNELS, s.T))
@@ -389,7 +385,7 @@ def predict(prep: Prepared, effects: dict[str, dict]) -> dict[str, np.ndarray]:
         g = prep.q_rates @ (r_bi if r_bi is not None else np.eye(3)) + gbias
         if "gyro" in prep.sensor:
             g = R.sensor_filter_spans(g, prep.spans, *prep.sensor["gyro"], dt)
-        out.update(zip(GYRO_CHANNELS, g.T))
+        out.update(zip(GYRO_CHANNELS, R.sg_pooled(g, _gyro_window(prep)).T))
     return out
 
 
