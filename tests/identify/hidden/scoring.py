@@ -108,11 +108,15 @@ def score(result: dict, key: dict) -> Score:
     alt_ok = False
     if not exact and len(expected) == 1:
         (truth_name,) = expected
-        for alt in key.get("confound_ok", {}).get(truth_name, []):
+        for alt, alt_params in key.get("confound_ok", {}).get(truth_name, {}).items():
             if set(named) == {alt} and truth_name in _confounds(result, alt):
                 alt_ok = True
                 sc.confound_flagged = True
                 sc.notes.append(f"named {alt}, flagged confounded with {truth_name}")
+                for k in alt_params:
+                    err = param_error(alt, k, alt_params, named[alt])
+                    sc.param_errors[f"{alt}.{k}"] = err
+                    sc.params_ok = sc.params_ok and err <= REL_TOL
     sc.named_ok = exact or alt_ok
     if exact:
         for eff, truth_params in expected.items():

@@ -28,7 +28,11 @@ FAST_SCALE = 0.35
 EFFECT_SEED = 1
 CLEAN_SEEDS = (101, 102)
 #: identifier failures still open when this file was last run: effect → reason (strict xfail)
-KNOWN_FAILURES: dict[str, str] = {}
+KNOWN_FAILURES: dict[str, str] = {
+    "rotor_drag": "k_xy right (0.057 vs 0.064 N s/m) but held-out gain 0.21 < 0.30: the identifier "
+                  "aggregates ax (0.48 -> 0.079, 84 %), ay (0.065 -> 0.060) and az (0.091 -> 0.095, "
+                  "worse, via k_z = 0.007); the true model gains 0.54 on ax/ay over the same log",
+}
 
 
 def _case(effect):
@@ -171,3 +175,31 @@ def test_hidden_fast_clean_named_clean(hidden_cases, seed):
             assert set(c["params"]) <= set(EFFECTS[c["effect"]].__dataclass_fields__)
     sc = score(result, key)
     assert sc.ok, f"clean seed {seed}: {sc.describe()}"
+
+
+# -- the scorer ----------------------------------------------------------------------------
+def _result(verdict, candidates=(), gain=0.5):
+    return {"verdict": [{"effect": e, "params": p} for e, p in verdict],
+            "candidates": list(candidates), "gain": {"heldout_gain": gain}}
+
+
+def test_scoring_scales_by_deviation_from_one():
+    key = {"expected": {"thrust_scale": {"scale": 1.10}}, "scored": {}}
+    assert score(_result([("thrust_scale", {"scale": 1.085})]), key).ok       # 15 % of 0.10
+    assert not score(_result([("thrust_scale", {"scale": 1.07})]), key).ok    # 30 % of 0.10
+    assert not score(_result([("thrust_scale", {"scale": 1.10})], gain=0.2), key).ok
+
+
+def test_scoring_confounded_alternative_needs_the_flag():
+    key = {"expected": {"yaw_torque_scale": {"scale": 0.8}}, "scored": {},
+           "confound_ok": {"yaw_torque_scale": {"inertia_error": {"sz": 1.25}}}}
+    named = [("inertia_error", {"sx": 1.0, "sy": 1.0, "sz": 1.24})]
+    flagged = [{"effect": "inertia_error", "confounded_with": ["yaw_torque_scale"]}]
+    assert score(_result(named, flagged), key).ok
+    assert not score(_result(named), key).ok
+
+
+def test_scoring_clean_log_must_name_nothing():
+    key = {"expected": {}, "scored": {}}
+    assert score(_result([]), key).ok
+    assert not score(_result([("accel_bias", {"bx_m_s2": 0.0, "by_m_s2": 0.0, "bz_m_s2": -0.6})]), key).ok

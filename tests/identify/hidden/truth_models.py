@@ -22,8 +22,6 @@ from truth_hooks import TruthParams
 
 #: fractional spread of every nominal parameter in every log (uniform ±)
 NOMINAL_SPREAD = 0.01
-#: parameters scored by relative error "of the deviation from neutral" (scales)
-NEUTRAL_ONE = ("scale", "efficiency", "sx", "sy", "sz")
 
 
 def log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -200,8 +198,9 @@ def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
 
     ``expected``: what a correct identifier names; ``scored``: which
     parameters are checked (others are not pinned by the standard manoeuvre);
-    ``confound_ok``: effect names that count as correct only when the report
-    flags the truth effect in ``confounded_with``; ``alongside``: terms that must be
+    ``confound_ok``: truth effect → {alternative name: its equivalent parameters}, an
+    alternative that counts as correct only when the report flags the truth effect in
+    ``confounded_with`` (and its parameters match); ``alongside``: terms that must be
     reported with an effect (the drag that makes wind visible), by name or inside it.
     """
     tp = truth.params
@@ -261,7 +260,7 @@ def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
         e[name] = {"scale": truth.kt_factor / truth.inertia_factor[2]}
         # κ/I_zz is what yaw data pin (identification.md E16): an inertia_error on z is the
         # confounded alternative, correct only when flagged
-        confound_ok[name] = ["inertia_error"]
+        confound_ok[name] = {"inertia_error": {"sz": truth.inertia_factor[2] / truth.kt_factor}}
     for k, v in e.items():
         scored.setdefault(k, list(v))
         e[k] = {p: float(x) for p, x in v.items()}
