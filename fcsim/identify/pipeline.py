@@ -90,6 +90,7 @@ def _cand_json(e, prep) -> dict:
         out["note"] = "always fitted as a nuisance; named only beyond the materiality threshold"
         return out
     fo, t = e.fit, e.term
+    cand = t.cand   # may have parameters pinned at their null value (select._pruned)
     th, ci = fo.theta[t.label], fo.ci95[t.label]
     for p, v, c in zip(cand.params, th, ci):
         out["params"][p.key] = _round(v)
@@ -98,6 +99,8 @@ def _cand_json(e, prep) -> dict:
         out["params"] = {"motor": int(t.motor), **out["params"]}
     for k, v in cand.fixed:
         out["params"][k] = v
+        if k not in out["ci95"] and k != "r_int_ohm":
+            out["ci95"][k] = None   # pinned: its interval held the null value
     if e.effect == "battery_sag" and getattr(e, "r_int", None):
         r, (lo, hi) = e.r_int
         out["params"]["r_int_ohm"] = _round(r)

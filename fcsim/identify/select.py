@@ -16,12 +16,12 @@ much in the joint fit) are flagged ``confounded_with`` instead of being guessed 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from tqdm import tqdm
 
-from fcsim.identify.candidates import BY_NAME, LIBRARY, Candidate, testable
+from fcsim.identify.candidates import COMPANION, BY_NAME, LIBRARY, Candidate, testable
 from fcsim.identify.fit import FitOut, Term, fit_terms
 from fcsim.identify.gain import active_channels, active_rows, gain, rmse_by_channel, worst_channel_change
 from fcsim.identify.residuals import Prepared, predict, residuals
@@ -113,13 +113,33 @@ def _best_term(prep, white, test, cand, base_terms, x0, cur_ll, cur_rmse, thr, c
         motors = (int(np.argmax(ll)) + 1,)
     best = None
     for m in motors:
-        term = Term(cand, m)
-        fo = fit_terms(prep, white, tuple(base_terms) + (term,),
-                       x0=None if x0 is None else list(x0[:-1]) + [p.x0 for p in cand.params] + [x0[-1]])
-        e = _score(prep, white, test, fo, cur_ll, cur_rmse, term, thr, cur_fx)
-        if best is None or e.delta_bic > best.delta_bic:
-            best = e
+        for c in (cand, None):
+            if c is None:
+                # a parameter whose interval holds its null value is pinned there and the
+                # rest refitted: an unsupported k_z must not cost the held-out gain
+                c = _pruned(cand, best.fit.theta[best.term.label], best.fit.ci95[best.term.label]) \
+                    if best is not None and best.term.cand is cand else None
+                if c is None:
+                    continue
+            term = Term(c, m)
+            fo = fit_terms(prep, white, tuple(base_terms) + (term,),
+                           x0=None if x0 is None else list(x0[:-1]) + [p.x0 for p in c.params] + [x0[-1]])
+            e = _score(prep, white, test, fo, cur_ll, cur_rmse, term, thr, cur_fx)
+            if best is None or e.delta_bic > best.delta_bic or (e.passes and not best.passes):
+                best = e
     return best
+
+
+def _pruned(cand: Candidate, theta, ci) -> Candidate | None:
+    """``cand`` with the parameters whose 95 % interval contains their null value fixed
+    at it, or None when none (or all) of them do."""
+    keep = COMPANION.get(cand.effect, {})   # wind's drag is what makes the wind visible
+    pin = [p for p, (lo, hi) in zip(cand.params, ci) if lo <= p.null <= hi and p.key not in keep]
+    own = [p for p in cand.params if p.key not in keep]
+    if not pin or len(pin) == len(own):
+        return None   # nothing to pin, or nothing of the effect itself would be left
+    return replace(cand, params=tuple(p for p in cand.params if p not in pin),
+                   fixed=cand.fixed + tuple((p.key, p.null) for p in pin))
 
 
 def _x(fo: FitOut) -> list[float]:

@@ -28,11 +28,7 @@ FAST_SCALE = 0.35
 EFFECT_SEED = 1
 CLEAN_SEEDS = (101, 102)
 #: identifier failures still open when this file was last run: effect → reason (strict xfail)
-KNOWN_FAILURES: dict[str, str] = {
-    "rotor_drag": "k_xy right (0.057 vs 0.064 N s/m) but held-out gain 0.21 < 0.30: the identifier "
-                  "aggregates ax (0.48 -> 0.079, 84 %), ay (0.065 -> 0.060) and az (0.091 -> 0.095, "
-                  "worse, via k_z = 0.007); the true model gains 0.54 on ax/ay over the same log",
-}
+KNOWN_FAILURES: dict[str, str] = {}
 
 
 def _case(effect):
