@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import struct
 
-from firmware_model.drivers.itg3200 import c_div
+from firmware_model.drivers.i2c_device import OversampledAxes
 from firmware_model.hal import I2cBus
 
 ADDRESS = 0x53
@@ -30,12 +30,11 @@ REG_DEVID, REG_BW_RATE, REG_POWER_CTL, REG_DATA_FORMAT, REG_DATA = 0x00, 0x2C, 0
 INIT_SEQUENCE = ((REG_POWER_CTL, 0x08), (REG_DATA_FORMAT, 0x09), (REG_BW_RATE, 0x0B))
 #: body axis i ← register pair PAIR[i] (9DOF: pairs are Y, X, Z)
 PAIR = (1, 0, 2)
-_P0, _P1, _P2 = PAIR
 DEFAULT_SCALE_M_S2_PER_LSB = (9.81 / 256.0, 9.81 / 256.0, -9.81 / 256.0)
 _LE3 = struct.Struct("<hhh")
 
 
-class Adxl345:
+class Adxl345(OversampledAxes):
     """AeroQuad's ADXL345 (9DOF) driver over a :class:`firmware_model.hal.I2cBus`.
 
     Parameters
@@ -54,82 +53,22 @@ class Adxl345:
                  scale_m_s2_per_lsb: tuple[float, float, float] = DEFAULT_SCALE_M_S2_PER_LSB,
                  bias_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  integer_mean: bool = True) -> None:
-        self.bus = bus
-        self.address = address
+        super().__init__(bus, address, REG_DATA, _LE3, PAIR, integer_mean)
         self.scale_m_s2_per_lsb = tuple(float(v) for v in scale_m_s2_per_lsb)
         self.bias_m_s2 = tuple(float(v) for v in bias_m_s2)
-        self.integer_mean = integer_mean
         self.accel_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self.detected = False
-        self.healthy = False
-        self.consecutive_failures = 0
-        self.total_failures = 0
-        self._sum = [0, 0, 0]
-        self._count = 0
-
-    def _record(self, ok: bool) -> bool:
-        if ok:
-            self.consecutive_failures = 0
-        else:
-            self.consecutive_failures += 1
-            self.total_failures += 1
-        self.healthy = ok
-        return ok
 
     def initialize(self) -> bool:
         """Detect (DEVID 0xE5) and run AeroQuad's init writes; ``False`` on failure."""
-        devid = self.bus.read(self.address, REG_DEVID, 1)
-        self.detected = devid is not None and devid[0] == DEVID
-        if not self._record(self.detected):
-            return False
-        ok = all(self.bus.write(self.address, reg, bytes((val,))) for reg, val in INIT_SEQUENCE)
-        return self._record(ok)
-
-    def read_raw(self) -> tuple[int, int, int] | None:
-        """One burst from 0x32: raw counts in body-axis order (no sign, no scale)."""
-        data = self.bus.read(self.address, REG_DATA, 6)
-        if data is None or len(data) != 6:
-            self._record(False)
-            return None
-        self._record(True)
-        r = _LE3.unpack(data)
-        return (r[PAIR[0]], r[PAIR[1]], r[PAIR[2]])
-
-    def measure(self) -> bool:
-        """Add one burst to the oversampling sums (``measureAccelSum``)."""
-        # read_raw inlined: this runs on every main-loop pass
-        data = self.bus.read(self.address, REG_DATA, 6)
-        if data is None or len(data) != 6:
-            self._record(False)
-            return False
-        self.consecutive_failures = 0
-        self.healthy = True
-        r = _LE3.unpack(data)
-        s = self._sum
-        s[0] += r[_P0]
-        s[1] += r[_P1]
-        s[2] += r[_P2]
-        self._count += 1
-        return True
-
-    @property
-    def sample_count(self) -> int:
-        """Samples summed since the last :meth:`evaluate`."""
-        return self._count
+        return self._detect_and_init(REG_DEVID, lambda b: b == DEVID, INIT_SEQUENCE)
 
     def evaluate(self) -> tuple[float, float, float]:
         """``evaluateMetersPerSec``: mean × scale + bias, body FRD m/s².
 
         Keeps the previous value when no sample arrived since the last call.
         """
-        n = self._count
-        if n:
+        mean = self._take_mean()
+        if mean is not None:
             k, b = self.scale_m_s2_per_lsb, self.bias_m_s2
-            if self.integer_mean:
-                mean = [c_div(v, n) for v in self._sum]
-            else:
-                mean = [v / n for v in self._sum]
             self.accel_m_s2 = tuple(mean[i] * k[i] + b[i] for i in range(3))
-        self._sum = [0, 0, 0]
-        self._count = 0
         return self.accel_m_s2

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import struct
 
+from firmware_model.drivers.i2c_device import I2cDeviceDriver
 from firmware_model.hal import I2cBus
 
 ADDRESS = 0x1E
@@ -29,7 +30,7 @@ SIGN = (-1, 1, -1)
 _BE3 = struct.Struct(">hhh")
 
 
-class Hmc5883l:
+class Hmc5883l(I2cDeviceDriver):
     """AeroQuad's HMC5883L driver over a :class:`firmware_model.hal.I2cBus`.
 
     Parameters
@@ -42,8 +43,7 @@ class Hmc5883l:
 
     def __init__(self, bus: I2cBus, address: int = ADDRESS,
                  bias_counts: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
-        self.bus = bus
-        self.address = address
+        super().__init__(bus, address)
         self.bias_counts = tuple(float(v) for v in bias_counts)
         self.gain_lsb_per_gauss = GAIN_LSB_PER_GAUSS
         #: last raw reading in body axes (signs applied, no bias), counts
@@ -51,29 +51,11 @@ class Hmc5883l:
         #: raw_body + bias_counts: what AeroQuad calls ``measuredMag``
         self.mag_counts: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.overflow = False
-        self.detected = False
-        self.healthy = False
-        self.consecutive_failures = 0
-        self.total_failures = 0
-
-    def _record(self, ok: bool) -> bool:
-        if ok:
-            self.consecutive_failures = 0
-        else:
-            self.consecutive_failures += 1
-            self.total_failures += 1
-        self.healthy = ok
-        return ok
 
     def initialize(self) -> bool:
         """Detect (CONFIG_A == 0x10), set the gain, trigger the first single shot."""
-        cfg_a = self.bus.read(self.address, REG_CONFIG_A, 1)
-        self.detected = cfg_a is not None and cfg_a[0] == CONFIG_A_RESET
-        if not self._record(self.detected):
-            return False
-        ok = (self.bus.write(self.address, REG_CONFIG_B, bytes((CONFIG_B_GAIN,)))
-              and self.bus.write(self.address, REG_MODE, bytes((MODE_SINGLE,))))
-        return self._record(ok)
+        return self._detect_and_init(REG_CONFIG_A, lambda b: b == CONFIG_A_RESET,
+                                     ((REG_CONFIG_B, CONFIG_B_GAIN), (REG_MODE, MODE_SINGLE)))
 
     def measure(self) -> bool:
         """Read the last single shot into body axes, then re-trigger (``measureMagnetometer``).

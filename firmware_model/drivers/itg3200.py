@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import struct
 
+from firmware_model.drivers.i2c_device import OversampledAxes, c_div  # noqa: F401 (c_div re-exported)
 from firmware_model.hal import I2cBus
 
 ADDRESS = 0x68  # ITG3200_ADDRESS_ALTERNATE: the SparkFun 9DOF stick
@@ -29,18 +30,11 @@ REG_WHO_AM_I, REG_DLPF_FS, REG_TEMP, REG_DATA, REG_PWR_MGM = 0x00, 0x16, 0x1B, 0
 INIT_SEQUENCE = ((REG_PWR_MGM, 0x80), (REG_DLPF_FS, 0x1D), (REG_PWR_MGM, 0x01))
 #: body axis i ← register pair PAIR[i], multiplied by SIGN[i] after the zero (9DOF)
 PAIR = (1, 0, 2)
-_P0, _P1, _P2 = PAIR
 SIGN = (1, 1, -1)
 _BE3 = struct.Struct(">hhh")
 
 
-def c_div(total: int, count: int) -> int:
-    """Integer division truncating toward zero, as C's ``long / int``."""
-    q = abs(total) // count
-    return q if total >= 0 else -q
-
-
-class Itg3200:
+class Itg3200(OversampledAxes):
     """AeroQuad's ITG-3200 driver over a :class:`firmware_model.hal.I2cBus`.
 
     Parameters
@@ -55,68 +49,14 @@ class Itg3200:
     """
 
     def __init__(self, bus: I2cBus, address: int = ADDRESS, integer_mean: bool = True) -> None:
-        self.bus = bus
-        self.address = address
-        self.integer_mean = integer_mean
+        super().__init__(bus, address, REG_DATA, _BE3, PAIR, integer_mean)
         #: gyro zero per body axis, raw counts (set by GyroCalibration)
         self.zero: tuple[int, int, int] = (0, 0, 0)
         self.rate_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self.detected = False
-        self.healthy = False
-        self.consecutive_failures = 0
-        self.total_failures = 0
-        self._sum = [0, 0, 0]
-        self._count = 0
-
-    def _record(self, ok: bool) -> bool:
-        if ok:
-            self.consecutive_failures = 0
-        else:
-            self.consecutive_failures += 1
-            self.total_failures += 1
-        self.healthy = ok
-        return ok
 
     def initialize(self) -> bool:
         """Detect the chip and run AeroQuad's init writes; ``False`` if absent/NACK."""
-        who = self.bus.read(self.address, REG_WHO_AM_I, 1)
-        self.detected = who is not None and (who[0] & 0x7E) == 0x68
-        if not self._record(self.detected):
-            return False
-        ok = all(self.bus.write(self.address, reg, bytes((val,))) for reg, val in INIT_SEQUENCE)
-        return self._record(ok)
-
-    def read_raw(self) -> tuple[int, int, int] | None:
-        """One burst: raw counts re-ordered into body axes (signs not applied)."""
-        data = self.bus.read(self.address, REG_DATA, 6)
-        if data is None or len(data) != 6:
-            self._record(False)
-            return None
-        self._record(True)
-        r = _BE3.unpack(data)
-        return (r[PAIR[0]], r[PAIR[1]], r[PAIR[2]])
-
-    def measure(self) -> bool:
-        """Add one sample to the oversampling sums (``measureGyroSum``)."""
-        # read_raw inlined: this runs on every main-loop pass
-        data = self.bus.read(self.address, REG_DATA, 6)
-        if data is None or len(data) != 6:
-            self._record(False)
-            return False
-        self.consecutive_failures = 0
-        self.healthy = True
-        r = _BE3.unpack(data)
-        s = self._sum
-        s[0] += r[_P0]
-        s[1] += r[_P1]
-        s[2] += r[_P2]
-        self._count += 1
-        return True
-
-    @property
-    def sample_count(self) -> int:
-        """Samples summed since the last :meth:`evaluate`."""
-        return self._count
+        return self._detect_and_init(REG_WHO_AM_I, lambda b: (b & 0x7E) == 0x68, INIT_SEQUENCE)
 
     def evaluate(self) -> tuple[float, float, float]:
         """Mean of the sums − zero, 9DOF signs, scaled: body FRD rad/s.
@@ -125,16 +65,10 @@ class Itg3200:
         rate is kept (AeroQuad would divide by zero) and :attr:`healthy` is
         already ``False``.
         """
-        n = self._count
-        if n:
+        mean = self._take_mean()
+        if mean is not None:
             z = self.zero
-            if self.integer_mean:
-                mean = [c_div(v, n) for v in self._sum]
-            else:
-                mean = [v / n for v in self._sum]
             self.rate_rad_s = tuple(SIGN[i] * (mean[i] - z[i]) * RAD_S_PER_LSB for i in range(3))
-        self._sum = [0, 0, 0]
-        self._count = 0
         return self.rate_rad_s
 
     def read_temperature_c(self) -> float | None:

@@ -1,0 +1,112 @@
+"""What the AeroQuad-style drivers share: health bookkeeping and oversampled bursts.
+
+A transaction that NACKs never raises: it clears :attr:`healthy` and counts
+:attr:`consecutive_failures`, so the commander can notice a dead device.
+:class:`OversampledAxes` is AeroQuad's ``measure*Sum`` / ``evaluate*`` pair: one
+6-byte burst per main-loop pass summed per body axis, the frame takes the mean
+(C integer truncation by default, as the board's ``long / int``).
+"""
+from __future__ import annotations
+
+import struct
+from typing import Callable, Sequence
+
+from firmware_model.hal import I2cBus
+
+
+def c_div(total: int, count: int) -> int:
+    """Integer division truncating toward zero, as C's ``long / int``."""
+    q = abs(total) // count
+    return q if total >= 0 else -q
+
+
+class I2cDeviceDriver:
+    """A chip on the bus with AeroQuad's detect-then-init start-up."""
+
+    def __init__(self, bus: I2cBus, address: int) -> None:
+        self.bus = bus
+        self.address = address
+        self.detected = False
+        self.healthy = False
+        self.consecutive_failures = 0
+        self.total_failures = 0
+
+    def _record(self, ok: bool) -> bool:
+        if ok:
+            self.consecutive_failures = 0
+        else:
+            self.consecutive_failures += 1
+            self.total_failures += 1
+        self.healthy = ok
+        return ok
+
+    def _detect_and_init(self, id_register: int, is_ours: Callable[[int], bool],
+                         writes: Sequence[tuple[int, int]]) -> bool:
+        """Read the identity register, then run the init writes; False if absent/NACK."""
+        ident = self.bus.read(self.address, id_register, 1)
+        self.detected = ident is not None and is_ours(ident[0])
+        if not self._record(self.detected):
+            return False
+        ok = all(self.bus.write(self.address, reg, bytes((val,))) for reg, val in writes)
+        return self._record(ok)
+
+
+class OversampledAxes(I2cDeviceDriver):
+    """Three int16 axes read in one burst and summed until the frame evaluates them.
+
+    ``layout`` is the chip's byte order; ``pair[i]`` is the register pair that holds
+    body axis i (the SparkFun 9DOF stick swaps X and Y).
+    """
+
+    def __init__(self, bus: I2cBus, address: int, data_register: int, layout: struct.Struct,
+                 pair: tuple[int, int, int], integer_mean: bool) -> None:
+        super().__init__(bus, address)
+        self.integer_mean = integer_mean
+        self._reg = data_register
+        self._unpack = layout.unpack
+        self._pair = pair
+        self._sum = [0, 0, 0]
+        self._count = 0
+
+    def read_raw(self) -> tuple[int, int, int] | None:
+        """One burst: raw counts re-ordered into body axes (no sign, no scale)."""
+        data = self.bus.read(self.address, self._reg, 6)
+        if data is None or len(data) != 6:
+            self._record(False)
+            return None
+        self._record(True)
+        r = self._unpack(data)
+        p0, p1, p2 = self._pair
+        return (r[p0], r[p1], r[p2])
+
+    def measure(self) -> bool:
+        """Add one burst to the oversampling sums (runs on every main-loop pass)."""
+        data = self.bus.read(self.address, self._reg, 6)
+        if data is None or len(data) != 6:
+            self._record(False)
+            return False
+        self.consecutive_failures = 0
+        self.healthy = True
+        r = self._unpack(data)
+        p0, p1, p2 = self._pair
+        s = self._sum
+        s[0] += r[p0]
+        s[1] += r[p1]
+        s[2] += r[p2]
+        self._count += 1
+        return True
+
+    @property
+    def sample_count(self) -> int:
+        """Samples summed since the last evaluation."""
+        return self._count
+
+    def _take_mean(self) -> list | None:
+        """Mean per body axis of the samples since the last call (None if none); resets."""
+        n = self._count
+        mean = None
+        if n:
+            mean = [c_div(v, n) for v in self._sum] if self.integer_mean else [v / n for v in self._sum]
+        self._sum = [0, 0, 0]
+        self._count = 0
+        return mean
