@@ -19,12 +19,11 @@ tared: it reads about −1.2 g at rest in ``cf2.1-stock-prop.csv``.
 """
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
-from fcsim.io.stand_log import (GF_TO_N, RPM_TO_RAD_S, StandLog, StandLogError, StandQuality,
+from fcsim.io.stand_log import (read_stand_table, GF_TO_N, RPM_TO_RAD_S, StandLog, StandLogError, StandQuality,
                                 finite_rows, parse_float_column, rebound_rows)
 
 REQUIRED = ("weight[g]", "pwm", "vbat[V]", "rpm1", "rpm2", "rpm3", "rpm4", "i[A]")
@@ -43,24 +42,7 @@ def _step_starts(pwm: np.ndarray) -> np.ndarray:
 
 def read_bitcraze_stand(path: str | Path, settle_rows: int = 5) -> StandLog:
     """Read one Bitcraze stand CSV into a per-motor :class:`StandLog` (command in raw pwm)."""
-    p = Path(path)
-    try:
-        with open(p, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise StandLogError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StandLogError(f"{p}: cannot read as UTF-8 CSV ({exc.__class__.__name__})") from None
-    if not rows:
-        raise StandLogError(f"{p}: empty file")
-    header = [h.strip() for h in rows[0]]
-    for col in REQUIRED:
-        if col not in header:
-            raise StandLogError(f"{p}: column '{col}' missing from the header "
-                                f"(not a Bitcraze thrust-stand CSV?)")
-    data = [r for r in rows[1:] if any(c.strip() for c in r)]
-    if not data:
-        raise StandLogError(f"{p}: header only, no data rows")
+    p, header, data = read_stand_table(path, REQUIRED, "a Bitcraze thrust-stand CSV")
     cols = {}
     for col in REQUIRED + tuple(c for c in OPTIONAL if c in header):
         j = header.index(col)

@@ -7,8 +7,11 @@ the command keeps the file's own unit, named in ``command_units``.
 """
 from __future__ import annotations
 
+import csv
 import math
+import os
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -144,3 +147,29 @@ def parse_float_column(values: list[str], path: str, column: str, *,
             raise StandLogError(f"{path}: column '{column}' row {i + 1}: "
                                 f"'{s[:30]}' is not a number") from None
     return out
+
+
+def read_stand_table(path: str | os.PathLike, required: tuple[str, ...],
+                     kind: str) -> tuple[Path, list[str], list[list[str]]]:
+    """Header and non-empty data rows of a thrust-stand CSV, or one-line errors.
+
+    ``kind`` names the format in the error when a required column is missing.
+    """
+    p = Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise StandLogError(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise StandLogError(f"{p}: cannot read as UTF-8 CSV ({exc.__class__.__name__})") from None
+    if not rows:
+        raise StandLogError(f"{p}: empty file")
+    header = [h.strip() for h in rows[0]]
+    for col in required:
+        if col not in header:
+            raise StandLogError(f"{p}: column '{col}' missing from the header (not {kind}?)")
+    data = [r for r in rows[1:] if any(c.strip() for c in r)]
+    if not data:
+        raise StandLogError(f"{p}: header only, no data rows")
+    return p, header, data

@@ -21,13 +21,12 @@ the reader reports the ratio max rpm / (kv·V) when the motor is known.
 """
 from __future__ import annotations
 
-import csv
 import re
 from pathlib import Path
 
 import numpy as np
 
-from fcsim.io.stand_log import (GF_TO_N, RPM_TO_RAD_S, StandLog, StandLogError, StandQuality,
+from fcsim.io.stand_log import (read_stand_table, GF_TO_N, RPM_TO_RAD_S, StandLog, StandLogError, StandQuality,
                                 finite_rows, parse_float_column, rebound_rows)
 
 #: file header → (our array, unit scale to SI).  Header text as the RCbenchmark app writes it.
@@ -82,24 +81,7 @@ def meta_from_name(name: str) -> dict:
 
 def read_rcbenchmark(path: str | Path, pole_pairs: int = 1) -> StandLog:
     """Read one RCbenchmark 1520 CSV into a :class:`StandLog` (SI units, command in µs)."""
-    p = Path(path)
-    try:
-        with open(p, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise StandLogError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StandLogError(f"{p}: cannot read as UTF-8 CSV ({exc.__class__.__name__})") from None
-    if not rows:
-        raise StandLogError(f"{p}: empty file")
-    header = [h.strip() for h in rows[0]]
-    for col in REQUIRED:
-        if col not in header:
-            raise StandLogError(f"{p}: column '{col}' missing from the header "
-                                f"(not an RCbenchmark 1520 CSV?)")
-    data = [r for r in rows[1:] if any(c.strip() for c in r)]
-    if not data:
-        raise StandLogError(f"{p}: header only, no data rows")
+    p, header, data = read_stand_table(path, REQUIRED, "an RCbenchmark 1520 CSV")
     cols: dict[str, np.ndarray] = {}
     for col, (key, scale) in COLUMNS.items():
         if col in header:

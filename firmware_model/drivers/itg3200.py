@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import struct
 
-from firmware_model.drivers.i2c_device import OversampledAxes, c_div  # noqa: F401 (c_div re-exported)
+from firmware_model.drivers.i2c_device import OversampledAxes
 from firmware_model.hal import I2cBus
 
 ADDRESS = 0x68  # ITG3200_ADDRESS_ALTERNATE: the SparkFun 9DOF stick

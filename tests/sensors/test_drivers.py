@@ -9,7 +9,8 @@ from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.mount import SPARKFUN_9DOF_MOUNTS
 from firmware_model.drivers.adxl345 import Adxl345
 from firmware_model.drivers.hmc5883l import Hmc5883l
-from firmware_model.drivers.itg3200 import RAD_S_PER_LSB, Itg3200, c_div
+from firmware_model.drivers.i2c_device import c_div
+from firmware_model.drivers.itg3200 import RAD_S_PER_LSB, Itg3200
 
 ACCEL_LSB_M_S2 = 9.81 / 256.0
 MAG_LSB_GAUSS = 1.0 / 1090.0
