@@ -181,6 +181,7 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
                    "samples_used": int(prep.n), "heldout_samples": int(test.sum()),
                    "thrust_scale_nuisance": _round(sel.ref.scale)},
     }
+    out["diagnostics"] = _diagnostics(prep, sel, ext_fx, test)
     if report_dir is not None:
         from fcsim.identify.extend import write_extended
         from fcsim.identify.report import write_report
@@ -189,6 +190,19 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         out["extended_vehicle"] = str(write_extended(cfg, ext_fx, rd / f"{cfg.name}.extended.toml"))
         write_report(rd, out, prep, sel, ext_fx, test)
     return out
+
+
+def _diagnostics(prep, sel, ext_fx, test) -> dict:
+    """Ljung–Box before/after and residual × candidate-correction correlations (extra key)."""
+    from fcsim.identify.diagnostics import residual_diagnostics
+    from fcsim.identify.residuals import predict
+    corrections = {}
+    for name, e in sel.entries.items():
+        if e.fit is not None and e.term is not None:
+            fx = {k: v for k, v in e.fit.effects(with_scale=False).items()}
+            corrections[name] = predict(prep, fx)
+    return residual_diagnostics(prep, predict(prep, {}), predict(prep, ext_fx), test,
+                                list(prep.channels), corrections)
 
 
 def _quality(logs, prep) -> dict:

@@ -82,6 +82,8 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
     chans = [c for c in prep.channels if c in ("ax", "ay", "az", "p_dot", "q_dot", "r_dot")]
     _plot_channels(rd / "fit.png", prep, base, ext, test, chans, "fit")
     _plot_channels(rd / "residuals.png", prep, base, ext, test, chans, "resid")
+    from fcsim.identify.diagnostics import plot_diagnostics
+    plot_diagnostics(rd / "diagnostics.png", prep, base, ext, test, chans)
     lines = [f"# fcsim identify: {out['vehicle']}", "",
              f"Logs: {', '.join(out['logs'])}; {out['duration_s']:.1f} s; mode "
              f"{out['method']['mode']}, driven by {out['method']['drive']}; "
@@ -106,6 +108,19 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
         for h in kb:
             lines.append(f"| {h} | " + ", ".join(f"{v:.4g}" for v in kb[h].values()) + " | "
                          + ", ".join(f"{v:.4g}" for v in ke[h].values()) + " |")
+    diag = out.get("diagnostics", {})
+    if diag:
+        lines += ["", "## Residual diagnostics (held-out)", "", "![diagnostics](diagnostics.png)", "",
+                  "Ljung–Box Q over 25 lags (p < 0.01: the residual is not white, something "
+                  "systematic is left) and the correlation of the baseline residual with each "
+                  "fitted candidate's correction (the effect that explains a residual correlates "
+                  "with it).", "",
+                  "| channel | Q baseline (p) | Q extended (p) | strongest correlations |", "|---|---|---|---|"]
+        for ch, d in diag.items():
+            top = sorted(d["corr_with_candidate"].items(), key=lambda kv: -abs(kv[1]))[:3]
+            lines.append(f"| {ch} | {d['ljung_box_q_baseline']:.0f} ({d['ljung_box_p_baseline']:.2g}) | "
+                         f"{d['ljung_box_q_extended']:.0f} ({d['ljung_box_p_extended']:.2g}) | "
+                         + ", ".join(f"{k} {v:+.2f}" for k, v in top) + " |")
     lines += ["", "## Candidates (ranked)", "",
               "| effect | params | 95 % CI | ΔBIC | held-out gain | channels | accepted | confounded with |",
               "|---|---|---|---|---|---|---|---|"]
@@ -124,7 +139,6 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
 
 def write_stand_report(report_dir, out: dict, logs) -> None:
     """``report.md`` + ``stand.png`` (thrust vs command, baseline and extended map)."""
-    from fcsim.bench.fit import predict_command_map
     rd = Path(report_dir)
     rd.mkdir(parents=True, exist_ok=True)
     plt = _plt()
