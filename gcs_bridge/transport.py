@@ -97,52 +97,18 @@ def _drain_udp(sock: socket.socket) -> tuple[list[bytes], tuple[str, int] | None
     return out, last
 
 
-class UdpOutTransport:
-    """Sends to ``host:port`` (a GCS listening, e.g. QGC on 14550), from an
-    ephemeral local port, and switches to the address a GCS actually sends
-    from once one does (PX4 SITL behaviour)."""
+class _UdpTransport:
+    """A non-blocking datagram socket that answers whoever last sent to it."""
 
     __slots__ = ("description", "dropped", "_sock", "peer")
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 14550,
-                 bind: tuple[str, int] = ("0.0.0.0", 0)) -> None:
-        self.description = f"udpout:{host}:{port}"
+    def __init__(self, description: str, bind: tuple[str, int],
+                 peer: tuple[str, int] | None) -> None:
+        self.description = description
         self.dropped = 0
         self._sock = _udp_socket()
         self._sock.bind(bind)
-        self.peer: tuple[str, int] = (host, port)
-
-    @property
-    def local_address(self) -> tuple[str, int]:
-        return self._sock.getsockname()
-
-    def poll(self) -> list[bytes]:
-        out, last = _drain_udp(self._sock)
-        if last is not None:
-            self.peer = last
-        return out
-
-    def send(self, data: bytes) -> None:
-        try:
-            self._sock.sendto(data, self.peer)
-        except OSError:
-            self.dropped += 1
-
-    def close(self) -> None:
-        self._sock.close()
-
-
-class UdpInTransport:
-    """Binds ``host:port`` and replies to the last sender (a GCS in udpout mode)."""
-
-    __slots__ = ("description", "dropped", "_sock", "peer")
-
-    def __init__(self, host: str = "0.0.0.0", port: int = 14550) -> None:
-        self.description = f"udpin:{host}:{port}"
-        self.dropped = 0
-        self._sock = _udp_socket()
-        self._sock.bind((host, port))
-        self.peer: tuple[str, int] | None = None
+        self.peer = peer
 
     @property
     def local_address(self) -> tuple[str, int]:
@@ -165,6 +131,27 @@ class UdpInTransport:
 
     def close(self) -> None:
         self._sock.close()
+
+
+class UdpOutTransport(_UdpTransport):
+    """Sends to ``host:port`` (a GCS listening, e.g. QGC on 14550), from an
+    ephemeral local port, and switches to the address a GCS actually sends
+    from once one does (PX4 SITL behaviour)."""
+
+    __slots__ = ()
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 14550,
+                 bind: tuple[str, int] = ("0.0.0.0", 0)) -> None:
+        super().__init__(f"udpout:{host}:{port}", bind, (host, port))
+
+
+class UdpInTransport(_UdpTransport):
+    """Binds ``host:port`` and replies to the last sender (a GCS in udpout mode)."""
+
+    __slots__ = ()
+
+    def __init__(self, host: str = "0.0.0.0", port: int = 14550) -> None:
+        super().__init__(f"udpin:{host}:{port}", (host, port), None)
 
 
 def _recv_stream(sock: socket.socket) -> tuple[list[bytes], bool]:
