@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from filterpy.kalman import KalmanFilter
 
+from benchmarks.reference_paths import FilterpyHeight
 from fcsim import plant_layout as L
 from fcsim.batch import PlantBatch
 from fcsim.config import load_vehicle
@@ -12,7 +12,6 @@ from fcsim.effects import AccelBias, GyroBias, ImuMisalignment
 from fcsim.plant import Plant
 from fcsim.runner import Simulation
 from fcsim.scenario import load_scenario
-from firmware_model.modules import altitude as altitude_mod
 from firmware_model.modules.altitude import ACCEL_NOISE_M_S2, HeightKalman
 
 SCENARIO = "configs/scenarios/takeoff-hover.toml"
@@ -54,38 +53,9 @@ def test_compiled_imu_view_equals_numpy_reference(effects):
         np.testing.assert_allclose(np.array(pl.imu_view()), np.array(ref), rtol=1e-13, atol=1e-14)
 
 
-class _FilterpyHeight:
-    """filterpy's KalmanFilter behind HeightKalman's interface (the reference)."""
-
-    def __init__(self, dt_s, accel_noise_m_s2):
-        kf = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
-        dt = dt_s
-        kf.F = np.array([[1.0, dt], [0.0, 1.0]])
-        kf.B = np.array([[0.5 * dt * dt], [dt]])
-        kf.H = np.array([[1.0, 0.0]])
-        q = accel_noise_m_s2 ** 2
-        kf.Q = q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt * dt]])
-        kf.P = np.diag([1.0, 1.0])
-        self.kf = kf
-
-    def predict(self, u):
-        self.kf.predict(u=np.array([[u]]))
-
-    def update(self, z, r):
-        self.kf.update(np.array([[z]]), R=np.array([[r]]))
-
-    @property
-    def x0(self):
-        return float(self.kf.x[0, 0])
-
-    @property
-    def x1(self):
-        return float(self.kf.x[1, 0])
-
-
 def test_height_kalman_equals_filterpy_within_1e9():
     rng = np.random.default_rng(3)
-    fast, ref = HeightKalman(0.02, ACCEL_NOISE_M_S2), _FilterpyHeight(0.02, ACCEL_NOISE_M_S2)
+    fast, ref = HeightKalman(0.02, ACCEL_NOISE_M_S2), FilterpyHeight(0.02, ACCEL_NOISE_M_S2)
     for k in range(3000):
         u = float(rng.normal(0.0, 2.0))
         fast.predict(u)
@@ -102,7 +72,7 @@ def test_height_kalman_equals_filterpy_within_1e9():
 def _fly(frames, reference):
     sim = Simulation(_biased_misaligned(), seed=4, scenario=load_scenario(SCENARIO))
     if reference:
-        sim.firmware.altitude._kf = _FilterpyHeight(0.02, ACCEL_NOISE_M_S2)
+        sim.firmware.altitude._kf = FilterpyHeight(0.02, ACCEL_NOISE_M_S2)
         pl = sim.plant
         pl.imu_view = lambda: pl._imu.view_numpy(pl.specific_force_frd_m_s2, pl.rates_frd_rad_s,
                                                  pl.q_ned_frd)
