@@ -20,7 +20,7 @@ from fcsim.identify.regressors import internal_resistance
 from fcsim.identify.gain import active_channels, active_rows
 from fcsim.identify.residuals import Prepared, predict, prepare, residuals
 from fcsim.identify.select import Selection, select
-from fcsim.io.flight_log import FlightLog, LogError
+from fcsim.io.flight_log import FlightLog
 
 SCHEMA = "fcsim.identify/1"
 #: held-out design: alternating contiguous blocks of this length (s); the odd blocks are
@@ -38,10 +38,7 @@ def _read(paths, vehicle_path):
     from fcsim.io.stand_log import StandLog
     logs = []
     for p in paths:
-        try:
-            logs.append(read_any(p))
-        except LogError as exc:
-            raise IdentifyError(str(exc)) from None
+        logs.append(read_any(p))      # a LogError is an InputError: one line, exit 2
     stands = [g for g in logs if isinstance(g, StandLog)]
     if stands and len(stands) != len(logs):
         raise IdentifyError(f"{stands[0].path}: thrust-stand logs cannot be pooled with flight logs")
@@ -131,10 +128,7 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
     if stands:
         from fcsim.identify.stand import identify_stands
         return identify_stands(stands, cfg, report_dir)
-    try:
-        prep = prepare(logs, cfg)
-    except LogError as exc:
-        raise IdentifyError(str(exc)) from None
+    prep = prepare(logs, cfg)
     train, test = blocks(prep)
     sel = select(prep, train, test, progress=progress)
     if sel.entries["battery_sag"].testable:

@@ -21,6 +21,8 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from fcsim.errors import InputError
+
 #: Contract columns in canonical order (CSV contract v1, "Columns").
 CONTRACT_COLUMNS: tuple[str, ...] = (
     "cmd1", "cmd2", "cmd3", "cmd4", "w1", "w2", "w3", "w4",
@@ -40,8 +42,12 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 G_M_S2 = 9.80665
 
 
-class LogError(Exception):
-    """A log that cannot be used: one line naming the file, the column and the row."""
+class LogError(InputError):
+    """A log that cannot be used: one line naming the file, the column and the row.
+
+    An :class:`fcsim.errors.InputError`, so every command that reads logs reports it as
+    one line with exit code 2 without wrapping it.
+    """
 
 
 @dataclass(frozen=True, slots=True)
