@@ -34,7 +34,7 @@ import zlib
 
 import numpy as np
 
-from fcsim.io.flight_log import LogError, FlightLog, euler_to_quat, quat_rotate_inverse
+from fcsim.io.flight_log import LogError, FlightLog, euler_to_quat, quat_rotate_inverse, read_log_bytes
 from fcsim.io.quality import finish
 
 MAGIC = 0xBC
@@ -64,11 +64,7 @@ def parse_cfusdlog(path: str) -> dict[str, tuple[np.ndarray, dict[str, np.ndarra
     Raises LogError on a wrong magic byte, CRC mismatch, unknown version or a record that
     runs past the end (truncated file).
     """
-    try:
-        with open(path, "rb") as fh:
-            buf = fh.read()
-    except OSError as exc:
-        raise LogError(f"{path}: unreadable ({exc})") from None
+    buf = read_log_bytes(path)
     if len(buf) < 9 or buf[0] != MAGIC:
         raise LogError(f"{path}: not a cfusdlog file (first byte not 0xBC)")
     crc_stored, = struct.unpack("<I", buf[-4:])

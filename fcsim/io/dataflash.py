@@ -27,7 +27,7 @@ from collections import defaultdict
 import numpy as np
 
 from fcsim.io.flight_log import (RPM_TO_RAD_S, FlightLog, LogError, add_quat_from_euler,
-                                 merge_streams)
+                                 merge_streams, read_log_bytes)
 from fcsim.io.quality import finish
 
 HEAD = b"\xa3\x95"
@@ -61,11 +61,7 @@ def read_dataflash(path: str | os.PathLike) -> FlightLog:
     """Read an ArduPilot DataFlash ``.bin`` into a :class:`FlightLog` (table above)."""
     from pymavlink.DFReader import DFReader_binary
     path = str(path)
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(3)
-    except OSError as exc:
-        raise LogError(f"{path}: unreadable ({exc})") from None
+    head = read_log_bytes(path, 3)
     if head[:2] != HEAD:
         raise LogError(f"{path}: not a DataFlash log (no 0xA3 0x95 header)")
     try:

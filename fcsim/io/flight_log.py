@@ -42,6 +42,15 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 G_M_S2 = 9.80665
 
 
+def read_log_bytes(path: str, count: int = -1) -> bytes:
+    """The first ``count`` bytes of a log (all of them by default), or a one-line LogError."""
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(count)
+    except OSError as exc:
+        raise LogError(f"{path}: unreadable ({exc})") from None
+
+
 class LogError(InputError):
     """A log that cannot be used: one line naming the file, the column and the row.
 

@@ -22,7 +22,7 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
-from fcsim.io.flight_log import FlightLog, LogError, assign_motor_commands
+from fcsim.io.flight_log import FlightLog, LogError, assign_motor_commands, read_log_bytes
 
 _SNIFF_BYTES = 4096
 
@@ -38,11 +38,7 @@ def detect_format(path: str | os.PathLike) -> str:
     """Name of the format of ``path``: ulog, dataflash, crazypad, recording, tlog,
     rcbenchmark, bitcraze_stand, csv; LogError when none fits."""
     path = str(path)
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(_SNIFF_BYTES)
-    except OSError as exc:
-        raise LogError(f"{path}: unreadable ({exc})") from None
+    head = read_log_bytes(path, _SNIFF_BYTES)
     ext = Path(path).suffix.lower()
     if head.startswith(b"ULog\x01\x12\x35"):
         return "ulog"

@@ -35,7 +35,7 @@ from collections import Counter, defaultdict
 import numpy as np
 
 from fcsim.io.flight_log import (G_M_S2, RPM_TO_RAD_S, FlightLog, LogError,
-                                 add_quat_from_euler, merge_streams)
+                                 add_quat_from_euler, merge_streams, read_log_bytes)
 from fcsim.io.quality import finish
 
 _MAX_CLOCK_JUMP_US = 24 * 3600 * 1_000_000
@@ -175,11 +175,7 @@ def read_tlog(path: str | os.PathLike) -> FlightLog:
     """Read a MAVLink ``.tlog`` into a :class:`FlightLog` (see module docstring)."""
     from pymavlink.dialects.v20 import ardupilotmega as dialect
     path = str(path)
-    try:
-        with open(path, "rb") as fh:
-            buf = fh.read()
-    except OSError as exc:
-        raise LogError(f"{path}: unreadable ({exc})") from None
+    buf = read_log_bytes(path)
     mav = dialect.MAVLink(None)
     mav.robust_parsing = True
     frames, notes = _frames(path, buf, mav)

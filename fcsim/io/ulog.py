@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from fcsim.io.flight_log import RPM_TO_RAD_S, FlightLog, LogError, merge_streams
+from fcsim.io.flight_log import RPM_TO_RAD_S, FlightLog, LogError, merge_streams, read_log_bytes
 from fcsim.io.quality import finish
 
 MAGIC = b"ULog\x01\x12\x35"
@@ -69,11 +69,7 @@ def read_ulog(path: str | os.PathLike) -> FlightLog:
     """Read a PX4 ULog into a :class:`FlightLog` (mapping in the module docstring)."""
     from pyulog import ULog
     path = str(path)
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(16)
-    except OSError as exc:
-        raise LogError(f"{path}: unreadable ({exc})") from None
+    head = read_log_bytes(path, 16)
     if not head.startswith(MAGIC) or len(head) < 16:
         raise LogError(f"{path}: not a ULog file (bad magic)")
     try:
