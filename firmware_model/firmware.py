@@ -95,6 +95,7 @@ class Firmware:
         att = self.attitude_topic.latest
         alt = self.altitude_topic.latest
         gyro_ok, accel_ok = self.imu.healthy()
+        age = self.offboard_age_s()
         return {
             "calibrating": self.imu.calibrating,
             "gyro_calibrated": self.imu.gyro_calibrated,
@@ -104,8 +105,7 @@ class Firmware:
             "battery_critical": self.battery.status.critical,
             "battery_v": self.battery.status.voltage_v,
             "rc_lost": self.receiver.rc_lost,
-            "offboard_fresh": self.offboard_age_s() is not None
-                              and self.offboard_age_s() <= self.params.get("FS_OFFB_TIMEOUT"),
+            "offboard_fresh": age is not None and age <= self.params.get("FS_OFFB_TIMEOUT"),
             "altitude_ok": alt is not None and alt.valid,
         }
 

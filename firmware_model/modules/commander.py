@@ -119,11 +119,12 @@ class Commander:
         return CommandOutcome(True)
 
     def set_mode(self, mode: FlightMode, source: str = "gcs") -> CommandOutcome:
-        if mode is FlightMode.OFFBOARD and not self.prearm_inputs().get("offboard_fresh"):
+        inputs = self.prearm_inputs()
+        if mode is FlightMode.OFFBOARD and not inputs.get("offboard_fresh"):
             return CommandOutcome(False, "Offboard denied: no setpoint stream")
-        if mode is FlightMode.ALT_HOLD and not self.prearm_inputs().get("altitude_ok"):
+        if mode is FlightMode.ALT_HOLD and not inputs.get("altitude_ok"):
             return CommandOutcome(False, "Altitude hold denied: no altitude estimate")
-        if mode in AUTO_MODES and not self.prearm_inputs().get("altitude_ok"):
+        if mode in AUTO_MODES and not inputs.get("altitude_ok"):
             return CommandOutcome(False, f"{mode.name} denied: no altitude estimate")
         if mode is not self.mode:
             self.mode = mode
