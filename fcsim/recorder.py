@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from firmware_model.messages import FlightMode
+
 COLUMNS = (
     "t", "cmd1", "cmd2", "cmd3", "cmd4", "w1", "w2", "w3", "w4",
     "gx", "gy", "gz", "ax", "ay", "az", "x", "y", "z", "vx", "vy", "vz",
@@ -25,6 +27,8 @@ COLUMNS = (
     "fw_in_flight", "fw_thr", "fw_alt_target", "fw_sp_roll", "fw_sp_pitch",
 )
 CONTRACT = COLUMNS[:29]
+#: ``fw_mode`` column: the flight mode's position in FlightMode
+_MODE_INDEX = {m: float(i) for i, m in enumerate(FlightMode)}
 
 
 class Recorder:
@@ -60,7 +64,7 @@ class Recorder:
             sim.clock.now_us() * 1e-6, *cmds, *w, *g, *a, *pl.position_ned_m, *pl.velocity_ned_m_s,
             *pl.q_ned_frd, pl.battery_v, *mg, *e, *r, *sf, pl.thrust_n, float(pl.on_ground),
             *fe, alt.height_m if alt else math.nan, alt.climb_m_s if alt else math.nan,
-            float(fw.commander.armed), float(list(type(fw.commander.mode)).index(fw.commander.mode)),
+            float(fw.commander.armed), _MODE_INDEX[fw.commander.mode],
             float(fw.control.in_flight), float(fw.control.throttle_us),
             tgt if tgt is not None else math.nan, sp.roll_rad, sp.pitch_rad,
         ))
