@@ -176,13 +176,16 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
                    "thrust_scale_nuisance": _round(sel.ref.scale)},
     }
     out["diagnostics"] = _diagnostics(prep, sel, ext_fx, test)
+    from fcsim.identify.replay import closed_loop_replay
+    replay = closed_loop_replay(prep, cfg, ext_fx)  # < 1 s on a 90 s log: always run
+    out["replay"] = replay.to_json()
     if report_dir is not None:
         from fcsim.identify.extend import write_extended
         from fcsim.identify.report import write_report
         rd = Path(report_dir)
         rd.mkdir(parents=True, exist_ok=True)
         out["extended_vehicle"] = str(write_extended(cfg, ext_fx, rd / f"{cfg.name}.extended.toml"))
-        write_report(rd, out, prep, sel, ext_fx, test)
+        write_report(rd, out, prep, sel, ext_fx, test, replay=replay)
     return out
 
 

@@ -19,7 +19,7 @@ contiguous window (default 5 s) so that drift stays bounded and comparable. Comm
 hold zero-order between log samples (a command logged at t_k is in force over
 [t_k, t_k+1), :mod:`fcsim.identify.residuals`); the plant runs at its own rate and the
 correction is recomputed at ``CONTROL_RATE_HZ`` against the measured state interpolated
-between samples. Plotting: :mod:`fcsim.identify.replay_plot`.
+between samples. Metrics, plot and report section: :mod:`fcsim.identify.replay_report`.
 """
 from __future__ import annotations
 
@@ -32,6 +32,7 @@ from fcsim import plant_layout as L
 from fcsim.config import VehicleConfig
 from fcsim.effects import EFFECTS
 from fcsim.errors import InputError
+from fcsim.identify.replay_report import replay_metrics
 from fcsim.identify.residuals import Prepared, prepare
 from fcsim.plant import Plant
 
@@ -328,26 +329,6 @@ def _reference(prep: Prepared) -> dict:
             "euler_deg": np.degrees(euler), "v_arr": prep.v_ned, "pd_arr": prep.pos_d}
 
 
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x ** 2))) if x.size else float("nan")
-
-
-def _metrics(windows: list[WindowSeries], vehicle: str) -> dict:
-    errs = [w.errors(vehicle) for w in windows]
-    att = np.concatenate([e["euler_deg"][1:] for e in errs])
-    vel = np.concatenate([e["v_ned"][1:] for e in errs])
-    hgt = np.concatenate([e["height_m"][1:] for e in errs])
-    eff = np.concatenate([w.sim[vehicle]["effort_us"][:-1] for w in windows])
-    end = [float(np.hypot(*e["v_ned"][-1, :2])) for e in errs]
-    r = lambda v: round(v, 5)  # noqa: E731
-    return {"attitude_rms_deg": {k: r(_rms(att[:, j])) for j, k in enumerate(AXES[:3])},
-            "velocity_rms_m_s": {k: r(_rms(vel[:, j])) for j, k in enumerate("NED")},
-            "horizontal_velocity_rms_m_s": r(_rms(np.hypot(vel[:, 0], vel[:, 1]))),
-            "horizontal_velocity_error_at_window_end_mean_m_s": r(float(np.mean(end))),
-            "height_rms_m": r(_rms(hgt)),
-            "effort_rms_us": {k: r(_rms(eff[:, j])) for j, k in enumerate(AXES)}}
-
-
 def closed_loop_replay(logs_or_prep, cfg: VehicleConfig, effects: dict | None = None,
                        window_s: float = WINDOW_S, min_window_s: float = MIN_WINDOW_S,
                        gains: ReplayGains | None = None) -> ReplayResult:
@@ -382,7 +363,8 @@ def closed_loop_replay(logs_or_prep, cfg: VehicleConfig, effects: dict | None = 
     why = _unavailable(prep, cfg)
     if why:
         return ReplayResult(False, f"not available: {why}")
-    spans = _windows(prep, window_s, min_window_s)
+    ok = np.isfinite(np.column_stack((prep.rot, prep.v_ned, prep.pos_d, prep.rates))).all(axis=1)
+    spans = [(a, b) for a, b in _windows(prep, window_s, min_window_s) if ok[a:b].all()]
     if not spans:
         return ReplayResult(False, f"not available: no flying stretch of {min_window_s:g} s "
                                    "away from the ground")
@@ -402,5 +384,5 @@ def closed_loop_replay(logs_or_prep, cfg: VehicleConfig, effects: dict | None = 
             w.sim[name] = _replay_window(plant, ref, a, b, mix, gains, vc, gr,
                                          int(ref["grid_row"][a]))
     return ReplayResult(True, "", window_s, windows,
-                        {k: _metrics(windows, k) for k in vehicles}, sorted(effects),
+                        {k: replay_metrics(windows, k) for k in vehicles}, sorted(effects),
                         sorted(e for e in effects if e in SENSOR_ONLY), gains)

@@ -75,8 +75,12 @@ def _paragraph(out: dict) -> str:
             "by these data.")
 
 
-def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
-    """``report.md`` + ``fit.png`` + ``residuals.png`` in ``rd``."""
+def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test, replay=None) -> None:
+    """``report.md`` + ``fit.png`` + ``residuals.png`` (+ ``replay.png``) in ``rd``.
+
+    ``replay``: the :class:`fcsim.identify.replay.ReplayResult` of ``ext_fx`` (computed
+    here when not given).
+    """
     base = predict(prep, {})
     ext = predict(prep, ext_fx)
     chans = [c for c in prep.channels if c in ("ax", "ay", "az", "p_dot", "q_dot", "r_dot")]
@@ -121,7 +125,8 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
             lines.append(f"| {ch} | {d['ljung_box_q_baseline']:.0f} ({d['ljung_box_p_baseline']:.2g}) | "
                          f"{d['ljung_box_q_extended']:.0f} ({d['ljung_box_p_extended']:.2g}) | "
                          + ", ".join(f"{k} {v:+.2f}" for k, v in top) + " |")
-    lines += ["", "## Candidates (ranked)", "",
+    lines += [""] + _replay_lines(rd, prep, ext_fx, replay)
+    lines += ["## Candidates (ranked)", "",
               "| effect | params | 95 % CI | ΔBIC | held-out gain | channels | accepted | confounded with |",
               "|---|---|---|---|---|---|---|---|"]
     for c in out["candidates"]:
@@ -135,6 +140,17 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test) -> None:
                      f"{'yes' if c['accepted'] else 'no'} | {', '.join(c['confounded_with'])} |")
     lines += ["", f"Extended vehicle: `{out['extended_vehicle']}`", ""]
     (rd / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def _replay_lines(rd: Path, prep, ext_fx: dict, replay) -> list[str]:
+    """The closed-loop replay section (:mod:`fcsim.identify.replay_report`) + ``replay.png``."""
+    from fcsim.identify.replay import closed_loop_replay
+    from fcsim.identify.replay_report import plot_replay, report_section
+    if replay is None:
+        replay = closed_loop_replay(prep, prep.cfg, ext_fx)
+    if replay.available:
+        plot_replay(rd / "replay.png", replay)
+    return report_section(replay)
 
 
 def write_stand_report(report_dir, out: dict, logs) -> None:
