@@ -256,6 +256,7 @@ def _replay_window(plant: Plant, ref: dict, a: int, b: int, mix: np.ndarray,
     eff = np.zeros((n, 4))
     q_out[0], v_out[0], pd_out[0] = q[a], v[a], pd[a]
     ix = iy = iz = ih = 0.0
+    pwm = [0.0] * nm
     done = 0
     for k in range(a, b - 1):
         steps = int(round((t[k + 1] - t[a]) / dt_pl)) - done
@@ -294,7 +295,6 @@ def _replay_window(plant: Plant, ref: dict, a: int, b: int, mix: np.ndarray,
             tz = inertia[2] * (ky[0] * ez + ky[1] * dwz + ky[2] * iz)
             r33 = max(0.5, 1.0 - 2.0 * (sx * sx + sy * sy))
             th = -mass * (kh[0] * dp + kh[1] * dv + kh[2] * ih) / r33
-            pwm = [0.0] * nm
             for i in range(nm):
                 u = c[i] + mt[0][i] * th + mt[1][i] * tx + mt[2][i] * ty + mt[3][i] * tz
                 pwm[i] = lo if u < lo else (hi if u > hi else u)
