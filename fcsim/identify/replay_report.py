@@ -78,7 +78,7 @@ def plot_replay(path: Path, result) -> None:
         ax = axes[-1, col]
         for name, colour in VEHICLES:
             e = w.sim[name]["effort_us"]
-            for j, style in ((0, "-"), (1, "--"), (3, ":")):
+            for j, style in ((0, "-"), (1, "--"), (2, "-."), (3, ":")):
                 ax.plot(t, e[:, j], color=colour, ls=style, lw=0.8,
                         label=f"{name} {AXES[j]}")
         ax.set_ylabel("correction [µs]", fontsize=8)
