@@ -8,6 +8,7 @@ path (:mod:`fcsim.identify.stand`).
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,11 @@ SCHEMA = "fcsim.identify/1"
 #: held out. Shorter logs use blocks of a sixth of their length, never under 5 s.
 BLOCK_S = 10.0
 MIN_BLOCK_S = 5.0
+#: below this clearance above the resting CoM height, in arm lengths (centre to rotor),
+#: rows form their own stratum of held-out blocks, at least 1.5 s long: ground effect
+#: fades as (R/4h)², under 1 % of thrust beyond about three arm lengths
+NEAR_GROUND_ARMS = 3.0
+MIN_STRATUM_BLOCK_S = 1.5
 
 
 class IdentifyError(InputError):
@@ -51,15 +57,49 @@ def _read(paths, vehicle_path):
     return logs, stands, vehicle_path
 
 
+def _alternate(t: np.ndarray, blk_s: float) -> np.ndarray:
+    """Odd blocks of ``blk_s`` along the time axis ``t`` (from ``t[0]``): the held-out rows."""
+    return (np.floor((t - t[0]) / blk_s) % 2) == 1
+
+
+def _stratum_time(t: np.ndarray, dt_s: float) -> np.ndarray:
+    """The rows' own clock: time accumulated inside the stratum, gaps between its visits
+    closed up, so that alternating blocks of it split each regime evenly in time."""
+    if len(t) < 2:
+        return np.zeros(len(t))
+    step = np.minimum(np.diff(t), 2.0 * dt_s)
+    return np.concatenate(([0.0], np.cumsum(step)))
+
+
 def blocks(prep: Prepared) -> tuple[np.ndarray, np.ndarray]:
-    """Train / held-out row masks: alternating contiguous time blocks per log."""
+    """Train / held-out row masks: alternating contiguous time blocks per log, drawn
+    separately inside near-ground flight and elsewhere (``NEAR_GROUND_ARMS``).
+
+    A near-ground hover is short and happens once or twice per flight; plain alternating
+    blocks can leave all of it in one set, and then an effect that acts only there
+    (ground effect) is either fitted or scored without data. Each stratum's rows are laid
+    end to end on their own clock and cut into alternating blocks of a sixth of that
+    stratum's length (``MIN_STRATUM_BLOCK_S``..``BLOCK_S``), so every block is contiguous
+    flight and both sets see both regimes.
+    """
     test = np.zeros(prep.n, dtype=bool)
+    clear = (-prep.pos_d - prep.cfg.ground.cg_height_m) if prep.pos_d is not None else None
+    near_m = NEAR_GROUND_ARMS * max(math.hypot(mo.x_m, mo.y_m) for mo in prep.cfg.frame.motors)
     for i, gr in enumerate(prep.grids):
         m = prep.log_idx == i
-        t = prep.t_s[m]
-        dur = gr.t_s[-1] - gr.t_s[0]
-        blk = max(MIN_BLOCK_S, min(BLOCK_S, dur / 6.0))
-        test[m] = (np.floor((t - gr.t_s[0]) / blk) % 2) == 1
+        near = far = None
+        if clear is not None:
+            near = m & (clear < near_m)
+            far = m & ~near
+        if near is None or min(near.sum(), far.sum()) * gr.dt_s < 4.0 * MIN_STRATUM_BLOCK_S:
+            dur = gr.t_s[-1] - gr.t_s[0]
+            blk = max(MIN_BLOCK_S, min(BLOCK_S, dur / 6.0))
+            test[m] = _alternate(np.concatenate(([gr.t_s[0]], prep.t_s[m])), blk)[1:]
+            continue
+        for sm in (near, far):
+            t = _stratum_time(prep.t_s[sm], gr.dt_s)
+            blk = max(MIN_STRATUM_BLOCK_S, min(BLOCK_S, t[-1] / 6.0))
+            test[sm] = _alternate(t, blk)
     if not test.any() or test.all():
         k = int(0.7 * prep.n)
         test[:] = False
@@ -109,13 +149,17 @@ def _cand_json(e, prep) -> dict:
 
 
 def final_effects(sel: Selection) -> dict[str, dict]:
-    """Effect sections of the extended vehicle: the accepted terms (+ scale when named)."""
-    fx = sel.final.effects(with_scale=sel.scale_named)
-    if not sel.scale_named:
-        fx.pop("thrust_scale", None)
-    elif "thrust_scale" not in fx:
-        fx["thrust_scale"] = {"scale": sel.final.scale}
-    return fx
+    """Effect sections of the extended vehicle: the accepted terms with the thrust trim
+    they were fitted with (the nuisance scale is part of every fit, so the file is the
+    fitted model), or the named thrust scale alone; nothing when nothing was accepted."""
+    if not sel.accepted:
+        return {"thrust_scale": {"scale": sel.ref.scale}} if sel.scale_named else {}
+    return sel.final.effects(with_scale=True)
+
+
+def trim_of(fx: dict) -> dict:
+    """Only the thrust trim of an effect set (the reference the effects are scored against)."""
+    return {"thrust_scale": dict(fx["thrust_scale"])} if "thrust_scale" in fx else {}
 
 
 def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -> dict:
@@ -154,8 +198,14 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         chans += [ch for ch in sel.entries[name].channels if ch not in chans]
     if not chans:
         chans = list(prep.channels)
-    chans = active_channels(base_pred, ext_pred, sel.base_rmse, chans, test)
-    act = active_rows(base_pred, ext_pred, sel.white.sigma, chans, test)
+    # the effects' own gain: against the reference with its fitted trim, on the rows where
+    # the effects (at the extended model's trim) visibly act; a named scale alone is scored
+    # against the untrimmed baseline
+    ref_pred = base_pred if not sel.accepted else predict(prep, sel.ref.effects())
+    own_pred = base_pred if not sel.accepted else predict(prep, trim_of(ext_fx))
+    chans = active_channels(own_pred, ext_pred, sel.base_rmse, chans, test)
+    act = active_rows(own_pred, ext_pred, sel.white.sigma, chans, test)
+    ref_act = rmse_by_channel({c: prep.meas[c] - ref_pred[c] for c in prep.channels}, act, chans)
     base_act = rmse_by_channel({c: prep.meas[c] - base_pred[c] for c in prep.channels}, act, chans)
     ext_act = rmse_by_channel(ext_res, act, chans)
     out = {
@@ -168,7 +218,9 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         "candidates": cands,
         "verdict": verdict,
         "gain": {"heldout_rmse_extended": {k: _round(ext_rmse[k]) for k in chans},
-                 "heldout_gain": _round(gain(base_act, ext_act, chans), 4),
+                 "heldout_gain": _round(gain(ref_act, ext_act, chans), 4),
+                 "heldout_gain_vs_untrimmed_baseline": _round(gain(base_act, ext_act, chans), 4),
+                 "heldout_rmse_reference": {k: _round(v) for k, v in ref_act.items()},
                  "channels": chans, "heldout_rows_where_effects_act": int(act.sum())},
         "extended_vehicle": None,
         "method": {"mode": prep.mode, "drive": prep.drive, "channels": list(prep.channels),

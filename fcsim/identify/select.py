@@ -24,6 +24,7 @@ from tqdm import tqdm
 from fcsim.identify.candidates import COMPANION, BY_NAME, LIBRARY, Candidate, testable
 from fcsim.identify.fit import FitOut, Term, fit_terms
 from fcsim.identify.gain import active_channels, active_rows, gain, rmse_by_channel, worst_channel_change
+from fcsim.identify.refine import refine
 from fcsim.identify.residuals import Prepared, predict, residuals
 from fcsim.identify.whiten import Whitener
 
@@ -87,8 +88,11 @@ def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Ter
     ext = rmse_by_channel(residuals(prep, fitout.effects()), test, prep.channels)
     chans = tuple(c for c in term.cand.acts_on if c in prep.channels)
     pred = predict(prep, fitout.effects())
-    chans = tuple(active_channels(cur_pred, pred, cur_rmse, chans, test))
-    act = active_rows(cur_pred, pred, white.sigma, chans, test)
+    # where the effect acts: its own correction at the new fit's trim (the trim moving a
+    # little would otherwise mark every row)
+    own = predict(prep, {**cur_fx, "thrust_scale": {"scale": fitout.scale}})
+    chans = tuple(active_channels(own, pred, cur_rmse, chans, test))
+    act = active_rows(own, pred, white.sigma, chans, test)
     g = gain(rmse_by_channel(cur_res, act, chans), rmse_by_channel(
         {c: prep.meas[c] - v for c, v in pred.items()}, act, chans), chans)
     worst = worst_channel_change(cur_rmse, ext)
@@ -208,6 +212,11 @@ def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool =
         shortlist = [e for e in shortlist if e.effect != best.effect]
     accepted = _backward(prep, white, test, accepted, cur, entries, material)
     final = fit_terms(prep, white, tuple(accepted)) if accepted else ref
+    if accepted:
+        final, _ = refine(prep, train, white, final, _pruned)
+        accepted = list(final.terms)
+        for t in accepted:
+            entries[t.cand.effect].term, entries[t.cand.effect].fit = t, final
     _confounding(prep, white, ref, entries, final)
     if accepted:
         # name the scale against the final model: effects that lower the mean thrust (a weak
