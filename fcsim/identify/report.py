@@ -126,20 +126,35 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test, replay=None
                          f"{d['ljung_box_q_extended']:.0f} ({d['ljung_box_p_extended']:.2g}) | "
                          + ", ".join(f"{k} {v:+.2f}" for k, v in top) + " |")
     lines += [""] + _replay_lines(rd, prep, ext_fx, replay)
-    lines += ["## Candidates (ranked)", "",
-              "| effect | params | 95 % CI | ΔBIC | held-out gain | channels | accepted | confounded with |",
-              "|---|---|---|---|---|---|---|---|"]
+    sparse = out.get("sparse_check") or {}
+    beta = sparse.get("coefficients", {})
+    lines += ["## Candidates (ranked)", "", _sparse_sentence(sparse), "",
+              "| effect | params | 95 % CI | ΔBIC | held-out gain | channels | accepted | confounded with | sparse β |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for c in out["candidates"]:
         if c["params"] is None:
-            lines.append(f"| {c['effect']} | – | – | – | – | – | {c.get('note', '')} | |")
+            lines.append(f"| {c['effect']} | – | – | – | – | – | {c.get('note', '')} | | – |")
             continue
         ps = ", ".join(f"{k} = {_fmt(v)}" for k, v in c["params"].items())
         cis = ", ".join(f"{k} [{_fmt(v[0])}, {_fmt(v[1])}]" for k, v in (c["ci95"] or {}).items() if v)
         lines.append(f"| {c['effect']} | {ps} | {cis} | {_fmt(c['delta_bic'])} | "
                      f"{_fmt(c['heldout_gain'])} | {', '.join(c.get('channels', []))} | "
-                     f"{'yes' if c['accepted'] else 'no'} | {', '.join(c['confounded_with'])} |")
+                     f"{'yes' if c['accepted'] else 'no'} | {', '.join(c['confounded_with'])} | "
+                     f"{_fmt(beta.get(c['effect']))} |")
     lines += ["", f"Extended vehicle: `{out['extended_vehicle']}`", ""]
     (rd / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def _sparse_sentence(sparse: dict) -> str:
+    """One sentence: does the sparse regression (:mod:`fcsim.identify.sparse`) agree?"""
+    if not sparse:
+        return "No sparse-regression cross-check was run."
+    sel = ", ".join(sparse["selected"]) or "nothing"
+    word = "agrees with" if sparse["agrees_with_verdict"] else "does not agree with"
+    return (f"Cross-check: a sparse regression of the residual on all candidates' corrections "
+            f"jointly ({sparse['method']}, threshold {sparse['threshold']:g}; column 'sparse β', "
+            f"1 = the effect at its fitted size) keeps {sel} and {word} the verdict: "
+            f"{sparse['note']}.")
 
 
 def _replay_lines(rd: Path, prep, ext_fx: dict, replay) -> list[str]:
