@@ -16,10 +16,11 @@ import numpy as np
 from fcsim.config import REPO_ROOT, load_vehicle
 from fcsim.errors import InputError
 from fcsim.identify.candidates import BY_NAME
+from fcsim.identify.crossfit import crossfit
 from fcsim.identify.gain import gain, rmse_by_channel
 from fcsim.identify.regressors import internal_resistance
-from fcsim.identify.gain import active_channels, active_rows
-from fcsim.identify.residuals import Prepared, predict, prepare, residuals
+from fcsim.identify.gain import active_channels, active_rows, any_row, noise_rms, rmse_on
+from fcsim.identify.residuals import Prepared, predict, prepare
 from fcsim.identify.select import Selection, select
 from fcsim.io.flight_log import FlightLog
 
@@ -175,14 +176,18 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
     prep = prepare(logs, cfg)
     train, test = blocks(prep)
     sel = select(prep, train, test, progress=progress)
+    cf = crossfit(prep, train, test, sel)
+    if cf.final is not None:
+        # the verdict's parameters and the extended vehicle: the fit on both folds
+        sel.final, sel.accepted = cf.final, list(cf.final.terms)
+        for t in sel.accepted:
+            sel.entries[t.cand.effect].term, sel.entries[t.cand.effect].fit = t, cf.final
     if sel.entries["battery_sag"].testable:
         sel.entries["battery_sag"].r_int = internal_resistance(prep)
     ext_fx = final_effects(sel)
     if "battery_sag" in ext_fx:
         ext_fx["battery_sag"]["r_int_ohm"] = sel.entries["battery_sag"].r_int[0]
-    ext_res = residuals(prep, ext_fx)
-    ext_rmse = rmse_by_channel(ext_res, test, prep.channels)
-    base_pred, ext_pred = predict(prep, {}), predict(prep, ext_fx)
+    base_pred, rows = predict(prep, {}), cf.rows
     entries = sorted(sel.entries.values(), key=lambda e: (-e.accepted, -(e.delta_bic if e.testable else -1e18)))
     verdict = []
     order = [t.cand.effect for t in sel.accepted]
@@ -199,35 +204,43 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
     if not chans:
         chans = list(prep.channels)
     # the effects' own gain: against the reference with its fitted trim, on the rows where
-    # the effects (at the extended model's trim) visibly act; a named scale alone is scored
-    # against the untrimmed baseline
-    ref_pred = base_pred if not sel.accepted else predict(prep, sel.ref.effects())
-    own_pred = base_pred if not sel.accepted else predict(prep, trim_of(ext_fx))
-    chans = active_channels(own_pred, ext_pred, sel.base_rmse, chans, test)
-    act = active_rows(own_pred, ext_pred, sel.white.sigma, chans, test)
-    ref_act = rmse_by_channel({c: prep.meas[c] - ref_pred[c] for c in prep.channels}, act, chans)
-    base_act = rmse_by_channel({c: prep.meas[c] - base_pred[c] for c in prep.channels}, act, chans)
-    ext_act = rmse_by_channel(ext_res, act, chans)
+    # the effects (at the extended model's trim) visibly act, each fold predicted by the
+    # model fitted on the other (crossfit); a named scale alone is scored against the
+    # untrimmed baseline
+    noise = noise_rms(prep.meas, cf.ext, prep.channels, rows)
+    chans = active_channels(cf.ref, cf.ext, noise, chans, rows)   # see select._score
+    act = active_rows(cf.own, cf.ext, noise, chans, rows)
+    res = {k: {c: prep.meas[c] - pr[c] for c in prep.channels}
+           for k, pr in (("base", base_pred), ("ref", cf.ref), ("ext", cf.ext))}
+    ref_act, base_act, ext_act = (rmse_on(res[k], act, chans) for k in ("ref", "base", "ext"))
+    base_rmse = rmse_by_channel(res["base"], rows, prep.channels)
+    ext_rmse = rmse_by_channel(res["ext"], rows, prep.channels)
     out = {
         "schema": SCHEMA,
         "logs": paths,
         "vehicle": cfg.name,
         "duration_s": _round(sum(g.t_s[-1] - g.t_s[0] for g in prep.grids), 3),
         "data_quality": _quality(logs, prep),
-        "baseline": {"heldout_rmse": {k: _round(v) for k, v in sel.base_rmse.items()}},
+        "baseline": {"heldout_rmse": {k: _round(v) for k, v in base_rmse.items()}},
         "candidates": cands,
         "verdict": verdict,
         "gain": {"heldout_rmse_extended": {k: _round(ext_rmse[k]) for k in chans},
                  "heldout_gain": _round(gain(ref_act, ext_act, chans), 4),
                  "heldout_gain_vs_untrimmed_baseline": _round(gain(base_act, ext_act, chans), 4),
                  "heldout_rmse_reference": {k: _round(v) for k, v in ref_act.items()},
-                 "channels": chans, "heldout_rows_where_effects_act": int(act.sum())},
+                 "channels": chans, "heldout_rows_where_effects_act": int(any_row(act, rows).sum()),
+                 "heldout_rows_per_channel": {c: int(m.sum()) for c, m in act.items()}},
         "extended_vehicle": None,
         "method": {"mode": prep.mode, "drive": prep.drive, "channels": list(prep.channels),
-                   "samples_used": int(prep.n), "heldout_samples": int(test.sum()),
+                   "samples_used": int(prep.n), "heldout_samples": int(rows.sum()),
+                   "heldout_design": "2-fold cross-fitting over alternating contiguous blocks "
+                                     "(near-ground flight and the rest drawn separately)",
+                   "selection_heldout_samples": int(test.sum()),
                    "thrust_scale_nuisance": _round(sel.ref.scale)},
     }
     out["diagnostics"] = _diagnostics(prep, sel, ext_fx, test)
+    from fcsim.identify.sparse import sparse_check
+    out["sparse_check"] = sparse_check(prep, sel).to_json()  # reuses select's fits: < 0.2 s
     from fcsim.identify.replay import closed_loop_replay
     replay = closed_loop_replay(prep, cfg, ext_fx)  # < 1 s on a 90 s log: always run
     out["replay"] = replay.to_json()

@@ -23,7 +23,8 @@ from tqdm import tqdm
 
 from fcsim.identify.candidates import COMPANION, BY_NAME, LIBRARY, Candidate, testable
 from fcsim.identify.fit import FitOut, Term, fit_terms
-from fcsim.identify.gain import active_channels, active_rows, gain, rmse_by_channel, worst_channel_change
+from fcsim.identify.gain import (active_channels, active_rows, gain, noise_rms, rmse_by_channel, rmse_on,
+                                 worst_channel_change)
 from fcsim.identify.refine import refine
 from fcsim.identify.residuals import Prepared, predict, residuals
 from fcsim.identify.whiten import Whitener
@@ -91,9 +92,12 @@ def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Ter
     # where the effect acts: its own correction at the new fit's trim (the trim moving a
     # little would otherwise mark every row)
     own = predict(prep, {**cur_fx, "thrust_scale": {"scale": fitout.scale}})
-    chans = tuple(active_channels(own, pred, cur_rmse, chans, test))
-    act = active_rows(own, pred, white.sigma, chans, test)
-    g = gain(rmse_by_channel(cur_res, act, chans), rmse_by_channel(
+    noise = noise_rms(prep.meas, pred, prep.channels, test)
+    # channels: where the prediction changes against the current model (a z accel bias the
+    # trim already absorbed does not act on az); rows: where the effect itself acts
+    chans = tuple(active_channels(cur_pred, pred, noise, chans, test))
+    act = active_rows(own, pred, noise, chans, test)
+    g = gain(rmse_on(cur_res, act, chans), rmse_on(
         {c: prep.meas[c] - v for c, v in pred.items()}, act, chans), chans)
     worst = worst_channel_change(cur_rmse, ext)
     mat = (_material(term.cand, fitout.theta[term.label], fitout.ci95[term.label], threshold)
@@ -150,17 +154,21 @@ def _x(fo: FitOut) -> list[float]:
     return [float(v) for t in fo.terms for v in fo.theta[t.label]] + [fo.scale]
 
 
+def baseline_whitener(prep: Prepared, base_res: dict, rows: np.ndarray) -> Whitener:
+    """The selection's AR filters, fitted on the baseline residual over ``rows``."""
+    if prep.mode == "full":
+        return Whitener.from_baseline(base_res, rows, prep.channels, stride=max(1, prep.window // 2))
+    # hover balance: block means one window apart are the independent data; an AR model
+    # would whiten away exactly the steady offsets the balance is about
+    return Whitener.from_baseline(base_res, rows, prep.channels, stride=max(1, prep.window // 5),
+                                  max_order=0)
+
+
 def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool = True) -> Selection:
     """Run the candidate search; ``train``/``test`` are row masks of contiguous blocks."""
     material = VEHICLE_MATERIAL.get(prep.cfg.name, {})
     base_res = residuals(prep, {})
-    if prep.mode == "full":
-        white = Whitener.from_baseline(base_res, train, prep.channels, stride=max(1, prep.window // 2))
-    else:
-        # hover balance: block means one window apart are the independent data; an AR model
-        # would whiten away exactly the steady offsets the balance is about
-        white = Whitener.from_baseline(base_res, train, prep.channels, stride=max(1, prep.window // 5),
-                                       max_order=0)
+    white = baseline_whitener(prep, base_res, train)
     base_rmse = rmse_by_channel(base_res, test, prep.channels)
     pure = fit_terms(prep, white, (), nuisance=False)
     ref = fit_terms(prep, white, ())

@@ -38,7 +38,10 @@ def test_identify_rotor_drag_named_and_recovered(drag_log, tmp_path):
     lo, hi = v["ci95"]["k_xy_n_s_m"]
     assert lo < v["params"]["k_xy_n_s_m"] < hi
     assert out["gain"]["heldout_gain"] > 0.3
-    assert set(out["gain"]["channels"]) == {"ax", "ay", "az"}
+    # k_z is 0 in the log's vehicle: the fitted drag does not act on az, so az (where its
+    # correction stays under half the noise) does not dilute the gain
+    assert v["params"]["k_z_n_s_m"] == pytest.approx(0.0, abs=0.003)
+    assert set(out["gain"]["channels"]) == {"ax", "ay"}
     # the extended vehicle loads, holds the fitted effect and flies in the plant as it is
     ext = load_vehicle(out["extended_vehicle"])
     assert ext.effects["rotor_drag"].k_xy_n_s_m == pytest.approx(v["params"]["k_xy_n_s_m"], rel=1e-5)

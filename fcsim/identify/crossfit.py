@@ -1,0 +1,113 @@
+"""Two-fold cross-fitting over the contiguous held-out blocks.
+
+Selection fits on the training blocks and gates on the held-out ones
+(:mod:`fcsim.identify.select`). Once the effects are chosen, the reported numbers use
+both folds: the model refitted on the held-out blocks predicts the training blocks and
+vice versa, so every scored row has a prediction from a model that never saw it (the
+held-out gain is measured on twice the data), and the parameters of the verdict and the
+extended vehicle are fitted on all rows (twice the data for the estimate; the folds only
+ever served to judge). The folds are the contiguous blocks of :func:`pipeline.blocks`,
+drawn per regime, so each fold sees near-ground flight as well as the rest.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fcsim.identify.fit import FitOut, Term, fit_terms
+from fcsim.identify.refine import refine
+from fcsim.identify.residuals import Prepared, predict, residuals
+from fcsim.identify.select import Selection, _pruned, _x, baseline_whitener
+
+
+@dataclass
+class CrossFit:
+    """Held-out predictions (per channel, every scored row) and the all-data fit."""
+    rows: np.ndarray                   # scored rows: both folds
+    ext: dict[str, np.ndarray]         # extended model, each fold predicted by the other
+    ref: dict[str, np.ndarray]         # reference the effects are scored against
+    own: dict[str, np.ndarray]         # the reference at the extended fits' own trims
+    final: FitOut | None               # accepted terms fitted on all scored rows
+
+
+def _trim(fo: FitOut) -> dict:
+    return {"thrust_scale": {"scale": fo.scale}}
+
+
+def _fold(prep: Prepared, base_res, rows, sel: Selection) -> tuple[FitOut, FitOut]:
+    """(extended, reference) fitted on ``rows`` only, started from the selection's fit."""
+    w = baseline_whitener(prep, base_res, rows)
+    ref = fit_terms(prep, w, (), x0=[sel.ref.scale])
+    if not sel.accepted:
+        return ref, ref
+    ext = fit_terms(prep, w, sel.final.terms, x0=_x(sel.final))
+    ext, _ = refine(prep, rows, w, ext, _pruned)
+    return ext, ref
+
+
+def crossfit(prep: Prepared, train: np.ndarray, test: np.ndarray, sel: Selection) -> CrossFit:
+    """Cross-fitted predictions of ``sel``'s verdict and its all-data refit.
+
+    With no effect accepted the extended model is the reference (a named thrust scale
+    alone is scored against the untrimmed baseline); with nothing at all, every
+    prediction is the baseline's.
+    """
+    rows = train | test
+    base = predict(prep, {})
+    if not sel.accepted and not sel.scale_named:
+        return CrossFit(rows, base, base, base, None)
+    base_res = residuals(prep, {})
+    # the selection's fit is the training fold's; only the held-out fold is refitted
+    ext_tr, ref_tr = (sel.final, sel.ref) if sel.accepted else (sel.ref, sel.ref)
+    ext_te, ref_te = _fold(prep, base_res, test, sel)
+
+    def pooled(fa: dict, fb: dict) -> dict[str, np.ndarray]:
+        pa, pb = predict(prep, fa), predict(prep, fb)
+        return {c: np.where(test, pa[c], pb[c]) for c in prep.channels}
+
+    if not sel.accepted:
+        return CrossFit(rows, pooled(ref_tr.effects(), ref_te.effects()), base, base, None)
+    ext = pooled(ext_tr.effects(), ext_te.effects())
+    ref = pooled(ref_tr.effects(), ref_te.effects())
+    own = pooled(_trim(ext_tr), _trim(ext_te))
+    w_all = baseline_whitener(prep, base_res, rows)
+    final = fit_terms(prep, w_all, sel.final.terms, x0=_x(sel.final))
+    final, w2 = refine(prep, rows, w_all, final, _pruned)
+    final = _widen(final, ext_tr, ext_te)
+    pinned = tuple(Term(_pruned(t.cand, final.theta[t.label], final.ci95[t.label]) or t.cand, t.motor)
+                   for t in final.terms)
+    if any(a.cand is not b.cand for a, b in zip(pinned, final.terms)):
+        x0 = [v for t, q in zip(final.terms, pinned) for k, v in zip(t.cand.keys, final.theta[t.label])
+              if k in q.cand.keys] + [final.scale]
+        final = _widen(fit_terms(prep, w2, pinned, x0=x0), ext_tr, ext_te)
+    return CrossFit(rows, ext, ref, own, final)
+
+
+def _values(fo: FitOut) -> dict[tuple[str, str], float]:
+    """(term label, key) → value, pinned parameters at their fixed value."""
+    out = {}
+    for t in fo.terms:
+        out.update({(t.label, k): v for k, v in t.cand.fixed})
+        out.update({(t.label, k): float(v) for k, v in zip(t.cand.keys, fo.theta[t.label])})
+    return out
+
+
+def _widen(final: FitOut, fa: FitOut, fb: FitOut) -> FitOut:
+    """95 % half-widths at least the two folds' disagreement |θ_a − θ_b|.
+
+    The Jacobian interval assumes the whitened residual is white; what the AR(1) filter
+    leaves (sensor-path mismatch, vibration) makes it too narrow. Two fits on disjoint
+    contiguous blocks are two independent estimates: their difference d has sd ≈ √2·σ₁
+    for one fold and the all-data estimate sd ≈ σ₁/√2 ≈ |d|/2, so 1.96·|d|/2 ≈ |d|.
+    """
+    va, vb = _values(fa), _values(fb)
+    for t in final.terms:
+        ci = final.ci95[t.label].copy()
+        for j, k in enumerate(t.cand.keys):
+            d = abs(va.get((t.label, k), np.nan) - vb.get((t.label, k), np.nan))
+            if np.isfinite(d):
+                mid, half = 0.5 * (ci[j, 0] + ci[j, 1]), 0.5 * (ci[j, 1] - ci[j, 0])
+                ci[j] = (mid - max(half, d), mid + max(half, d))
+        final.ci95[t.label] = ci
+    return final
