@@ -63,10 +63,27 @@ def fly(effect: str | None, seed: int, tmp_dir: str | Path, scale: float = 1.0) 
     if model.vbat_log:
         _replace_vbat(out, model.vbat_log)
     t_fly = (segments["takeoff"][0], segments["land"][0])
-    key = answer_key(truth, base, model.gyro_bias_mean(*t_fly))
+    key = answer_key(truth, base, model.gyro_bias_mean(*t_fly),
+                     _accel_bias_as_logged(out, model.sf_log, t_fly) if model.sf_log else None)
     key.update({"segments": segments, "duration_s": sim.time_s, "wall_s": wall_s,
                 "sim_per_wall": sim.time_s / max(wall_s, 1e-9), "seed": int(seed)})
     return out, key
+
+
+def _accel_bias_as_logged(path: Path, sf_log, t_fly) -> tuple[float, float]:
+    """(b_x, b_y) as the log shows them: mean logged accel minus mean true specific force
+    over the flight. AeroQuad's oversampled mean is a C integer division (truncation
+    toward zero, firmware_model.drivers.i2c_device.c_div): with a few LSB of vibration
+    noise it shrinks a constant offset of one or two LSB (3.8·10⁻² m/s²) by ≈ 10 %, and
+    no bias model can see past that."""
+    from fcsim.io.read_any import read_any
+    log = read_any(str(path))
+    t = log.t_s
+    a = np.array(sf_log)
+    t0, t1 = max(t_fly[0], a[0, 0]), min(t_fly[1], a[-1, 0])
+    m, ma = (t >= t0) & (t <= t1), (a[:, 0] >= t0) & (a[:, 0] <= t1)
+    return tuple(float(np.nanmean(log.columns[c][m]) - np.mean(a[ma, j]))
+                 for c, j in (("ax", 1), ("ay", 2)))
 
 
 def _replace_vbat(path: Path, log: list[tuple[float, float]]) -> None:

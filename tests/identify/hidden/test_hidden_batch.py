@@ -1,11 +1,14 @@
 """Statistical batch of the hidden-effect tests (opt-in: ``pytest -m slow``).
 
 N seeds per effect (``HIDDEN_BATCH_SEEDS``, default 6) plus clean logs making
-up 20 % of the batch, full-length standard manoeuvre.  Writes
-``hidden-batch.json`` (``HIDDEN_BATCH_OUT`` to choose the path) with, per
-effect: detection rate, parameter error median / 90th percentile, held-out
-gain median, and overall: detection rate, false-alarm rate on clean logs,
-runtime; then asserts the acceptance thresholds of identification.md §5:
+up 20 % of the batch, the standard manoeuvre at ``HIDDEN_BATCH_SCALE`` (1 = full
+length), run on ``HIDDEN_BATCH_WORKERS`` processes (default: all cores).  Writes
+``hidden-batch.json`` (``HIDDEN_BATCH_OUT`` to choose the path; rewritten after
+every case, so a long run shows its progress and an interrupted one keeps what
+it did) with, per effect: detection rate, parameter error median / 90th
+percentile, held-out gain median, 95 %-interval coverage, and overall: detection
+rate, false-alarm rate on clean logs, runtime; then asserts the acceptance
+thresholds of identification.md §5:
 
 * single-effect logs: correct name ≥ 90 %;
 * clean logs: any effect named ≤ 5 % (with few clean logs: at most
@@ -18,18 +21,21 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from scoring import score
+from batch_worker import run_case
 from truth_models import DRAWS
 
 pytestmark = pytest.mark.slow
 
 SEEDS_PER_EFFECT = int(os.environ.get("HIDDEN_BATCH_SEEDS", "6"))
 BATCH_SCALE = float(os.environ.get("HIDDEN_BATCH_SCALE", "1.0"))
+WORKERS = int(os.environ.get("HIDDEN_BATCH_WORKERS", str(os.cpu_count() or 1)))
 FIRST_SEED = 1000
 
 
@@ -43,49 +49,67 @@ def _pct(xs, q):
     return float(np.percentile(xs, q)) if xs else None
 
 
-def test_hidden_batch_meets_acceptance(hidden_cases, tmp_path):
-    rows = []
-    for effect, seed in _cases():
-        try:
-            result, key = hidden_cases.result(effect, seed, BATCH_SCALE)
-        except RuntimeError as exc:           # a crash of the manoeuvre is a generator failure
-            pytest.fail(f"{effect} seed {seed}: {exc}")
-        sc = score(result, key)
-        rows.append({"effect": effect, "seed": seed, "named": sc.named, "named_ok": sc.named_ok,
-                     "params_ok": sc.params_ok, "param_errors": sc.param_errors, "gain": sc.gain,
-                     "gain_ok": sc.gain_ok, "ok": sc.ok, "notes": sc.notes,
-                     "sim_per_wall": key["sim_per_wall"], "expected": key["expected"]})
+def _summary(rows: list[dict]) -> dict:
     per_effect = {}
     for effect in sorted(DRAWS):
         rs = [r for r in rows if r["effect"] == effect]
+        if not rs:
+            continue
         named = [r for r in rs if r["named_ok"]]
         errs = [max(r["param_errors"].values(), default=0.0) for r in named]
         gains = [r["gain"] for r in named if r["gain"] is not None]
+        cov = [c for r in named for c in r["ci_covered"]]
         per_effect[effect] = {
             "n": len(rs), "detection_rate": len(named) / len(rs),
             "param_err_median": _pct(errs, 50), "param_err_p90": _pct(errs, 90),
             "params_within_20pct": (sum(r["params_ok"] for r in named) / len(named)) if named else None,
             "gain_median": _pct(gains, 50),
+            "gain_ok_rate": (sum(r["gain_ok"] for r in named) / len(named)) if named else None,
+            "ci95_coverage": (sum(cov) / len(cov)) if cov else None,
             "failures": [{"seed": r["seed"], "named": r["named"], "errors": r["param_errors"],
                           "gain": r["gain"]} for r in rs if not r["ok"]]}
     singles = [r for r in rows if r["effect"] is not None]
     clean = [r for r in rows if r["effect"] is None]
     named_ok = [r for r in singles if r["named_ok"]]
     all_errs = [max(r["param_errors"].values(), default=0.0) for r in named_ok]
-    summary = {
-        "seeds_per_effect": SEEDS_PER_EFFECT, "scale": BATCH_SCALE,
-        "detection_rate": len(named_ok) / len(singles),
-        "false_alarm_rate": sum(bool(r["named"]) for r in clean) / len(clean),
+    cov = [c for r in named_ok for c in r["ci_covered"]]
+    sparse = [r["sparse_agrees"] for r in rows if r.get("sparse_agrees") is not None]
+    return {
+        "seeds_per_effect": SEEDS_PER_EFFECT, "scale": BATCH_SCALE, "cases": len(rows),
+        "detection_rate": len(named_ok) / max(len(singles), 1),
+        "false_alarm_rate": sum(bool(r["named"]) for r in clean) / max(len(clean), 1),
         "false_alarms": [{"seed": r["seed"], "named": r["named"]} for r in clean if r["named"]],
         "params_within_20pct": sum(r["params_ok"] for r in named_ok) / max(len(named_ok), 1),
         "param_err_median": _pct(all_errs, 50), "param_err_p90": _pct(all_errs, 90),
         "gain_ok_rate": sum(r["gain_ok"] for r in named_ok) / max(len(named_ok), 1),
+        "ci95_coverage": (sum(cov) / len(cov)) if cov else None,
+        "sparse_agreement_rate": (sum(sparse) / len(sparse)) if sparse else None,
         "sim_per_wall_median": _pct([r["sim_per_wall"] for r in rows], 50),
+        "identify_s_median": _pct([r["identify_s"] for r in rows], 50),
+        "identify_s_max": max((r["identify_s"] for r in rows), default=None),
         "per_effect": per_effect,
     }
+
+
+def test_hidden_batch_meets_acceptance(tmp_path):
     out = Path(os.environ.get("HIDDEN_BATCH_OUT", tmp_path / "hidden-batch.json"))
-    out.write_text(json.dumps({"summary": summary, "rows": rows}, indent=1, default=float))
+    rows, errors = [], []
+    cases = _cases()
+    with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
+        futs = [pool.submit(run_case, e, s, BATCH_SCALE, str(tmp_path / "logs")) for e, s in cases]
+        for i, fut in enumerate(as_completed(futs), start=1):
+            row = fut.result()
+            if "error" in row:
+                errors.append(f"{row['effect']} seed {row['seed']}: {row['error']}")
+                continue
+            rows.append(row)
+            out.write_text(json.dumps({"summary": _summary(rows), "rows": rows}, indent=1, default=float))
+            print(f"hidden batch {i}/{len(cases)}: {row['effect'] or 'clean'} {row['seed']} "
+                  f"{'ok' if row['ok'] else 'FAIL'}", file=sys.stderr, flush=True)
+    assert not errors, f"generator failures: {errors}"
+    summary = _summary(rows)
     print(f"\nhidden-effect batch report: {out}")
+    clean = [r for r in rows if r["effect"] is None]
     allowed_fa = max(1, int(0.05 * len(clean)))
     problems = []
     if summary["detection_rate"] < 0.90:
@@ -99,5 +123,5 @@ def test_hidden_batch_meets_acceptance(hidden_cases, tmp_path):
         problems.append(f"median parameter error {summary['param_err_median']:.3f} > 0.07")
     if summary["gain_ok_rate"] < 0.90:
         problems.append(f"held-out gain ≥ 30 % in {summary['gain_ok_rate']:.2f} < 0.90")
-    weak = {e: v["detection_rate"] for e, v in per_effect.items() if v["detection_rate"] < 0.9}
+    weak = {e: v["detection_rate"] for e, v in summary["per_effect"].items() if v["detection_rate"] < 0.9}
     assert not problems, f"{'; '.join(problems)}; weak effects {weak}; report {out}"

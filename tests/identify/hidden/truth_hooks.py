@@ -122,6 +122,8 @@ class TruthModel:
         self._charge_as = 0.0
         self._vp = 0.0
         self.vbat_log: list[tuple[float, float]] = []
+        #: (t, sf_x, sf_y) of the plant's bias-free specific force in flight (accel bias only)
+        self.sf_log: list[tuple[float, float, float]] = []
         self._t_cal_us: int | None = None
         self._sim = None
         self._wind = tp.wind_mean_ned_m_s
@@ -163,9 +165,14 @@ class TruthModel:
         dt = 0.002
         k = self._k % len(self._gust_w)
         self._k += 1
-        if self._t_cal_us is None and sim.firmware.imu.gyro_calibrated:
+        # post-calibration biases: they appear once both calibrations are over (the
+        # accel's 400 samples can outlast the gyro's; a bias on before its end would be
+        # partly calibrated out, ≈ 10 % of it in the standard manoeuvre)
+        if self._t_cal_us is None and sim.firmware.imu.gyro_calibrated and not sim.firmware.imu.calibrating:
             self._t_cal_us = now_us
         self._actuators(sim, now_us, dt)
+        if self._t_cal_us is not None and any(tp.accel_bias_m_s2) and not pl.on_ground:
+            self.sf_log.append((now_us * 1e-6, *pl.specific_force_frd_m_s2[:2]))
         qw, qx, qy, qz = pl.q_ned_frd
         r = ((1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)),
              (2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)),

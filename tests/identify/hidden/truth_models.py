@@ -131,8 +131,12 @@ def _gyro_bias(rng, tp, w_sum):
 
 
 def _accel_bias(rng, tp, w_sum):
-    b = log_uniform(rng, 0.15, 0.6) * random_unit(rng)               # m/s² (E8)
-    return replace(tp, accel_bias_m_s2=tuple(float(v) for v in b)), {"b_m_s2": list(b)}, {}
+    # m/s² (E8: 0.1–0.6). The horizontal part is what the identifier can tell from the
+    # thrust trim (b_z is not scored, answer_key), so its size is what is drawn: a random
+    # 3-D direction would often leave x/y under the vibration noise (≈ 0.06 m/s²)
+    bxy = log_uniform(rng, 0.15, 0.6) * random_unit(rng, 2)
+    b = (float(bxy[0]), float(bxy[1]), float(rng.uniform(-0.3, 0.3)))
+    return replace(tp, accel_bias_m_s2=b), {"b_m_s2": list(b)}, {}
 
 
 def _misalignment(rng, tp, w_sum):
@@ -193,7 +197,7 @@ def truth_vehicle(base: VehicleConfig, truth: Truth) -> VehicleConfig:
         effects={})
 
 
-def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
+def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None, accel_bias_logged=None) -> dict:
     """The spec-vocabulary effects (name → params) the truth stands for.
 
     ``expected``: what a correct identifier names; ``scored``: which
@@ -202,6 +206,8 @@ def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
     alternative that counts as correct only when the report flags the truth effect in
     ``confounded_with`` (and its parameters match); ``alongside``: terms that must be
     reported with an effect (the drag that makes wind visible), by name or inside it.
+    ``gyro_bias_mean``: the warming-up gyro bias averaged over the flight;
+    ``accel_bias_logged``: (b_x, b_y) as the log shows them (``generator``).
     """
     tp = truth.params
     veh = truth_vehicle(base, truth)
@@ -246,7 +252,11 @@ def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None) -> dict:
         e[name] = {"bx_rad_s": b[0], "by_rad_s": b[1], "bz_rad_s": b[2]}
     if name == "accel_bias":
         b = tp.accel_bias_m_s2
-        e[name] = {"bx_m_s2": b[0], "by_m_s2": b[1], "bz_m_s2": b[2]}
+        bx, by = accel_bias_logged if accel_bias_logged is not None else b[:2]
+        e[name] = {"bx_m_s2": bx, "by_m_s2": by, "bz_m_s2": b[2]}
+        # b_z and the thrust-trim nuisance fitted in every model are told apart only by the
+        # thrust variation of the manoeuvre (its interval stays ≈ ±0.1 m/s²): scored on x, y
+        scored[name] = ["bx_m_s2", "by_m_s2"]
     if name == "imu_misalignment":
         d = tp.imu_euler_rad
         e[name] = {"roll_rad": d[0], "pitch_rad": d[1], "yaw_rad": d[2]}
