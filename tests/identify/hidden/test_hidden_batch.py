@@ -40,9 +40,13 @@ FIRST_SEED = 1000
 
 
 def _cases() -> list[tuple[str | None, int]]:
-    cases = [(e, FIRST_SEED + i) for e in sorted(DRAWS) for i in range(SEEDS_PER_EFFECT)]
+    """Seed-major, clean logs interleaved: a partial run covers every effect evenly."""
+    cases = [(e, FIRST_SEED + i) for i in range(SEEDS_PER_EFFECT) for e in sorted(DRAWS)]
     n_clean = max(2, int(math.ceil(0.25 * len(cases))))   # 20 % of the whole batch
-    return cases + [(None, FIRST_SEED + 500 + i) for i in range(n_clean)]
+    step = len(cases) / n_clean
+    for j in reversed(range(n_clean)):
+        cases.insert(int(j * step), (None, FIRST_SEED + 500 + j))
+    return cases
 
 
 def _pct(xs, q):
