@@ -74,14 +74,16 @@ def crossfit(prep: Prepared, train: np.ndarray, test: np.ndarray, sel: Selection
     w_all = baseline_whitener(prep, base_res, rows)
     final = fit_terms(prep, w_all, sel.final.terms, x0=_x(sel.final))
     final, w2 = refine(prep, rows, w_all, final, _pruned)
+    # pinning judges sampling noise only (the folds' spread); the specification spread
+    # widens the reported interval but must not zero a real wind component
     final = _widen(final, ext_tr, ext_te)
     pinned = tuple(Term(_pruned(t.cand, final.theta[t.label], final.ci95[t.label]) or t.cand, t.motor)
                    for t in final.terms)
     if any(a.cand is not b.cand for a, b in zip(pinned, final.terms)):
         x0 = [v for t, q in zip(final.terms, pinned) for k, v in zip(t.cand.keys, final.theta[t.label])
               if k in q.cand.keys] + [final.scale]
-        final = _widen(fit_terms(prep, w2, pinned, x0=x0), ext_tr, ext_te)
-    return CrossFit(rows, ext, ref, own, final)
+        final = fit_terms(prep, w2, pinned, x0=x0)
+    return CrossFit(rows, ext, ref, own, _widen(final, ext_tr, ext_te, sel.first))
 
 
 def _values(fo: FitOut) -> dict[tuple[str, str], float]:
@@ -93,21 +95,34 @@ def _values(fo: FitOut) -> dict[tuple[str, str], float]:
     return out
 
 
-def _widen(final: FitOut, fa: FitOut, fb: FitOut) -> FitOut:
-    """95 % half-widths at least the two folds' disagreement |θ_a − θ_b|.
+def _widen(final: FitOut, fa: FitOut, fb: FitOut, first: FitOut | None = None) -> FitOut:
+    """95 % half-widths at least the two folds' disagreement |θ_a − θ_b| and the
+    distance to the estimate through the baseline's AR filter.
 
     The Jacobian interval assumes the whitened residual is white; what the AR(1) filter
     leaves (sensor-path mismatch, vibration) makes it too narrow. Two fits on disjoint
     contiguous blocks are two independent estimates: their difference d has sd ≈ √2·σ₁
     for one fold and the all-data estimate sd ≈ σ₁/√2 ≈ |d|/2, so 1.96·|d|/2 ≈ |d|.
+    The selection's fit weights the same data by another (high-order) filter: were the
+    model exact, both estimators would agree to within the noise; where they do not,
+    the model's form is wrong in a way the parameter absorbs (a lumped drag for a per-rotor
+    truth, a sensor path the model does not have), and that spread is part of its
+    uncertainty (a Hausman-type specification spread).
     """
-    va, vb = _values(fa), _values(fb)
+    others = [_values(fa), _values(fb)]
+    if first is not None:
+        others.append(_values(first))
+    va = _values(final)
     for t in final.terms:
         ci = final.ci95[t.label].copy()
         for j, k in enumerate(t.cand.keys):
-            d = abs(va.get((t.label, k), np.nan) - vb.get((t.label, k), np.nan))
-            if np.isfinite(d):
+            ds = [abs(others[0].get((t.label, k), np.nan) - others[1].get((t.label, k), np.nan))]
+            if len(others) > 2:
+                ds.append(abs(va[(t.label, k)] - others[2].get((t.label, k), np.nan)))
+            ds = [d for d in ds if np.isfinite(d)]
+            if ds:
                 mid, half = 0.5 * (ci[j, 0] + ci[j, 1]), 0.5 * (ci[j, 1] - ci[j, 0])
-                ci[j] = (mid - max(half, d), mid + max(half, d))
+                w = max([half] + ds)
+                ci[j] = (mid - w, mid + w)
         final.ci95[t.label] = ci
     return final

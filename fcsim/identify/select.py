@@ -70,6 +70,8 @@ class Selection:
     base_rmse: dict[str, float]
     ref_rmse: dict[str, float]
     scale_named: bool
+    #: the accepted terms' fit through the baseline residual's AR filter (before refine)
+    first: FitOut | None = None
 
 
 def _material(cand: Candidate, theta, ci, threshold: float) -> bool:
@@ -220,6 +222,7 @@ def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool =
         shortlist = [e for e in shortlist if e.effect != best.effect]
     accepted = _backward(prep, white, test, accepted, cur, entries, material)
     final = fit_terms(prep, white, tuple(accepted)) if accepted else ref
+    first = final if accepted else None
     if accepted:
         final, _ = refine(prep, train, white, final, _pruned)
         accepted = list(final.terms)
@@ -243,7 +246,7 @@ def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool =
     entries["thrust_scale"].accepted = scale_named
     if prep.mode == "hover" and entries.get("weak_motor") and entries["weak_motor"].testable:
         entries["weak_motor"].confounded_with.append("com_offset")
-    return Selection(entries, accepted, final, ref, white, base_rmse, ref_rmse, scale_named)
+    return Selection(entries, accepted, final, ref, white, base_rmse, ref_rmse, scale_named, first)
 
 
 def _backward(prep, white, test, accepted, cur, entries, material) -> list[Term]:
