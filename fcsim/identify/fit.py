@@ -2,9 +2,10 @@
 
 ``scipy.optimize.least_squares`` (bounded TRF) on the kernel-based model
 (:func:`fcsim.identify.residuals.predict`); every fit also carries the thrust-scale
-nuisance. 95 % intervals come from the Jacobian, s²·(JᵀJ)⁻¹, inflated by N/N_eff with
-N_eff = N(1 − ρ)/(1 + ρ) from the lag-1 autocorrelation ρ of the whitened residual
-(identification.md §3d): what prewhitening left correlated still widens the interval.
+nuisance. 95 % intervals come from the Jacobian, per channel s_c²·J_cᵀJ_c inflated by
+N/N_eff with N_eff = N(1 − ρ_c)/(1 + ρ_c) from the lag-1 autocorrelation ρ_c of that
+channel's whitened residual (identification.md §3d), combined as a sandwich: what
+prewhitening left correlated still widens the interval, on the channels where it is.
 """
 from __future__ import annotations
 
@@ -105,7 +106,7 @@ def fit_terms(prep: Prepared, white: Whitener, terms: tuple[Term, ...], x0=None,
     theta, fx, scale = _assemble(terms, x, nuisance)
     ll = white.loglik(residuals(prep, fx))
     k = len(params)
-    ci, corr = _intervals(r, jac, x, k)
+    ci, corr = _intervals(r, jac, x, k, [len(white.rows[ch]) for ch in white.channels])
     labels = [f"{t.label}.{p.key}" for t in terms for p in t.cand.params] + (["scale"] if nuisance else [])
     cis, j = {}, 0
     for t in terms:
@@ -115,14 +116,31 @@ def fit_terms(prep: Prepared, white: Whitener, terms: tuple[Term, ...], x0=None,
     return FitOut(tuple(terms), theta, cis, scale, ll, k, corr, labels)
 
 
-def _intervals(r: np.ndarray, jac: np.ndarray, x: np.ndarray, k: int):
+def _intervals(r: np.ndarray, jac: np.ndarray, x: np.ndarray, k: int, seg=None):
+    """95 % intervals from the sandwich A⁻¹·B·A⁻¹, A = Σ_c J_cᵀJ_c, B = Σ_c s_c²·f_c·J_cᵀJ_c,
+    per channel c: s_c² its residual variance and f_c = (1+ρ_c)/(1−ρ_c) its N/N_eff from the
+    lag-1 autocorrelation left after whitening. Per channel, not pooled: an unexplained
+    torque residual (a second effect not yet in the model) must not widen a drag
+    coefficient that only the force channels inform (it had made k_xy ±0.56 in a
+    rotor-drag + weak-motor log)."""
     if k == 0:
         return np.zeros((0, 2)), np.zeros((0, 0))
-    n = len(r)
-    s2 = float(r @ r) / max(n - k, 1)
-    rho = float(np.clip(np.corrcoef(r[1:], r[:-1])[0, 1], 0.0, 0.99)) if n > 3 else 0.0
-    infl = (1.0 + rho) / (1.0 - rho)
-    cov = s2 * infl * np.linalg.pinv(jac.T @ jac)
+    seg = seg if seg and sum(seg) == len(r) else [len(r)]
+    a = np.zeros((k, k))
+    b = np.zeros((k, k))
+    i = 0
+    for m in seg:
+        rc, jc = r[i:i + m], jac[i:i + m]
+        i += m
+        if m < 4:
+            continue
+        s2 = float(rc @ rc) / max(m - k, 1)
+        rho = float(np.clip(np.corrcoef(rc[1:], rc[:-1])[0, 1], 0.0, 0.99)) if np.std(rc) > 0 else 0.0
+        g = jc.T @ jc
+        a += g
+        b += s2 * (1.0 + rho) / (1.0 - rho) * g
+    ai = np.linalg.pinv(a)
+    cov = ai @ b @ ai
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     half = 1.96 * sd
     d = np.where(sd > 0, sd, 1.0)

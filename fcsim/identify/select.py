@@ -32,6 +32,8 @@ from fcsim.identify.whiten import Whitener
 MIN_DELTA_BIC = 10.0
 MIN_GAIN = 0.02
 MAX_WORSE = 0.10
+#: extra worsening allowed on a channel the effect acts on, per unit of its held-out gain
+OWN_WORSE_PER_GAIN = 0.5
 MAX_EFFECTS = 3
 CONFOUND_R = 0.95
 #: per-vehicle materiality overrides (effect → threshold): the normal spread of that
@@ -101,7 +103,14 @@ def _score(prep, white, test, fitout: FitOut, cur_ll: float, cur_rmse, term: Ter
     act = active_rows(own, pred, noise, chans, test)
     g = gain(rmse_on(cur_res, act, chans), rmse_on(
         {c: prep.meas[c] - v for c, v in pred.items()}, act, chans), chans)
-    worst = worst_channel_change(cur_rmse, ext)
+    # a channel the effect does not act on may not get worse by more than MAX_WORSE; one
+    # it acts on by MAX_WORSE + half its held-out gain: the candidate's form approximates
+    # the truth's (a symmetric lag for an asymmetric one, whose yaw reaction torque then
+    # misfits r_dot by 19 % while p_dot, q_dot improve 98 %)
+    own = set(term.cand.acts_on)
+    worst_other = worst_channel_change({c: v for c, v in cur_rmse.items() if c not in own}, ext)
+    worst_own = worst_channel_change({c: v for c, v in cur_rmse.items() if c in own}, ext)
+    worst = max(worst_other, worst_own - OWN_WORSE_PER_GAIN * max(g, 0.0))
     mat = (_material(term.cand, fitout.theta[term.label], fitout.ci95[term.label], threshold)
            if term.cand.params else dbic > MIN_DELTA_BIC)
     e = Entry(term.cand.effect, True, fit=fitout, term=term, delta_bic=float(dbic),

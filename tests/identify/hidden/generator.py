@@ -24,7 +24,10 @@ BASELINE_VEHICLE = DEFAULT_VEHICLE
 
 def _stream(effect: str | None, seed: int) -> np.random.SeedSequence:
     """Independent, reproducible streams per (effect, seed)."""
-    idx = 0 if effect is None else 1 + list(DRAWS).index(effect)
+    names = list(DRAWS)
+    # singles 1..16; a pair "a+b" 100 + 32·i + j (its own streams, not a single's)
+    idx = (0 if effect is None else 1 + names.index(effect) if "+" not in effect
+           else 100 + 32 * names.index(effect.split("+")[0]) + names.index(effect.split("+")[1]))
     return np.random.SeedSequence((int(seed), idx, 0x51D))
 
 
@@ -34,7 +37,8 @@ def fly(effect: str | None, seed: int, tmp_dir: str | Path, scale: float = 1.0) 
     Parameters
     ----------
     effect : str or None
-        A name of the spec vocabulary (``truth_models.DRAWS``), or None.
+        A name of the spec vocabulary (``truth_models.DRAWS``), a pair "a+b"
+        (``truth_models.PAIRS``), or None.
     seed : int
         Draws the magnitude, the nominal perturbations, gusts and sensor noise.
     tmp_dir : path

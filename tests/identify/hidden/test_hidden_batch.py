@@ -8,7 +8,9 @@ every case, so a long run shows its progress and an interrupted one keeps what
 it did) with, per effect: detection rate, parameter error median / 90th
 percentile, held-out gain median, 95 %-interval coverage, and overall: detection
 rate, false-alarm rate on clean logs, runtime; then asserts the acceptance
-thresholds of identification.md §5:
+thresholds of identification.md §5 (pairs of ``truth_models.PAIRS``,
+``HIDDEN_BATCH_PAIR_SEEDS`` each, default 20 % of the batch: both named ≥ 75 %,
+at least one ≥ 95 %; ``HIDDEN_BATCH_SEEDS=0`` runs the pairs alone):
 
 * single-effect logs: correct name ≥ 90 %;
 * clean logs: any effect named ≤ 5 % (with few clean logs: at most
@@ -29,13 +31,15 @@ import numpy as np
 import pytest
 
 from batch_worker import run_case
-from truth_models import DRAWS
+from truth_models import DRAWS, PAIRS
 
 pytestmark = pytest.mark.slow
 
 SEEDS_PER_EFFECT = int(os.environ.get("HIDDEN_BATCH_SEEDS", "6"))
 BATCH_SCALE = float(os.environ.get("HIDDEN_BATCH_SCALE", "1.0"))
 WORKERS = int(os.environ.get("HIDDEN_BATCH_WORKERS", str(os.cpu_count() or 1)))
+#: seeds per pair of truth_models.PAIRS (default: 20 % of the batch are pairs)
+PAIR_SEEDS = int(os.environ.get("HIDDEN_BATCH_PAIR_SEEDS", str(math.ceil(SEEDS_PER_EFFECT * len(DRAWS) / 4 / len(PAIRS)))))
 FIRST_SEED = 1000
 
 
@@ -43,6 +47,7 @@ def _cases() -> list[tuple[str | None, int]]:
     """Seed-major, clean logs interleaved: a partial run covers every effect evenly."""
     cases = [(e, FIRST_SEED + i) for i in range(SEEDS_PER_EFFECT) for e in sorted(DRAWS)]
     n_clean = max(2, int(math.ceil(0.25 * len(cases))))   # 20 % of the whole batch
+    cases += [(pr, FIRST_SEED + 700 + i) for i in range(PAIR_SEEDS) for pr in PAIRS]
     step = len(cases) / n_clean
     for j in reversed(range(n_clean)):
         cases.insert(int(j * step), (None, FIRST_SEED + 500 + j))
@@ -72,7 +77,8 @@ def _summary(rows: list[dict]) -> dict:
             "ci95_coverage": (sum(cov) / len(cov)) if cov else None,
             "failures": [{"seed": r["seed"], "named": r["named"], "errors": r["param_errors"],
                           "gain": r["gain"]} for r in rs if not r["ok"]]}
-    singles = [r for r in rows if r["effect"] is not None]
+    singles = [r for r in rows if r["effect"] is not None and "+" not in r["effect"]]
+    pairs = [r for r in rows if r["effect"] is not None and "+" in r["effect"]]
     clean = [r for r in rows if r["effect"] is None]
     named_ok = [r for r in singles if r["named_ok"]]
     all_errs = [max(r["param_errors"].values(), default=0.0) for r in named_ok]
@@ -92,7 +98,22 @@ def _summary(rows: list[dict]) -> dict:
         "identify_s_median": _pct([r["identify_s"] for r in rows], 50),
         "identify_s_max": max((r["identify_s"] for r in rows), default=None),
         "per_effect": per_effect,
+        "pairs": _pair_summary(pairs),
     }
+
+
+def _pair_summary(pairs: list[dict]) -> dict:
+    """identification.md §5: both named ≥ 75 %, at least one ≥ 95 %."""
+    if not pairs:
+        return {"n": 0}
+    both = [set(r["expected"]) <= set(r["named"]) for r in pairs]
+    one = [bool(set(r["expected"]) & set(r["named"])) for r in pairs]
+    return {"n": len(pairs), "both_named_rate": sum(both) / len(pairs),
+            "at_least_one_rate": sum(one) / len(pairs),
+            "exact_rate": sum(r["named_ok"] for r in pairs) / len(pairs),
+            "all_ok_rate": sum(r["ok"] for r in pairs) / len(pairs),
+            "failures": [{"pair": r["effect"], "seed": r["seed"], "named": r["named"],
+                          "errors": r["param_errors"], "gain": r["gain"]} for r in pairs if not r["ok"]]}
 
 
 def test_hidden_batch_meets_acceptance(tmp_path):
@@ -116,6 +137,16 @@ def test_hidden_batch_meets_acceptance(tmp_path):
     clean = [r for r in rows if r["effect"] is None]
     allowed_fa = max(1, int(0.05 * len(clean)))
     problems = []
+    singles = [r for r in rows if r["effect"] is not None and "+" not in r["effect"]]
+    pr = summary["pairs"]
+    if pr["n"]:
+        if pr["both_named_rate"] < 0.75:
+            problems.append(f"pairs: both named in {pr['both_named_rate']:.2f} < 0.75")
+        if pr["at_least_one_rate"] < 0.95:
+            problems.append(f"pairs: at least one named in {pr['at_least_one_rate']:.2f} < 0.95")
+    if not singles:
+        assert not problems, f"{'; '.join(problems)}; report {out}"
+        return
     if summary["detection_rate"] < 0.90:
         problems.append(f"detection rate {summary['detection_rate']:.2f} < 0.90")
     if len(summary["false_alarms"]) > allowed_fa:

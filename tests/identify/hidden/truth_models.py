@@ -164,8 +164,21 @@ DRAWS = {
 }
 
 
+#: pairs for the statistical batch (identification.md §5: P(pair) = 0.2, drawn from
+#: non-confounded combinations): different channels or clearly different signatures
+PAIRS = ("rotor_drag+weak_motor", "motor_lag+gyro_bias", "ground_effect+accel_bias",
+         "com_offset+battery_sag", "flapping_moment+thrust_scale", "quadratic_drag+imu_misalignment",
+         "actuator_delay+inertia_error", "wind+com_offset")
+
+
+def effect_names(effect: str | None) -> list[str]:
+    """``"a+b"`` → ["a", "b"]; None → []."""
+    return effect.split("+") if effect else []
+
+
 def draw_truth(effect: str | None, rng: np.random.Generator, base: VehicleConfig) -> Truth:
-    """The truth for ``effect`` (None = clean) with ±1 % nominal perturbations."""
+    """The truth for ``effect`` (None = clean, "a+b" = a pair) with ±1 % nominal
+    perturbations; a pair's draws run in order on the same generator."""
     u = lambda: float(1.0 + rng.uniform(-NOMINAL_SPREAD, NOMINAL_SPREAD))  # noqa: E731
     mass_f, kf_f, kt_f, arm_f = u(), u(), u(), u()
     inertia_f = (u(), u(), u())
@@ -173,10 +186,14 @@ def draw_truth(effect: str | None, rng: np.random.Generator, base: VehicleConfig
     tp = TruthParams()
     raw: dict = {}
     extra: dict = {}
-    if effect is not None:
-        if effect not in DRAWS:
-            raise KeyError(f"unknown hidden effect {effect!r} (known: {', '.join(DRAWS)})")
-        tp, raw, extra = DRAWS[effect](rng, tp, w_sum)
+    for name in effect_names(effect):
+        if name not in DRAWS:
+            raise KeyError(f"unknown hidden effect {name!r} (known: {', '.join(DRAWS)})")
+        tp, r, x = DRAWS[name](rng, tp, w_sum)
+        raw.update({(f"{name}.{k}" if "+" in effect else k): v for k, v in r.items()})
+        for k, v in x.items():
+            extra[k] = (tuple(a * b for a, b in zip(extra[k], v)) if isinstance(v, tuple) else extra[k] * v) \
+                if k in extra else v
     mass_f *= extra.get("mass_factor", 1.0)
     kt_f *= extra.get("kt_factor", 1.0)
     inertia_f = tuple(a * b for a, b in zip(inertia_f, extra.get("inertia_factor", (1.0, 1.0, 1.0))))
@@ -213,68 +230,68 @@ def answer_key(truth: Truth, base: VehicleConfig, gyro_bias_mean=None, accel_bia
     veh = truth_vehicle(base, truth)
     w_sum = 4.0 * veh.hover_speed_rad_s()
     e, scored, confound_ok = {}, {}, {}
-    name = truth.effect
     alongside = {}
-    if name == "rotor_drag":
-        e[name] = {"k_xy_n_s_m": tp.k_d_n_s2_m_rad * w_sum, "k_z_n_s_m": 0.0}
-        scored[name] = ["k_xy_n_s_m"]
-    if name == "wind":
-        wn, we, wd = tp.wind_mean_ned_m_s
-        e[name] = {"wn_m_s": wn, "we_m_s": we, "wd_m_s": wd}
-        scored[name] = ["wn_m_s", "we_m_s"]
-        # wind acts only through drag; the spec reports that drag alongside (in the wind
-        # entry, or as its own rotor_drag verdict)
-        alongside[name] = {"rotor_drag": {"k_xy_n_s_m": float(tp.k_d_n_s2_m_rad * w_sum)}}
-    if name == "flapping_moment":
-        e[name] = {"k_nm_s_m": tp.k_flap_nm_s2_m_rad * w_sum}
-    if name == "quadratic_drag":
-        e[name] = {"c_xy_n_s2_m2": 0.5 * (tp.c_x_n_s2_m2 + tp.c_y_n_s2_m2), "c_z_n_s2_m2": tp.c_z_n_s2_m2}
-        scored[name] = ["c_xy_n_s2_m2"]
-    if name == "motor_lag":
-        # the symmetric lag with the same mean decay rate: 1/τ = ½(1/τ_up + 1/τ_down)
-        e[name] = {"tau_s": 2.0 * tp.tau_up_s * tp.tau_down_s / (tp.tau_up_s + tp.tau_down_s)}
-    if name == "actuator_delay":
-        # commands reach the ESC on the 2 ms hook grid: the first hook at or after t + d
-        e[name] = {"delay_s": math.ceil(tp.delay_s / 0.002 - 1e-9) * 0.002}
-    if name == "thrust_scale":
-        e[name] = {"scale": truth.kf_factor / truth.mass_factor}
-    if name == "weak_motor":
-        e[name] = {"motor": tp.weak_motor, "efficiency": tp.weak_thrust}
-    if name == "com_offset":
-        e[name] = {"dx_m": tp.com_dx_m, "dy_m": tp.com_dy_m}
-    if name == "ground_effect":
-        # level: 1 − k(R/4h)² = 1 − (R√k/4h)², exactly Cheeseman–Bennett with R√k
-        e[name] = {"rotor_radius_m": tp.ge_radius_m * math.sqrt(tp.ge_multi)}
-    if name == "battery_sag":
-        e[name] = {"r_int_ohm": tp.sag_r0_ohm + tp.sag_rp_ohm}
-    if name == "gyro_bias":
-        b = gyro_bias_mean if gyro_bias_mean is not None else tp.gyro_bias_rad_s
-        e[name] = {"bx_rad_s": b[0], "by_rad_s": b[1], "bz_rad_s": b[2]}
-    if name == "accel_bias":
-        b = tp.accel_bias_m_s2
-        bx, by = accel_bias_logged if accel_bias_logged is not None else b[:2]
-        e[name] = {"bx_m_s2": bx, "by_m_s2": by, "bz_m_s2": b[2]}
-        # b_z and the thrust-trim nuisance fitted in every model are told apart only by the
-        # thrust variation of the manoeuvre (its interval stays ≈ ±0.1 m/s²): scored on x, y
-        scored[name] = ["bx_m_s2", "by_m_s2"]
-    if name == "imu_misalignment":
-        d = tp.imu_euler_rad
-        e[name] = {"roll_rad": d[0], "pitch_rad": d[1], "yaw_rad": d[2]}
-    if name == "inertia_error":
-        # roll/pitch dynamics only pin I/(Kf·arm); the equivalent inertia scale absorbs both
-        lf = truth.kf_factor * truth.arm_factor
-        e[name] = {"sx": truth.inertia_factor[0] / lf, "sy": truth.inertia_factor[1] / lf,
-                   "sz": truth.inertia_factor[2] / truth.kt_factor}
-        scored[name] = ["sx", "sy"]
-    if name == "yaw_torque_scale":
-        e[name] = {"scale": truth.kt_factor / truth.inertia_factor[2]}
-        # κ/I_zz is what yaw data pin (identification.md E16): an inertia_error on z is the
-        # confounded alternative, correct only when flagged
-        confound_ok[name] = {"inertia_error": {"sz": truth.inertia_factor[2] / truth.kt_factor}}
+    for name in effect_names(truth.effect):
+        if name == "rotor_drag":
+            e[name] = {"k_xy_n_s_m": tp.k_d_n_s2_m_rad * w_sum, "k_z_n_s_m": 0.0}
+            scored[name] = ["k_xy_n_s_m"]
+        if name == "wind":
+            wn, we, wd = tp.wind_mean_ned_m_s
+            e[name] = {"wn_m_s": wn, "we_m_s": we, "wd_m_s": wd}
+            scored[name] = ["wn_m_s", "we_m_s"]
+            # wind acts only through drag; the spec reports that drag alongside (in the wind
+            # entry, or as its own rotor_drag verdict)
+            alongside[name] = {"rotor_drag": {"k_xy_n_s_m": float(tp.k_d_n_s2_m_rad * w_sum)}}
+        if name == "flapping_moment":
+            e[name] = {"k_nm_s_m": tp.k_flap_nm_s2_m_rad * w_sum}
+        if name == "quadratic_drag":
+            e[name] = {"c_xy_n_s2_m2": 0.5 * (tp.c_x_n_s2_m2 + tp.c_y_n_s2_m2), "c_z_n_s2_m2": tp.c_z_n_s2_m2}
+            scored[name] = ["c_xy_n_s2_m2"]
+        if name == "motor_lag":
+            # the symmetric lag with the same mean decay rate: 1/τ = ½(1/τ_up + 1/τ_down)
+            e[name] = {"tau_s": 2.0 * tp.tau_up_s * tp.tau_down_s / (tp.tau_up_s + tp.tau_down_s)}
+        if name == "actuator_delay":
+            # commands reach the ESC on the 2 ms hook grid: the first hook at or after t + d
+            e[name] = {"delay_s": math.ceil(tp.delay_s / 0.002 - 1e-9) * 0.002}
+        if name == "thrust_scale":
+            e[name] = {"scale": truth.kf_factor / truth.mass_factor}
+        if name == "weak_motor":
+            e[name] = {"motor": tp.weak_motor, "efficiency": tp.weak_thrust}
+        if name == "com_offset":
+            e[name] = {"dx_m": tp.com_dx_m, "dy_m": tp.com_dy_m}
+        if name == "ground_effect":
+            # level: 1 − k(R/4h)² = 1 − (R√k/4h)², exactly Cheeseman–Bennett with R√k
+            e[name] = {"rotor_radius_m": tp.ge_radius_m * math.sqrt(tp.ge_multi)}
+        if name == "battery_sag":
+            e[name] = {"r_int_ohm": tp.sag_r0_ohm + tp.sag_rp_ohm}
+        if name == "gyro_bias":
+            b = gyro_bias_mean if gyro_bias_mean is not None else tp.gyro_bias_rad_s
+            e[name] = {"bx_rad_s": b[0], "by_rad_s": b[1], "bz_rad_s": b[2]}
+        if name == "accel_bias":
+            b = tp.accel_bias_m_s2
+            bx, by = accel_bias_logged if accel_bias_logged is not None else b[:2]
+            e[name] = {"bx_m_s2": bx, "by_m_s2": by, "bz_m_s2": b[2]}
+            # b_z and the thrust-trim nuisance fitted in every model are told apart only by the
+            # thrust variation of the manoeuvre (its interval stays ≈ ±0.1 m/s²): scored on x, y
+            scored[name] = ["bx_m_s2", "by_m_s2"]
+        if name == "imu_misalignment":
+            d = tp.imu_euler_rad
+            e[name] = {"roll_rad": d[0], "pitch_rad": d[1], "yaw_rad": d[2]}
+        if name == "inertia_error":
+            # roll/pitch dynamics only pin I/(Kf·arm); the equivalent inertia scale absorbs both
+            lf = truth.kf_factor * truth.arm_factor
+            e[name] = {"sx": truth.inertia_factor[0] / lf, "sy": truth.inertia_factor[1] / lf,
+                       "sz": truth.inertia_factor[2] / truth.kt_factor}
+            scored[name] = ["sx", "sy"]
+        if name == "yaw_torque_scale":
+            e[name] = {"scale": truth.kt_factor / truth.inertia_factor[2]}
+            # κ/I_zz is what yaw data pin (identification.md E16): an inertia_error on z is the
+            # confounded alternative, correct only when flagged
+            confound_ok[name] = {"inertia_error": {"sz": truth.inertia_factor[2] / truth.kt_factor}}
     for k, v in e.items():
         scored.setdefault(k, list(v))
         e[k] = {p: float(x) for p, x in v.items()}
-    return {"effect": name, "expected": e, "scored": scored, "confound_ok": confound_ok,
+    return {"effect": truth.effect, "expected": e, "scored": scored, "confound_ok": confound_ok,
             "alongside": alongside,
             "raw": {k: (list(map(float, v)) if isinstance(v, (list, tuple, np.ndarray)) else float(v))
                     for k, v in truth.raw.items()},
