@@ -250,7 +250,7 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         rd = Path(report_dir)
         rd.mkdir(parents=True, exist_ok=True)
         out["extended_vehicle"] = str(write_extended(cfg, ext_fx, rd / f"{cfg.name}.extended.toml"))
-        write_report(rd, out, prep, sel, ext_fx, test, replay=replay)
+        write_report(rd, out, prep, sel, ext_fx, test, replay=replay, ext_pred=cf.ext)
     return out
 
 

@@ -75,14 +75,17 @@ def _paragraph(out: dict) -> str:
             "by these data.")
 
 
-def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test, replay=None) -> None:
+def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test, replay=None,
+                 ext_pred=None) -> None:
     """``report.md`` + ``fit.png`` + ``residuals.png`` (+ ``replay.png``) in ``rd``.
 
     ``replay``: the :class:`fcsim.identify.replay.ReplayResult` of ``ext_fx`` (computed
     here when not given).
     """
     base = predict(prep, {})
-    ext = predict(prep, ext_fx)
+    # held-out plots: the cross-fitted prediction (each block from the fold that did not
+    # see it) when given, else the all-data fit
+    ext = ext_pred if ext_pred is not None else predict(prep, ext_fx)
     chans = [c for c in prep.channels if c in ("ax", "ay", "az", "p_dot", "q_dot", "r_dot")]
     _plot_channels(rd / "fit.png", prep, base, ext, test, chans, "fit")
     _plot_channels(rd / "residuals.png", prep, base, ext, test, chans, "resid")
