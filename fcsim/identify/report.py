@@ -70,7 +70,9 @@ def _paragraph(out: dict) -> str:
                       + ")" for e in v)
     return (f"The simulation misses {names}. With these effects the held-out RMSE over "
             f"{', '.join(g['channels'])} falls by {g['heldout_gain']:.1%} against the baseline "
-            f"vehicle ({out['vehicle']}). Each candidate's gain is measured on the channels it "
+            f"vehicle ({out['vehicle']}) with its fitted thrust trim "
+            f"({g.get('heldout_gain_vs_untrimmed_baseline', g['heldout_gain']):.1%} against the "
+            "bare baseline). Each candidate's gain is measured on the channels it "
             "acts on (column 'channels'); effects flagged as confounded could not be separated "
             "by these data.")
 
@@ -95,7 +97,9 @@ def write_report(rd: Path, out: dict, prep, sel, ext_fx: dict, test, replay=None
              f"Logs: {', '.join(out['logs'])}; {out['duration_s']:.1f} s; mode "
              f"{out['method']['mode']}, driven by {out['method']['drive']}; "
              f"{out['method']['samples_used']} samples used, {out['method']['heldout_samples']} "
-             "held out (alternating contiguous blocks).", "", "## Data quality", ""]
+             "scored held out: alternating contiguous blocks (near-ground flight and the rest "
+             "drawn separately), each predicted by the model fitted on the other blocks.", "",
+             "## Data quality", ""]
     dq = out["data_quality"]
     lines += [f"- excluded {e['t0']:.2f}–{e['t1']:.2f} s of {e['log']}: {e['reason']}"
               for e in dq["excluded"]] or ["- nothing excluded"]
