@@ -28,17 +28,25 @@ def _plot_channels(path: Path, prep, base, ext, test, channels, kind: str) -> No
     idx = np.flatnonzero(test)
     idx = idx[: min(len(idx), 1500)]
     t = prep.t_s[idx]
+    # lines break between held-out blocks instead of bridging the training blocks
+    gap = np.concatenate((np.diff(t) > 3.0 * prep.grids[0].dt_s, [False]))
+
+    def line(y):
+        y = np.asarray(y, dtype=float).copy()
+        y[gap] = np.nan
+        return y
+
     fig, axes = plt.subplots(len(channels), 1, figsize=(10, 1.9 * len(channels)), sharex=True,
                              squeeze=False)
     for ax, ch in zip(axes[:, 0], channels):
         meas = prep.meas[ch][idx]
         if kind == "fit":
             ax.plot(t, meas, ".", ms=2, color="k", label="measured")
-            ax.plot(t, base[ch][idx], lw=0.8, label="baseline")
-            ax.plot(t, ext[ch][idx], lw=0.8, label="extended")
+            ax.plot(t, line(base[ch][idx]), lw=0.8, label="baseline")
+            ax.plot(t, line(ext[ch][idx]), lw=0.8, label="extended")
         else:
-            ax.plot(t, meas - base[ch][idx], lw=0.7, label="baseline residual")
-            ax.plot(t, meas - ext[ch][idx], lw=0.7, label="extended residual")
+            ax.plot(t, line(meas - base[ch][idx]), lw=0.7, label="baseline residual")
+            ax.plot(t, line(meas - ext[ch][idx]), lw=0.7, label="extended residual")
         ax.set_ylabel(f"{ch} [{UNITS.get(ch, '')}]", fontsize=8)
     axes[0, 0].legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel("time (s, held-out samples)")
