@@ -234,7 +234,21 @@ def select(prep: Prepared, train: np.ndarray, test: np.ndarray, progress: bool =
     first = final if accepted else None
     if accepted:
         final, _ = refine(prep, train, white, final, _pruned)
-        accepted = list(final.terms)
+        # an effect accepted for what a later one explains better keeps only what is not
+        # material (inertia_error first for a yaw-torque error: once yaw_torque_scale is in,
+        # its s_z is pinned at 1 and what is left, s_x 0.98, is the ±1 % nominal spread)
+        kept = [t for t in final.terms if not t.cand.params or _material(
+            t.cand, final.theta[t.label], final.ci95[t.label],
+            material.get(t.cand.effect, t.cand.material))]
+        for t in final.terms:
+            if t not in kept:
+                entries[t.cand.effect].accepted = False
+        if not kept:
+            final = first = ref
+        elif len(kept) < len(final.terms):
+            first = fit_terms(prep, white, tuple(kept))
+            final, _ = refine(prep, train, white, first, _pruned)
+        accepted = list(final.terms) if kept else []
         for t in accepted:
             entries[t.cand.effect].term, entries[t.cand.effect].fit = t, final
     _confounding(prep, white, ref, entries, final)

@@ -10,7 +10,8 @@ percentile, held-out gain median, 95 %-interval coverage, and overall: detection
 rate, false-alarm rate on clean logs, runtime; then asserts the acceptance
 thresholds of identification.md §5 (pairs of ``truth_models.PAIRS``,
 ``HIDDEN_BATCH_PAIR_SEEDS`` each, default 20 % of the batch: both named ≥ 75 %,
-at least one ≥ 95 %; ``HIDDEN_BATCH_SEEDS=0`` runs the pairs alone):
+at least one ≥ 95 %; ``HIDDEN_BATCH_SEEDS=0`` runs the pairs alone,
+``HIDDEN_BATCH_EFFECTS=a,b`` only those effects' singles):
 
 * single-effect logs: correct name ≥ 90 %;
 * clean logs: any effect named ≤ 5 % (with few clean logs: at most
@@ -45,7 +46,9 @@ FIRST_SEED = 1000
 
 def _cases() -> list[tuple[str | None, int]]:
     """Seed-major, clean logs interleaved: a partial run covers every effect evenly."""
-    cases = [(e, FIRST_SEED + i) for i in range(SEEDS_PER_EFFECT) for e in sorted(DRAWS)]
+    only = [e for e in os.environ.get("HIDDEN_BATCH_EFFECTS", "").split(",") if e]
+    effects = [e for e in sorted(DRAWS) if not only or e in only]
+    cases = [(e, FIRST_SEED + i) for i in range(SEEDS_PER_EFFECT) for e in effects]
     n_clean = max(2, int(math.ceil(0.25 * len(cases))))   # 20 % of the whole batch
     cases += [(pr, FIRST_SEED + 700 + i) for i in range(PAIR_SEEDS) for pr in PAIRS]
     step = len(cases) / n_clean
