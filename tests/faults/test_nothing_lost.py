@@ -110,4 +110,6 @@ def test_nothing_lost_sigterm_and_ctrl_c_flush_tlog_and_recording(tmp_path, sig)
         assert m.get_type() != "BAD_DATA"                            # no torn record at the end
         n += 1
         last_us = int(m._timestamp * 1e6)
-    assert n > 100 and last_us * 1e-6 == pytest.approx(stop_s, abs=0.05)
+    # the fastest stream (ATTITUDE) is 10 Hz: the last record is at most one period before
+    # the stop (a 0.05 s tolerance failed when the signal landed 60 ms after a record)
+    assert n > 100 and stop_s - 0.105 <= last_us * 1e-6 <= stop_s + 1e-6
