@@ -203,10 +203,10 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         chans += [ch for ch in sel.entries[name].channels if ch not in chans]
     if not chans:
         chans = list(prep.channels)
-    # the effects' own gain: against the reference with its fitted trim, on the rows where
-    # the effects (at the extended model's trim) visibly act, each fold predicted by the
-    # model fitted on the other (crossfit); a named scale alone is scored against the
-    # untrimmed baseline
+    # on the rows where the effects (at the extended model's trim) visibly act, each fold
+    # predicted by the model fitted on the other (crossfit); against the bare baseline (the
+    # spec) and against the baseline with its fitted trim (the effects' own gain; a named
+    # scale alone is scored against the bare baseline there too)
     noise = noise_rms(prep.meas, cf.ext, prep.channels, rows)
     chans = active_channels(cf.ref, cf.ext, noise, chans, rows)   # see select._score
     act = active_rows(cf.own, cf.ext, noise, chans, rows)
@@ -225,9 +225,11 @@ def identify(paths, vehicle_path=None, progress: bool = True, report_dir=None) -
         "candidates": cands,
         "verdict": verdict,
         "gain": {"heldout_rmse_extended": {k: _round(ext_rmse[k]) for k in chans},
-                 "heldout_gain": _round(gain(ref_act, ext_act, chans), 4),
-                 "heldout_gain_vs_untrimmed_baseline": _round(gain(base_act, ext_act, chans), 4),
-                 "heldout_rmse_reference": {k: _round(v) for k, v in ref_act.items()},
+                 # the spec's figure: against the baseline vehicle as it is
+                 "heldout_gain": _round(gain(base_act, ext_act, chans), 4),
+                 # the effects' own, stricter: against the baseline with its fitted trim
+                 "heldout_gain_vs_trimmed_baseline": _round(gain(ref_act, ext_act, chans), 4),
+                 "heldout_rmse_trimmed_baseline": {k: _round(v) for k, v in ref_act.items()},
                  "channels": chans, "heldout_rows_where_effects_act": int(any_row(act, rows).sum()),
                  "heldout_rows_per_channel": {c: int(m.sum()) for c, m in act.items()}},
         "extended_vehicle": None,

@@ -78,9 +78,9 @@ def _paragraph(out: dict) -> str:
                       + ")" for e in v)
     return (f"The simulation misses {names}. With these effects the held-out RMSE over "
             f"{', '.join(g['channels'])} falls by {g['heldout_gain']:.1%} against the baseline "
-            f"vehicle ({out['vehicle']}) with its fitted thrust trim "
-            f"({g.get('heldout_gain_vs_untrimmed_baseline', g['heldout_gain']):.1%} against the "
-            "bare baseline). Each candidate's gain is measured on the channels it "
+            f"vehicle ({out['vehicle']}), by "
+            f"{g.get('heldout_gain_vs_trimmed_baseline', g['heldout_gain']):.1%} against the "
+            "baseline with its fitted thrust trim (the effects' own gain). Each candidate's gain is measured on the channels it "
             "acts on (column 'channels'); effects flagged as confounded could not be separated "
             "by these data.")
 

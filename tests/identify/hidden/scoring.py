@@ -5,7 +5,8 @@ expected effects (clean: none); each scored parameter within 20 % of the
 truth's equivalent — for scales (``scale``, ``efficiency``, ``sx``..) 20 % of
 the *deviation from 1*, for vectors (biases, wind, CoM, misalignment) 20 % of
 the vector's length, for delays max(20 %, one 10 ms log sample); held-out
-gain ≥ 30 %.  A confounded alternative counts only if the identifier flags
+gain ≥ 30 % (``heldout_gain_vs_trimmed_baseline`` when the result has it: the effects' own gain,
+without the thrust trim's credit).  A confounded alternative counts only if the identifier flags
 the truth effect in its ``confounded_with``.
 """
 from __future__ import annotations
@@ -143,7 +144,10 @@ def score(result: dict, key: dict) -> Score:
                     if not err <= REL_TOL:
                         sc.params_ok = False
     if expected:
-        g = result.get("gain", {}).get("heldout_gain")
+        # the stricter figure when given: against the baseline with its fitted thrust trim
+        # (the spec's heldout_gain is against the bare baseline and credits the trim too)
+        gj = result.get("gain", {})
+        g = gj.get("heldout_gain_vs_trimmed_baseline", gj.get("heldout_gain"))
         sc.gain = None if g is None else float(g)
         sc.gain_ok = sc.gain is not None and sc.gain >= MIN_GAIN
     return sc
