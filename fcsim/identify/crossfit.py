@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fcsim.identify.fit import FitOut, Term, fit_terms
-from fcsim.identify.refine import refine
+from fcsim.identify.fit import FitOut, fit_terms
+from fcsim.identify.refine import pin_and_refit, refine
 from fcsim.identify.residuals import Prepared, predict, residuals
 from fcsim.identify.select import Selection, _pruned, _x, baseline_whitener
 
@@ -76,13 +76,7 @@ def crossfit(prep: Prepared, train: np.ndarray, test: np.ndarray, sel: Selection
     final, w2 = refine(prep, rows, w_all, final, _pruned)
     # pinning judges sampling noise only (the folds' spread); the specification spread
     # widens the reported interval but must not zero a real wind component
-    final = _widen(final, ext_tr, ext_te)
-    pinned = tuple(Term(_pruned(t.cand, final.theta[t.label], final.ci95[t.label]) or t.cand, t.motor)
-                   for t in final.terms)
-    if any(a.cand is not b.cand for a, b in zip(pinned, final.terms)):
-        x0 = [v for t, q in zip(final.terms, pinned) for k, v in zip(t.cand.keys, final.theta[t.label])
-              if k in q.cand.keys] + [final.scale]
-        final = fit_terms(prep, w2, pinned, x0=x0)
+    final = pin_and_refit(prep, w2, _widen(final, ext_tr, ext_te), _pruned)
     return CrossFit(rows, ext, ref, own, _widen(final, ext_tr, ext_te, sel.first))
 
 

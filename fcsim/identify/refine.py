@@ -60,10 +60,16 @@ def refine(prep: Prepared, train, white: Whitener, final: FitOut, pin) -> tuple[
                                     stride=white.stride, max_order=AR_ORDER)
         fo = fit_terms(prep, w2, terms, x0=x0)
         x0 = _x0(fo, terms)
+    return pin_and_refit(prep, w2, fo, pin), w2
+
+
+def pin_and_refit(prep: Prepared, white: Whitener, fo: FitOut, pin) -> FitOut:
+    """``fo`` with the parameters ``pin`` (``select._pruned``) fixes at their null value
+    refitted from its own values; ``fo`` itself when nothing is pinned."""
     pinned = tuple(Term(pin(t.cand, fo.theta[t.label], fo.ci95[t.label]) or t.cand, t.motor)
-                   for t in terms)
-    if any(p.cand is not t.cand for p, t in zip(pinned, terms)):
-        fo = fit_terms(prep, w2, pinned, x0=[v for t, p in zip(terms, pinned)
-                                            for k, v in zip(t.cand.keys, fo.theta[t.label])
-                                            if k in p.cand.keys] + [fo.scale])
-    return fo, w2
+                   for t in fo.terms)
+    if all(p.cand is t.cand for p, t in zip(pinned, fo.terms)):
+        return fo
+    x0 = [v for t, p in zip(fo.terms, pinned) for k, v in zip(t.cand.keys, fo.theta[t.label])
+          if k in p.cand.keys] + [fo.scale]
+    return fit_terms(prep, white, pinned, x0=x0)
