@@ -28,6 +28,7 @@ from fcsim.clock import SimClock
 from fcsim.config import VehicleConfig
 from fcsim.fault_params import SIM_PARAM_NAMES, SIM_PARAMS
 from fcsim.faults import SimFaults
+from fcsim.firmware_jit import firmware_compiler
 from fcsim.hal_sim import SimHal
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
@@ -112,7 +113,8 @@ class Simulation:
         self.spins_per_frame = max(1, int(spins_per_frame))
         #: rows other owners added to the firmware's table (re-added after a reboot)
         self._added_tasks: tuple[Task, ...] = ()
-        self.firmware = Firmware(self.hal, self.params, loop_rate_hz, stopwatch=stopwatch)
+        self.firmware = Firmware(self.hal, self.params, loop_rate_hz, stopwatch=stopwatch,
+                                 compile=firmware_compiler())
         #: the firmware's VehicleApi; the same object speaks for the new firmware after
         #: a reboot, so whoever holds it (the MAVLink bridge) keeps working
         self.api = self.firmware.api
@@ -192,7 +194,7 @@ class Simulation:
         self.crash = None
         self.outcome = SimOutcome.RUNNING
         self.firmware = Firmware(self.hal, self.params, old.loop_rate_hz,
-                                 stopwatch=self._stopwatch, api=self.api)
+                                 stopwatch=self._stopwatch, api=self.api, compile=old.compile)
         self.firmware.scheduler.add_tasks(self._added_tasks)
         self.firmware.navigator.set_items(old.navigator.items)
         self.firmware.commander.texts.extend(old.commander.texts)   # not yet sent ("Rebooting")

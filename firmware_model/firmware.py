@@ -43,8 +43,11 @@ class Firmware:
 
     def __init__(self, hal: Hal, params: ParamRegistry, loop_rate_hz: int = 100,
                  stopwatch: Callable[[], int] | None = None,
-                 api=None) -> None:
+                 api=None, compile: Callable | None = None) -> None:
         # api: the FirmwareApi of the firmware this one replaces (a reboot), rebound here
+        # compile: the builder's hook for the per-frame laws (firmware_model.lib.law_compiler):
+        # None flies the readable reference classes, a callable (numba.njit) their compiled laws
+        self.compile = compile
         if loop_rate_hz % 100:
             raise ValueError(f"loop_rate_hz {loop_rate_hz} must be a multiple of 100 (AeroQuad's frame)")
         self.hal = hal
@@ -58,7 +61,8 @@ class Firmware:
         self.position_topic: Topic[PositionEstimate] = Topic("position")
         self.imu = ImuModule(hal, params, self.imu_topic)
         self.mag = MagModule(hal, params, self.mag_topic)
-        self.estimator = EstimatorModule(params, self.imu_topic, self.mag_topic, self.attitude_topic)
+        self.estimator = EstimatorModule(params, self.imu_topic, self.mag_topic, self.attitude_topic,
+                                         compile=compile)
         self.altitude = AltitudeModule(hal, self.imu_topic, self.attitude_topic, self.altitude_topic)
         self.position = PositionModule(hal, self.imu_topic, self.attitude_topic, self.position_topic)
         self.heading_fusion = HeadingFusion(self.imu_topic, self.mag_topic)
@@ -66,7 +70,7 @@ class Firmware:
         self.battery = BatteryModule(hal, params)
         self.commander = Commander(params, now)
         self.navigator = Navigator(params, now, self.commander.say)
-        self.control = FlightControl(hal, params)
+        self.control = FlightControl(hal, params, compile=compile)
         self.pos_control = PosControl(params)
         self.hover = HoverThrottle(params)
         self.setpoint = Setpoint()

@@ -13,6 +13,8 @@ import math
 from firmware_model.bus import Topic
 from firmware_model.lib import quat
 from firmware_model.lib.dcm import DcmEstimator, DcmGains, heading_vector
+from firmware_model.lib.dcm_law import DcmLaw, dcm_step
+from firmware_model.lib.law_compiler import compiled
 from firmware_model.lib.mahony import ArgEstimator, MargEstimator
 from firmware_model.messages import AttitudeEstimate, ImuSample, MagSample
 from firmware_model.params import ParamRegistry
@@ -26,9 +28,13 @@ DCM, ARG, MARG = 0, 1, 2
 
 
 class EstimatorModule:
+    """``compile``: the builder's hook for the DCM's per-frame law (``firmware_model.lib.law_compiler``);
+    None runs the readable :class:`DcmEstimator`, otherwise :class:`DcmLaw` over the compiled law."""
+
     def __init__(self, params: ParamRegistry, imu: Topic[ImuSample], mag: Topic[MagSample],
-                 out: Topic[AttitudeEstimate]) -> None:
+                 out: Topic[AttitudeEstimate], compile=None) -> None:
         self._params = params
+        self._compile = compile
         self._imu = imu
         self._mag = mag
         self._out = out
@@ -45,6 +51,8 @@ class EstimatorModule:
             return ArgEstimator()
         if self.kind == MARG:
             return MargEstimator()
+        if self._compile is not None:
+            return DcmLaw(self._gains(), step=compiled(dcm_step, self._compile))
         return DcmEstimator(self._gains())
 
     def _gains(self) -> DcmGains:

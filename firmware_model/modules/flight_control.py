@@ -14,9 +14,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from firmware_model.hal import Hal
+from firmware_model.lib import control_law as CL
 from firmware_model.lib import quat
-from firmware_model.lib.mixer import MotorLimits, motor_outputs
+from firmware_model.lib.law_compiler import compiled
+from firmware_model.lib.mixer import QUAD_X, MotorLimits, motor_outputs
 from firmware_model.lib.pid import PidGains, PidState, update_pid, zero_integral
 from firmware_model.lib.rc import Channel, stick_to_angle_rad, stick_to_rate_rad_s
 from firmware_model.modules.heading_aq import AeroQuadHeadingHold
@@ -52,13 +56,27 @@ class Setpoint:
 
 
 class FlightControl:
-    def __init__(self, hal: Hal, params: ParamRegistry) -> None:
+    """``compile``: the builder's hook (``firmware_model.lib.law_compiler``).  None flies the
+    readable cascade below; a hook flies :func:`~firmware_model.lib.control_law.control_step`
+    compiled, its seven PIDs' states in the law's buffer behind :class:`PidSlot` views
+    (``self.pid`` reads the same either way)."""
+
+    def __init__(self, hal: Hal, params: ParamRegistry, compile=None) -> None:
         self._hal = hal
         self._params = params
         self._version = -1
         self.pid = {name: PidState() for name in
                     ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "att_gyro_roll",
                      "att_gyro_pitch", "heading", "alt", "zdamp")}
+        self._law = None if compile is None else compiled(CL.control_step, compile)
+        if self._law is not None:
+            self._b = np.zeros(CL.LEN)
+            self._m = memoryview(self._b)
+            for k, name in enumerate(CL.PID_NAMES):
+                self.pid[name] = CL.PidSlot(self._m, k * CL.PID_SLOTS)
+            for k, row in enumerate(QUAD_X):
+                o = CL.MIX + 4 * k
+                self._m[o:o + 4] = np.array((row.throttle, row.pitch, row.roll, row.yaw), dtype=float)
         self.gains: dict[str, PidGains] = {}
         self.limits = MotorLimits()
         self.in_flight = False
@@ -92,6 +110,14 @@ class FlightControl:
             "zdamp": PidGains(g("ALT_ZDAMP_P"), 0.0, 0.0, 1000.0),
         }
         self.limits = MotorLimits(min_armed_us=int(g("MOT_MIN_ARMED")), max_us=int(g("MOT_MAX")))
+        if self._law is not None:
+            m = self._m
+            for k, name in enumerate(CL.PID_NAMES):
+                gn, o = self.gains[name], k * CL.PID_SLOTS
+                m[o + CL.KP], m[o + CL.KI], m[o + CL.KD], m[o + CL.GUARD] = gn.p, gn.i, gn.d, gn.windup_guard
+            lim = self.limits
+            m[CL.MIN_ARMED], m[CL.MAX_US], m[CL.LOW_STICK] = lim.min_armed_us, lim.max_us, lim.low_stick_us
+            m[CL.YAW_DIR] = int(g("MOT_YAW_DIR"))
 
     def zero_integrals(self) -> None:
         now = self._hal.clock.now_us()
@@ -123,6 +149,8 @@ class FlightControl:
                                            in_flight=False, rate_mode=sp.rate_mode, limits=self.limits)
             self._hal.pwm.write_us(self.motors_us)
             return self.motors_us
+        if self._law is not None:
+            return self._run_law(sp, att, height_m, climb_m_s, stick_us, now)
         roll, pitch, yaw = att.euler_rad
         gx, gy, gz = att.rates_rad_s
         throttle = self._throttle(sp, height_m, climb_m_s, now)
@@ -151,6 +179,40 @@ class FlightControl:
             throttle_stick_us=throttle if stick_us is None else stick_us,
             in_flight=self.in_flight, rate_mode=sp.rate_mode,
             yaw_direction=int(self._params.get("MOT_YAW_DIR")), limits=self.limits)
+        self._hal.pwm.write_us(self.motors_us)
+        return self.motors_us
+
+    def _run_law(self, sp: Setpoint, att: AttitudeEstimate, height_m: float, climb_m_s: float,
+                 stick_us: int | None, now: int) -> list[int]:
+        """``run`` armed, the cascade and mixer in the law: the throttle and heading hold
+        first (their PIDs are not the law's, and ``inFlight`` changes only after the yaw PID)."""
+        roll, pitch, yaw = att.euler_rad
+        throttle = self._throttle(sp, height_m, climb_m_s, now)
+        rates = sp.rates_rad_s
+        yaw_rate = sp.yaw_rate_rad_s if rates is None else rates[2]
+        hdg = yaw if self.heading_override_rad is None else self.heading_override_rad
+        yaw_rate += self._heading_hold(sp, hdg, throttle, now)
+        m = self._m
+        m[CL.NOW] = now
+        m[CL.IN_FLIGHT] = self.in_flight
+        if rates is None:
+            m[CL.RATES], m[CL.SP_A], m[CL.SP_B] = 0.0, sp.roll_rad, sp.pitch_rad
+        else:
+            m[CL.RATES], m[CL.SP_A], m[CL.SP_B] = 1.0, rates[0], rates[1]
+        m[CL.ROLL], m[CL.PITCH] = roll, pitch
+        g = CL.GYRO
+        m[g], m[g + 1], m[g + 2] = att.rates_rad_s
+        m[CL.YAW_RATE] = yaw_rate
+        m[CL.THROTTLE] = throttle
+        m[CL.STICK] = throttle if stick_us is None else stick_us
+        m[CL.RATE_MODE] = sp.rate_mode
+        self._law(self._b)
+        self.in_flight = m[CL.IN_FLIGHT] != 0.0
+        c = CL.CMD
+        self.axis_cmd = (m[c], m[c + 1], m[c + 2])
+        self.throttle_us = throttle
+        o = CL.OUT
+        self.motors_us = [int(m[o]), int(m[o + 1]), int(m[o + 2]), int(m[o + 3])]
         self._hal.pwm.write_us(self.motors_us)
         return self.motors_us
 

@@ -1,0 +1,46 @@
+"""The compile hook the simulator hands the firmware: numba for its per-frame laws, or none.
+
+``firmware_model`` never imports a compiler (it is the flight software, not the
+simulator); the runner passes :func:`firmware_compiler`'s answer to
+``Firmware(..., compile=...)``.  It follows the plant's choice (``fcsim.plant.jit``:
+``FCSIM_JIT`` or the tiered start's ``select``): compiled plant kernels -> compiled
+firmware laws (``numba.njit(cache=True)``, default error model, so a division by zero
+raises as in Python); the Python reference plant -> the firmware's readable classes.
+The firmware laws' cache beside ``firmware_model/lib`` is stamped with those sources'
+hash like the plant's (``fcsim.plant.jit.clear_stale_cache``).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+from fcsim.plant import jit
+
+#: the directories holding the firmware's compiled laws (covered by the stale-cache stamp)
+LAW_DIRS = (Path(jit.PACKAGE_DIR).parent.parent / "firmware_model" / "lib",)
+#: the modules whose laws ``python -m fcsim.jit_warm`` compiles
+LAW_MODULES = ("firmware_model.lib.dcm_law",)
+
+_stamped = False
+
+
+def njit_law(fn: Callable) -> Callable:
+    """``numba.njit(cache=True)(fn)``; the first call clears a stale law cache."""
+    global _stamped
+    import numba
+    if not _stamped:
+        for d in LAW_DIRS:
+            jit.clear_stale_cache(d)
+        _stamped = True
+    return numba.njit(cache=True)(fn)
+
+
+def firmware_compiler() -> Callable | None:
+    """:func:`njit_law` when the plant runs compiled kernels, None (reference classes) otherwise."""
+    if not jit._enabled():
+        return None
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover - numba is a declared dependency
+        return None
+    return njit_law

@@ -1,0 +1,103 @@
+"""The firmware's compiled per-frame laws fly the readable reference classes' flight bit for bit.
+
+``Firmware(..., compile=None)`` flies the readable classes (DcmEstimator, FlightControl's
+cascade with update_pid and motor_outputs, ImuModule's evaluate and AccelFilter);
+``compile=njit_law`` flies their pure laws (firmware_model/lib/*_law.py) compiled by
+numba.  A seeded flight -- arm, take-off, altitude hold with roll, pitch and yaw steps,
+then rate mode -- must give the same plant state, PWM, DCM and PID integrals in every
+frame, to the last bit.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fcsim.runner as runner
+from fcsim.config import load_vehicle
+from fcsim.firmware_jit import njit_law
+from fcsim.plant import jit
+from fcsim.scenario import load_scenario
+
+pytestmark = pytest.mark.skipif(not jit._enabled(), reason="FCSIM_JIT=0: no compiled laws to compare")
+
+SCENARIO = """
+schema = "fcsim.scenario/1"
+name = "fw-laws"
+duration_s = 14.0
+[[steps]]
+t_s = 2.5
+command = "arm"
+[[steps]]
+t_s = 2.6
+command = "takeoff"
+value = 1.0
+[[steps]]
+t_s = 5.0
+rc = { aux1 = 2000, throttle = 1500 }
+[[steps]]
+t_s = 5.1
+command = "mode"
+value = "ALT_HOLD"
+[[steps]]
+t_s = 6.0
+rc = { roll = 1650, yaw = 1600 }
+[[steps]]
+t_s = 7.0
+rc = { roll = 1500, pitch = 1350, yaw = 1500 }
+[[steps]]
+t_s = 8.0
+rc = { pitch = 1500, yaw = 1380 }
+[[steps]]
+t_s = 9.0
+rc = { yaw = 1500 }
+[[steps]]
+t_s = 10.0
+command = "mode"
+value = "RATE"
+[[steps]]
+t_s = 10.5
+rc = { roll = 1560, throttle = 1400 }
+[[steps]]
+t_s = 11.0
+rc = { roll = 1440 }
+[[steps]]
+t_s = 11.5
+rc = { roll = 1500, pitch = 1550 }
+[[steps]]
+t_s = 12.0
+rc = { pitch = 1500 }
+"""
+
+
+def _fly(tmp_path, compile_hook, monkeypatch):
+    path = tmp_path / "fw-laws.toml"
+    path.write_text(SCENARIO)
+    monkeypatch.setattr(runner, "firmware_compiler", lambda: compile_hook)
+    sim = runner.Simulation(load_vehicle(), seed=7, scenario=load_scenario(path))
+    fw = sim.firmware
+    rows = []
+    while sim.time_s < 13.5:
+        sim.step_frame()
+        att = fw.attitude_topic.latest
+        rows.append(np.concatenate([
+            sim.plant.x, sim.hal.pwm.pulses_us, fw.control.motors_us, fw.control.axis_cmd,
+            [fw.control.in_flight, fw.control.throttle_us],
+            [v for name in fw.control.pid for v in (fw.control.pid[name].integrated_error,
+                                                    fw.control.pid[name].last_measurement,
+                                                    fw.control.pid[name].previous_time_us)],
+            fw.estimator._filter.R, fw.estimator._filter.omega_i,
+            att.q_ned_frd if att else [0.0] * 4, att.euler_rad if att else [0.0] * 3]))
+    return np.array(rows), sim
+
+
+def test_compiled_laws_fly_the_reference_flight_bit_for_bit(tmp_path, monkeypatch):
+    fast, sim_fast = _fly(tmp_path, njit_law, monkeypatch)
+    ref, sim_ref = _fly(tmp_path, None, monkeypatch)
+    assert type(sim_fast.firmware.estimator._filter).__name__ == "DcmLaw"
+    assert type(sim_ref.firmware.estimator._filter).__name__ == "DcmEstimator"
+    assert sim_fast.plant.x[2] < -0.5                       # it flew (NED down < 0)
+    assert np.ptp(fast[:, 3:6]) > 0.01                       # and moved
+    assert fast.shape == ref.shape
+    same = (fast == ref) | (np.isnan(fast) & np.isnan(ref))
+    bad = np.argwhere(~same)
+    assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
