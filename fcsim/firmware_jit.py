@@ -19,7 +19,7 @@ from fcsim.plant import jit
 #: the directories holding the firmware's compiled laws (covered by the stale-cache stamp)
 LAW_DIRS = (Path(jit.PACKAGE_DIR).parent.parent / "firmware_model" / "lib",)
 #: the modules whose laws ``python -m fcsim.jit_warm`` compiles
-LAW_MODULES = ("firmware_model.lib.dcm_law",)
+LAW_MODULES = ("firmware_model.lib.imu_law", "firmware_model.lib.dcm_law", "firmware_model.lib.control_law")
 
 _stamped = False
 

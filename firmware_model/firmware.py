@@ -59,7 +59,7 @@ class Firmware:
         self.attitude_topic: Topic[AttitudeEstimate] = Topic("attitude")
         self.altitude_topic: Topic[AltitudeEstimate] = Topic("altitude")
         self.position_topic: Topic[PositionEstimate] = Topic("position")
-        self.imu = ImuModule(hal, params, self.imu_topic)
+        self.imu = ImuModule(hal, params, self.imu_topic, compile=compile)
         self.mag = MagModule(hal, params, self.mag_topic)
         self.estimator = EstimatorModule(params, self.imu_topic, self.mag_topic, self.attitude_topic,
                                          compile=compile)

@@ -17,8 +17,12 @@ from firmware_model.drivers.hmc5883l import Hmc5883l
 from firmware_model.drivers.itg3200 import RAD_S_PER_LSB as GYRO_LSB
 from firmware_model.drivers.itg3200 import SIGN as GYRO_SIGN
 from firmware_model.drivers.itg3200 import Itg3200
+import numpy as np
+
 from firmware_model.hal import Hal
-from firmware_model.lib.filters import AccelFilter
+from firmware_model.lib import imu_law as IL
+from firmware_model.lib.filters import ACCEL_Z_SEED_M_S2, AccelFilter
+from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import ImuSample, MagSample
 from firmware_model.params import ParamRegistry
 
@@ -26,10 +30,30 @@ from firmware_model.params import ParamRegistry
 DEAD_AFTER_FAILURES = 10
 
 
-class ImuModule:
-    """Gyro + accelerometer over I2C, oversampled, calibrated, filtered."""
+class _LawFilter:
+    """:class:`AccelFilter`'s ``reset`` on the taps in the IMU law's buffer."""
 
-    def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[ImuSample]) -> None:
+    __slots__ = ("_m",)
+
+    def __init__(self, m: memoryview) -> None:
+        self._m = m
+        self.reset()
+
+    def reset(self, initial_m_s2=(0.0, 0.0, ACCEL_Z_SEED_M_S2)) -> None:
+        for i in range(3):
+            for k in range(8):
+                self._m[IL.TAPS + 8 * i + k] = initial_m_s2[i]
+
+
+class ImuModule:
+    """Gyro + accelerometer over I2C, oversampled, calibrated, filtered.
+
+    ``compile``: the builder's hook (``firmware_model.lib.law_compiler``); None evaluates with
+    the drivers' ``evaluate`` and :class:`AccelFilter` (the reference), a hook with
+    :func:`~firmware_model.lib.imu_law.imu_step` compiled.
+    """
+
+    def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[ImuSample], compile=None) -> None:
         self._hal = hal
         self._params = params
         self._topic = topic
@@ -37,7 +61,17 @@ class ImuModule:
         self.accel = Adxl345(hal.i2c)
         self.gyro_cal: GyroCalibration | None = GyroCalibration()
         self.accel_cal: AccelCalibration | None = None
-        self._filter = AccelFilter()
+        self._law = None if compile is None else compiled(IL.imu_step, compile)
+        if self._law is None:
+            self._filter = AccelFilter()
+        else:
+            self._b = np.zeros(IL.LEN)
+            self._m = memoryview(self._b)
+            self._m[IL.COEF:IL.COEF + 10] = np.array(IL.coefficients())
+            self._m[IL.SIGN:IL.SIGN + 3] = np.array(GYRO_SIGN, dtype=float)
+            self._m[IL.LSB] = GYRO_LSB
+            self._filter = _LawFilter(self._m)
+            self._consts = None
         self._bias_version = -1
         self._gyro_zero_known = False
         self.present = False
@@ -104,6 +138,9 @@ class ImuModule:
             self._load_bias()
         if self.gyro_cal is not None or self.accel_cal is not None:
             return
+        if self._law is not None:
+            self._run_law()
+            return
         gyro = self.gyro.evaluate()
         accel = self.accel.evaluate()
         filtered = self._filter.step(accel)
@@ -114,6 +151,42 @@ class ImuModule:
         k, b = self.accel.scale_m_s2_per_lsb, self.accel.bias_m_s2
         accel_raw = tuple(int(round((accel[i] - b[i]) / k[i])) for i in range(3))
         self._topic.publish(ImuSample(now, gyro, accel, filtered, gyro_raw, accel_raw))
+
+
+    def _run_law(self) -> None:
+        """``run_frame``'s evaluation in the law: the sums in, the sample out, the sums reset."""
+        g, a, m = self.gyro, self.accel, self._m
+        consts = (g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2)
+        if consts != self._consts:
+            self._consts = consts
+            z, k, bias = consts
+            m[IL.ZERO], m[IL.ZERO + 1], m[IL.ZERO + 2] = z
+            m[IL.SCALE], m[IL.SCALE + 1], m[IL.SCALE + 2] = k
+            m[IL.BIAS], m[IL.BIAS + 1], m[IL.BIAS + 2] = bias
+        s = g._sum
+        m[IL.G_SUM], m[IL.G_SUM + 1], m[IL.G_SUM + 2] = s
+        s[0] = s[1] = s[2] = 0
+        m[IL.G_N] = g._count
+        g._count = 0
+        s = a._sum
+        m[IL.A_SUM], m[IL.A_SUM + 1], m[IL.A_SUM + 2] = s
+        s[0] = s[1] = s[2] = 0
+        m[IL.A_N] = a._count
+        a._count = 0
+        m[IL.G_INT] = g.integer_mean
+        m[IL.A_INT] = a.integer_mean
+        self._law(self._b)
+        o = IL.GYRO
+        g.rate_rad_s = gyro = (m[o], m[o + 1], m[o + 2])
+        o = IL.ACCEL
+        a.accel_m_s2 = accel = (m[o], m[o + 1], m[o + 2])
+        o = IL.FILTERED
+        filtered = (m[o], m[o + 1], m[o + 2])
+        o = IL.GYRO_RAW
+        gyro_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
+        o = IL.ACCEL_RAW
+        accel_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
+        self._topic.publish(ImuSample(self._hal.clock.now_us(), gyro, accel, filtered, gyro_raw, accel_raw))
 
 
 class MagModule:

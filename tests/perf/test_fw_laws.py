@@ -79,7 +79,10 @@ def _fly(tmp_path, compile_hook, monkeypatch):
     while sim.time_s < 13.5:
         sim.step_frame()
         att = fw.attitude_topic.latest
+        imu = fw.imu_topic.latest
         rows.append(np.concatenate([
+            [*imu.gyro_rad_s, *imu.accel_m_s2, *imu.accel_filtered_m_s2, *imu.gyro_raw, *imu.accel_raw]
+            if imu else [0.0] * 15,
             sim.plant.x, sim.hal.pwm.pulses_us, fw.control.motors_us, fw.control.axis_cmd,
             [fw.control.in_flight, fw.control.throttle_us],
             [v for name in fw.control.pid for v in (fw.control.pid[name].integrated_error,
@@ -95,9 +98,9 @@ def test_compiled_laws_fly_the_reference_flight_bit_for_bit(tmp_path, monkeypatc
     ref, sim_ref = _fly(tmp_path, None, monkeypatch)
     assert type(sim_fast.firmware.estimator._filter).__name__ == "DcmLaw"
     assert type(sim_ref.firmware.estimator._filter).__name__ == "DcmEstimator"
+    assert sim_fast.firmware.imu._law is not None and sim_ref.firmware.imu._law is None
     assert sim_fast.plant.x[2] < -0.5                       # it flew (NED down < 0)
-    assert np.ptp(fast[:, 3:6]) > 0.01                       # and moved
+    assert np.ptp(fast[:, 15 + 3:15 + 6]) > 0.01                       # and moved
     assert fast.shape == ref.shape
-    same = (fast == ref) | (np.isnan(fast) & np.isnan(ref))
-    bad = np.argwhere(~same)
+    bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))     # bits: -0.0 is not 0.0
     assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
