@@ -35,7 +35,8 @@ HAS_HDG = 29      # 1: in: 1.0 when HDG holds a heading, 0.0 without a magnetome
 STEP = 30         # 1: in: 1.0 update then outputs, 0.0 outputs only (after a reset)
 EULER = 31        # 3: out: roll, pitch, yaw, rad
 Q = 34            # 4: out: q_ned_frd (w, x, y, z), w >= 0
-LEN = 38
+Q_NORM = 38       # 1: out: the norm quat.normalize saw (not > 0 or not finite: no quaternion)
+LEN = 39
 
 
 def dcm_step(b):
@@ -108,8 +109,10 @@ def dcm_step(b):
         s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
         qw, qx, qy, qz = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    b[Q_NORM] = n
     if not (n > 0.0 and math.isfinite(n)):
-        raise ValueError("quat.normalize: cannot normalise the DCM's quaternion (zero or non-finite norm)")
+        b[Q], b[Q + 1], b[Q + 2], b[Q + 3] = qw, qx, qy, qz     # q_ned_frd raises on reading
+        return
     inv = 1.0 / n
     qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
     if qw >= 0.0:
@@ -204,7 +207,11 @@ class DcmLaw:
     def q_ned_frd(self):
         """The attitude as a unit quaternion (body -> NED), ``w >= 0``."""
         m = self._m
-        return (m[Q], m[Q + 1], m[Q + 2], m[Q + 3])
+        q = (m[Q], m[Q + 1], m[Q + 2], m[Q + 3])
+        n = m[Q_NORM]
+        if not (n > 0.0 and math.isfinite(n)):          # as quat.normalize, when read
+            raise ValueError(f"quat.normalize: cannot normalise {q!r} (norm {n})")
+        return q
 
     def earth_accel_m_s2(self, accel_m_s2):
         """Kinematic acceleration in NED, ``R·a + (0, 0, oneG)`` (as ``DcmEstimator``)."""
