@@ -11,15 +11,16 @@ hash like the plant's (``fcsim.plant.jit.clear_stale_cache``).
 """
 from __future__ import annotations
 
-from pathlib import Path
+from importlib import import_module
 from typing import Callable
 
 from fcsim.plant import jit
 
 #: the directories holding the firmware's compiled laws (covered by the stale-cache stamp)
-LAW_DIRS = (Path(jit.PACKAGE_DIR).parent.parent / "firmware_model" / "lib",)
-#: the modules whose laws ``python -m fcsim.jit_warm`` compiles
-LAW_MODULES = ("firmware_model.lib.imu_law", "firmware_model.lib.dcm_law", "firmware_model.lib.control_law")
+LAW_DIRS = (jit.FIRMWARE_LAW_DIR,)
+#: (module, function) of every firmware law: one call per frame each, over one float64 buffer
+LAWS = (("firmware_model.lib.imu_law", "imu_step"), ("firmware_model.lib.dcm_law", "dcm_step"),
+        ("firmware_model.lib.control_law", "control_step"))
 
 _stamped = False
 
@@ -44,3 +45,20 @@ def firmware_compiler() -> Callable | None:
     except ImportError:  # pragma: no cover - numba is a declared dependency
         return None
     return njit_law
+
+
+def law_dispatchers() -> dict[str, Callable]:
+    """``module.function`` -> the compiled law the firmware flies (the same objects: compiled once)."""
+    from firmware_model.lib.law_compiler import compiled
+    return {f"{mod}.{fn}": compiled(getattr(import_module(mod), fn), njit_law) for mod, fn in LAWS}
+
+
+def warm_laws() -> int:
+    """Compile (or load from numba's cache) every law for its one signature, a C-contiguous
+    float64 buffer, without running it; returns how many."""
+    import numba
+    sig = (numba.types.float64[::1],)
+    laws = law_dispatchers()
+    for d in laws.values():
+        d.compile(sig)
+    return len(laws)

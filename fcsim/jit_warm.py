@@ -41,6 +41,8 @@ def warm() -> float:
         b = PlantBatch([cfg, cfg], threaded=threaded)
         b.advance(2)
     PlantBatch([cfg]).fly(1, 1)
+    from fcsim.firmware_jit import warm_laws
+    warm_laws()                             # the firmware's laws (a short sim never arms)
     return (watch() - t0) * 1e-6
 
 
@@ -48,16 +50,18 @@ def kernels_in_cache() -> tuple[int, list[str]]:
     """How many kernels of :data:`KERNEL_MODULES` are compiled in this process, and the names of
     those whose index file is not in numba's on-disk cache."""
     from numba.core.dispatcher import Dispatcher
+    from fcsim.firmware_jit import law_dispatchers
+    found = [(f"{name}.{attr}", obj) for name in KERNEL_MODULES if (mod := sys.modules.get(name))
+             for attr, obj in vars(mod).items() if isinstance(obj, Dispatcher) and obj.__module__ == name]
+    found += list(law_dispatchers().items())    # the firmware's laws, compiled through its hook
     compiled, missing = 0, []
-    for name in KERNEL_MODULES:
-        mod = sys.modules.get(name)
-        for attr, obj in vars(mod).items() if mod else ():
-            if not isinstance(obj, Dispatcher) or not obj.signatures or obj.__module__ != name:
-                continue
-            compiled += 1
-            index = getattr(getattr(getattr(obj, "_cache", None), "_cache_file", None), "_index_path", None)
-            if index is None or not Path(index).exists():
-                missing.append(f"{name}.{attr}")
+    for qualname, obj in found:
+        if not isinstance(obj, Dispatcher) or not obj.signatures:
+            continue
+        compiled += 1
+        index = getattr(getattr(getattr(obj, "_cache", None), "_cache_file", None), "_index_path", None)
+        if index is None or not Path(index).exists():
+            missing.append(qualname)
     return compiled, missing
 
 

@@ -22,6 +22,8 @@ import os
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+#: the firmware's per-frame laws compiled by fcsim/firmware_jit.py (its own stale-cache stamp)
+FIRMWARE_LAW_DIR = PACKAGE_DIR.parent.parent / "firmware_model" / "lib"
 STAMP_NAME = "fcsim-jit-sources.sha256"
 
 

@@ -23,7 +23,7 @@ import platform
 import sys
 from pathlib import Path
 
-from fcsim.plant.jit import PACKAGE_DIR, sources_hash
+from fcsim.plant.jit import FIRMWARE_LAW_DIR, PACKAGE_DIR, sources_hash
 
 MARKER_NAME = "fcsim-jit-warm.json"
 LOCK_NAME = "fcsim-jit-warm.lock"
@@ -54,8 +54,8 @@ def cache_key(package_dir: Path = PACKAGE_DIR) -> dict | None:
     numba = _numba_version()
     if numba is None:
         return None
-    return {"sources_sha256": sources_hash(package_dir), "numba": numba, "python": sys.version,
-            "machine": platform.machine()}
+    return {"sources_sha256": sources_hash(package_dir), "firmware_laws_sha256": sources_hash(FIRMWARE_LAW_DIR),
+            "numba": numba, "python": sys.version, "machine": platform.machine()}
 
 
 def cache_is_warm(package_dir: Path = PACKAGE_DIR, where: Path | None = None) -> bool:

@@ -13,9 +13,11 @@ import numpy as np
 import pytest
 
 import fcsim.runner as runner
+from fcsim import firmware_jit
 from fcsim.config import load_vehicle
 from fcsim.firmware_jit import njit_law
 from fcsim.plant import jit
+from fcsim.plant.jit_marker import cache_key
 from fcsim.scenario import load_scenario
 
 pytestmark = pytest.mark.skipif(not jit._enabled(), reason="FCSIM_JIT=0: no compiled laws to compare")
@@ -104,3 +106,23 @@ def test_compiled_laws_fly_the_reference_flight_bit_for_bit(tmp_path, monkeypatc
     assert fast.shape == ref.shape
     bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))     # bits: -0.0 is not 0.0
     assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
+
+
+def test_the_firmware_flies_its_laws_compiled_only_where_the_plant_runs_compiled(monkeypatch):
+    monkeypatch.setattr(jit, "_selected", False)          # FCSIM_JIT=0, or a cold cache's real-time start
+    assert firmware_jit.firmware_compiler() is None
+    fw = runner.Simulation(load_vehicle()).firmware
+    assert fw.compile is None and fw.control._law is None and fw.imu._law is None
+    assert type(fw.estimator._filter).__name__ == "DcmEstimator"
+    monkeypatch.setattr(jit, "_selected", True)
+    assert firmware_jit.firmware_compiler() is njit_law
+    sim = runner.Simulation(load_vehicle())
+    sim.reboot()                                          # a reboot keeps the builder's choice
+    assert sim.firmware.compile is njit_law and sim.firmware.control._law is not None
+
+
+def test_the_warm_marker_and_the_stale_stamp_cover_the_firmware_laws():
+    laws = {f"{m.rsplit('.', 1)[1]}.py" for m, _ in firmware_jit.LAWS}
+    assert laws <= {f.name for f in jit.FIRMWARE_LAW_DIR.glob("*.py")}
+    assert cache_key()["firmware_laws_sha256"] == jit.sources_hash(jit.FIRMWARE_LAW_DIR)
+    assert firmware_jit.LAW_DIRS == (jit.FIRMWARE_LAW_DIR,)

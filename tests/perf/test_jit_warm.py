@@ -25,6 +25,8 @@ def test_jit_warm_fills_the_cache_dir_and_the_next_start_loads_it(tmp_path):
     assert str(tmp_path) in text
     index = list(tmp_path.rglob("*.nbi"))
     assert len(index) >= 5                      # plant kernel, IMU view, batch loops
+    names = " ".join(f.name for f in index)
+    assert all(law in names for law in ("imu_step", "dcm_step", "control_step"))   # the firmware's laws
     assert list(tmp_path.rglob("*.nbc"))
     from fcsim.plant.jit_marker import cache_is_warm
     assert "warm marker" in text and cache_is_warm(where=tmp_path)    # every kernel is in the cache
