@@ -110,6 +110,14 @@ class FlightControl:
             "zdamp": PidGains(g("ALT_ZDAMP_P"), 0.0, 0.0, 1000.0),
         }
         self.limits = MotorLimits(min_armed_us=int(g("MOT_MIN_ARMED")), max_us=int(g("MOT_MAX")))
+        # the frame's other settings, read once per parameter version (every set bumps it)
+        self._thr_max = int(g("THR_MAX"))
+        self._alt_limit_us = g("ALT_LIMIT_US")
+        self._alt_hover_us = g("ALT_HOVER_US")
+        self._hdg_hold = g("HDG_HOLD")
+        self._hdg_capture_ms = g("HDG_CAPTURE_MS")
+        self._pid_stale_dt = g("PID_STALE_DT")
+        self._yaw_dir = int(g("MOT_YAW_DIR"))
         if self._law is not None:
             m = self._m
             for k, name in enumerate(CL.PID_NAMES):
@@ -117,7 +125,7 @@ class FlightControl:
                 m[o + CL.KP], m[o + CL.KI], m[o + CL.KD], m[o + CL.GUARD] = gn.p, gn.i, gn.d, gn.windup_guard
             lim = self.limits
             m[CL.MIN_ARMED], m[CL.MAX_US], m[CL.LOW_STICK] = lim.min_armed_us, lim.max_us, lim.low_stick_us
-            m[CL.YAW_DIR] = int(g("MOT_YAW_DIR"))
+            m[CL.YAW_DIR] = self._yaw_dir
 
     def zero_integrals(self) -> None:
         now = self._hal.clock.now_us()
@@ -178,7 +186,7 @@ class FlightControl:
             throttle, roll_cmd, pitch_cmd, yaw_cmd, armed=True,
             throttle_stick_us=throttle if stick_us is None else stick_us,
             in_flight=self.in_flight, rate_mode=sp.rate_mode,
-            yaw_direction=int(self._params.get("MOT_YAW_DIR")), limits=self.limits)
+            yaw_direction=self._yaw_dir, limits=self.limits)
         self._hal.pwm.write_us(self.motors_us)
         return self.motors_us
 
@@ -217,31 +225,30 @@ class FlightControl:
         return self.motors_us
 
     def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:
-        thr_max = int(self._params.get("THR_MAX"))
+        thr_max = self._thr_max
         if sp.altitude_m is None:
             self.altitude_target_m = None
             return min(int(sp.throttle_us), thr_max)
-        g = self._params.get
-        lim = g("ALT_LIMIT_US")
+        lim = self._alt_limit_us
         self.altitude_target_m = sp.altitude_m
         alt = self._pid("alt", sp.altitude_m, height_m, now)
         damp = self._pid("zdamp", sp.climb_m_s, climb_m_s, now)
-        base = self.hover_us if self.hover_us is not None else g("ALT_HOVER_US")
+        base = self.hover_us if self.hover_us is not None else self._alt_hover_us
         thr = base + max(-lim, min(lim, alt)) + max(-lim, min(lim, damp))
         return int(max(1000, min(thr_max, thr)))
 
     def _heading_hold(self, sp: Setpoint, yaw: float, throttle: int, now: int) -> float:
         """Yaw-rate correction (rad/s) holding ``sp.yaw_rad`` or the captured heading."""
-        if not self._params.get("HDG_HOLD"):
+        if not self._hdg_hold:
             return 0.0
         target = sp.yaw_rad
-        capture_ms = self._params.get("HDG_CAPTURE_MS")
+        capture_ms = self._hdg_capture_ms
         if target is None and capture_ms > 0:
             aq = self.heading_aq
             aq.capture_us = int(capture_ms * 1000)
             # PID_STALE_DT 1: AeroQuad's reset clears integratedError only, so the first
             # update after a capture sees dt = time since the PID last ran
-            restart_us = None if self._params.get("PID_STALE_DT") else now
+            restart_us = None if self._pid_stale_dt else now
             out = aq.update(math.degrees(yaw), throttle <= 1100, abs(sp.yaw_rate_rad_s) <= 25 * 0.005, now,
                             lambda rel: self._pid("heading", 0.0, rel, now),
                             lambda: zero_integral(self.pid["heading"], restart_us))
@@ -278,11 +285,16 @@ def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: fl
         sp.rates_rad_s = (stick_to_rate_rad_s(roll_us), -stick_to_rate_rad_s(pitch_us), sp.yaw_rate_rad_s)
         sp.rate_mode = True
     else:
-        clamp = lambda a: max(-max_tilt_rad, min(max_tilt_rad, a))  # noqa: E731
         sp.rates_rad_s = None
-        sp.roll_rad = clamp(stick_to_angle_rad(roll_us))
-        sp.pitch_rad = clamp(-stick_to_angle_rad(pitch_us))
+        sp.roll_rad = _clamp(stick_to_angle_rad(roll_us), max_tilt_rad)
+        sp.pitch_rad = _clamp(-stick_to_angle_rad(pitch_us), max_tilt_rad)
         sp.rate_mode = False
+
+
+def _clamp(a: float, limit: float) -> float:
+    """``max(-limit, min(limit, a))`` as the builtins compare (NaN in: ``limit`` out)."""
+    a = a if a < limit else limit
+    return a if a > -limit else -limit
 
 
 def level_setpoint(sp: Setpoint, yaw_rad: float | None) -> None:
