@@ -1,19 +1,25 @@
-"""The flight control's per-frame numeric core: the roll/pitch/yaw PID cascade and the mixer.
+"""The flight control's per-frame numeric core: altitude hold, heading hold, the PID cascade, the mixer.
 
 PX4's pattern, "a pure control law wrapped by a thin module": :func:`control_step`
-is what :meth:`firmware_model.modules.flight_control.FlightControl.run` does after
-the throttle and the heading hold -- AeroQuad's rate PIDs (rate mode) or angle PIDs
-feeding the attitude-gyro PIDs, the yaw-rate clamp and PID, ``inFlight``, the Quad
-mixer and ``processMinMaxCommand`` -- written over one ``float64`` array so that a
-compiler (numba, chosen by whoever builds the firmware) runs it in one call.  Each PID
-is :func:`firmware_model.lib.pid.update_pid` (double-precision timestamps) on seven
-slots; the mixer is :func:`firmware_model.lib.mixer.motor_outputs` for an armed
-vehicle.  The same operations in the same order as the readable code, so the two are
-equal bit for bit (tests/perf/test_fw_laws.py); the readable code stays the reference.
+is :meth:`firmware_model.modules.flight_control.FlightControl.run` for an armed
+vehicle -- the altitude hold's throttle (``alt`` and ``zdamp`` PIDs), the heading hold
+(fcsim's: captured at release of the yaw stick), AeroQuad's rate PIDs (rate mode) or
+angle PIDs feeding the attitude-gyro PIDs, the yaw-rate clamp and PID, ``inFlight``,
+the Quad mixer and ``processMinMaxCommand`` -- written over one ``float64`` array so
+that a compiler (numba, chosen by whoever builds the firmware) runs a frame in one
+call.  AeroQuad's timed heading capture (``HDG_CAPTURE_MS`` > 0) stays in Python: the
+module then passes the throttle and the heading correction in (``THR_MODE`` and
+``HDG_MODE`` 0).  Each PID is :func:`firmware_model.lib.pid.update_pid` (double-precision
+timestamps) on seven slots; the mixer is :func:`firmware_model.lib.mixer.motor_outputs`.
+The same operations in the same order as the readable code, so the two are equal bit
+for bit (tests/firmware/test_control_law.py, tests/perf/test_fw_laws.py); the readable
+code stays the reference.
 
 Semantics checked against Python's: ``int()`` of a finite float truncates toward
 zero in both (a non-finite axis command raises ``ValueError`` here, as ``int()``
-does); ``min``/``max`` are written as the comparisons CPython's builtins make.
+does); ``min``/``max`` are written as the comparisons CPython's builtins make; float
+``%``, ``math.degrees`` and ``math.radians`` are CPython's in numba (tested).  Motor
+sums are exact while the truncated axis commands stay below 2**53 µs.
 """
 from __future__ import annotations
 
@@ -21,11 +27,11 @@ import math
 
 #: the cascade's PIDs in slot order (FlightControl.pid names)
 PID_NAMES = ("rate_roll", "rate_pitch", "att_roll", "att_pitch", "att_gyro_roll", "att_gyro_pitch",
-             "yaw")
+             "yaw", "alt", "zdamp", "heading")
 #: per PID: integrated_error, last_measurement, previous_time_us, P, I, D, windup guard
 PID_SLOTS = 7
 INTEG, LAST, PREV, KP, KI, KD, GUARD = range(PID_SLOTS)
-RATE_ROLL, RATE_PITCH, ATT_ROLL, ATT_PITCH, ATT_GYRO_ROLL, ATT_GYRO_PITCH, YAW = (
+RATE_ROLL, RATE_PITCH, ATT_ROLL, ATT_PITCH, ATT_GYRO_ROLL, ATT_GYRO_PITCH, YAW, ALT, ZDAMP, HEADING = (
     k * PID_SLOTS for k in range(len(PID_NAMES)))
 MIX = len(PID_NAMES) * PID_SLOTS     # 16: per motor (throttle, pitch, roll, yaw) signs
 MOTORS = 4
@@ -41,13 +47,29 @@ SP_B = SP_A + 1                       # in: pitch rate or pitch angle setpoint (
 ROLL = SP_B + 1                       # in: estimated roll, pitch (rad)
 PITCH = ROLL + 1
 GYRO = PITCH + 1                      # in: 3 body rates (rad/s)
-YAW_RATE = GYRO + 3                   # in: yaw-rate setpoint incl. the heading hold (unclamped)
-THROTTLE = YAW_RATE + 1               # in: throttle flown (µs, whole)
+YAW_RATE = GYRO + 3                   # in: yaw-rate setpoint (+ the heading hold with HDG_MODE 0), unclamped
+THROTTLE = YAW_RATE + 1               # in (THR_MODE 0) or out: throttle flown (µs, whole)
 STICK = THROTTLE + 1                  # in: the throttle stick for the low-stick rule (µs)
 RATE_MODE = STICK + 1                 # in: flightMode == RATE (1.0 / 0.0)
 CMD = RATE_MODE + 1                   # out: roll, pitch, yaw axis commands (µs, not truncated)
 OUT = CMD + 3                         # out: 4 motor pulses (µs, whole)
-LEN = OUT + MOTORS
+THR_MODE = OUT + MOTORS               # in: 1.0 the altitude hold computes THROTTLE (out), 0.0 given
+ALT_SP = THR_MODE + 1                 # in: altitude target (m), climb target (m/s)
+CLIMB_SP = ALT_SP + 1
+HEIGHT = CLIMB_SP + 1                 # in: estimated height (m), climb (m/s)
+CLIMB = HEIGHT + 1
+BASE = CLIMB + 1                      # in: the learnt hover throttle or ALT_HOVER_US (µs)
+ALT_LIMIT = BASE + 1                  # ALT_LIMIT_US
+THR_MAX = ALT_LIMIT + 1               # THR_MAX
+HDG_MODE = THR_MAX + 1                # in: 1.0 fcsim's heading hold here, 0.0 off or already in YAW_RATE
+HDG = HDG_MODE + 1                    # in: heading measured (rad)
+YAW_SP_SET = HDG + 1                  # in: 1.0 when a heading target (YAW_SP) is given
+YAW_SP = YAW_SP_SET + 1
+YAW_STICK = YAW_SP + 1                # in: the yaw-rate setpoint the dead band looks at (rad/s)
+HOLD_SET = YAW_STICK + 1              # in/out: 1.0 when HOLD holds a captured heading
+HOLD = HOLD_SET + 1                   # in/out: the held heading (rad)
+STICK_SET = HOLD + 1                  # in: 0.0 when no stick is given: the low-stick rule sees THROTTLE
+LEN = STICK_SET + 1
 
 
 def control_step(b):
@@ -77,6 +99,44 @@ def control_step(b):
 
     now = b[NOW]
     in_flight = b[IN_FLIGHT] != 0.0
+    if b[THR_MODE] != 0.0:
+        # FlightControl._throttle, altitude hold
+        lim = b[ALT_LIMIT]
+        alt = pid(b, ALT, b[ALT_SP], b[HEIGHT], now, in_flight)
+        damp = pid(b, ZDAMP, b[CLIMB_SP], b[CLIMB], now, in_flight)
+        alt = alt if alt < lim else lim
+        alt = alt if alt > -lim else -lim
+        damp = damp if damp < lim else lim
+        damp = damp if damp > -lim else -lim
+        thr = b[BASE] + alt + damp
+        thr_max = b[THR_MAX]
+        thr = thr if thr < thr_max else thr_max
+        thr = thr if thr > 1000.0 else 1000.0
+        b[THROTTLE] = float(int(thr))
+    throttle = b[THROTTLE]
+    add = 0.0
+    if b[HDG_MODE] != 0.0:
+        # FlightControl._heading_hold without AeroQuad's timed capture
+        yaw = b[HDG]
+        hold = True
+        target = 0.0
+        if b[YAW_SP_SET] == 0.0:
+            if throttle <= 1100.0 or abs(b[YAW_STICK]) > 25 * 0.005:
+                b[HOLD], b[HOLD_SET] = yaw, 1.0             # re-capture, zero_integral(heading, now)
+                b[HEADING + INTEG] = 0.0
+                b[HEADING + PREV] = now
+                hold = False
+            else:
+                if b[HOLD_SET] == 0.0:
+                    b[HOLD], b[HOLD_SET] = yaw, 1.0
+                target = b[HOLD]
+        else:
+            target = b[YAW_SP]
+            b[HOLD], b[HOLD_SET] = target, 1.0
+        if hold:
+            err_deg = math.degrees((target - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+            if not abs(err_deg) < 0.25:
+                add = math.radians(pid(b, HEADING, 0.0, -err_deg, now, in_flight))
     gx, gy, gz = b[GYRO], b[GYRO + 1], b[GYRO + 2]
     if b[RATES] != 0.0:
         roll_cmd = pid(b, RATE_ROLL, b[SP_A], gx, now, in_flight)
@@ -86,11 +146,10 @@ def control_step(b):
         pitch_rate = pid(b, ATT_PITCH, -b[SP_B], -b[PITCH], now, in_flight)
         roll_cmd = pid(b, ATT_GYRO_ROLL, roll_rate, gx, now, in_flight)
         pitch_cmd = pid(b, ATT_GYRO_PITCH, pitch_rate, -gy, now, in_flight)
-    yaw_rate = b[YAW_RATE]
+    yaw_rate = b[YAW_RATE] + add
     yaw_rate = yaw_rate if yaw_rate < math.pi else math.pi          # min(math.pi, yaw_rate)
     yaw_rate = yaw_rate if yaw_rate > -math.pi else -math.pi        # max(-math.pi, ...)
     yaw_cmd = pid(b, YAW, yaw_rate, gz, now, in_flight)
-    throttle = b[THROTTLE]
     if throttle > b[MIN_ARMED]:
         in_flight = True                                            # stays true until disarm
     b[IN_FLIGHT] = 1.0 if in_flight else 0.0
@@ -113,7 +172,8 @@ def control_step(b):
     excess = top - max_us if top > max_us else 0.0
     lo = b[MIN_ARMED]
     hi = max_us
-    if b[STICK] < b[LOW_STICK] and not (in_flight and b[RATE_MODE] != 0.0):
+    stick = b[STICK] if b[STICK_SET] != 0.0 else throttle
+    if stick < b[LOW_STICK] and not (in_flight and b[RATE_MODE] != 0.0):
         hi = b[MIN_ARMED]
     for k in range(MOTORS):
         v = b[OUT + k] - excess

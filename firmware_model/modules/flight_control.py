@@ -126,6 +126,7 @@ class FlightControl:
             lim = self.limits
             m[CL.MIN_ARMED], m[CL.MAX_US], m[CL.LOW_STICK] = lim.min_armed_us, lim.max_us, lim.low_stick_us
             m[CL.YAW_DIR] = self._yaw_dir
+            m[CL.ALT_LIMIT], m[CL.THR_MAX] = self._alt_limit_us, self._thr_max
 
     def zero_integrals(self) -> None:
         now = self._hal.clock.now_us()
@@ -192,15 +193,43 @@ class FlightControl:
 
     def _run_law(self, sp: Setpoint, att: AttitudeEstimate, height_m: float, climb_m_s: float,
                  stick_us: int | None, now: int) -> list[int]:
-        """``run`` armed, the cascade and mixer in the law: the throttle and heading hold
-        first (their PIDs are not the law's, and ``inFlight`` changes only after the yaw PID)."""
+        """``run`` armed, in the law: the inputs into its buffer, one call, the outputs back.
+
+        AeroQuad's timed heading capture (HDG_CAPTURE_MS > 0, no heading target) stays in
+        Python, and with it the throttle it needs: both are computed first (their PIDs are
+        independent of the cascade's, and ``inFlight`` changes only after the yaw PID)."""
         roll, pitch, yaw = att.euler_rad
-        throttle = self._throttle(sp, height_m, climb_m_s, now)
+        hdg = yaw if self.heading_override_rad is None else self.heading_override_rad
         rates = sp.rates_rad_s
         yaw_rate = sp.yaw_rate_rad_s if rates is None else rates[2]
-        hdg = yaw if self.heading_override_rad is None else self.heading_override_rad
-        yaw_rate += self._heading_hold(sp, hdg, throttle, now)
         m = self._m
+        timed_capture = self._hdg_hold and self._hdg_capture_ms > 0 and sp.yaw_rad is None
+        if timed_capture:
+            throttle = self._throttle(sp, height_m, climb_m_s, now)
+            yaw_rate += self._heading_hold(sp, hdg, throttle, now)
+            m[CL.THR_MODE], m[CL.THROTTLE], m[CL.HDG_MODE] = 0.0, throttle, 0.0
+        else:
+            if sp.altitude_m is None:
+                self.altitude_target_m = None
+                m[CL.THR_MODE], m[CL.THROTTLE] = 0.0, min(int(sp.throttle_us), self._thr_max)
+            else:
+                self.altitude_target_m = sp.altitude_m
+                m[CL.THR_MODE], m[CL.ALT_SP], m[CL.CLIMB_SP] = 1.0, sp.altitude_m, sp.climb_m_s
+                m[CL.HEIGHT], m[CL.CLIMB] = height_m, climb_m_s
+                m[CL.BASE] = self.hover_us if self.hover_us is not None else self._alt_hover_us
+            if self._hdg_hold:
+                m[CL.HDG_MODE], m[CL.HDG], m[CL.YAW_STICK] = 1.0, hdg, sp.yaw_rate_rad_s
+                target, held = sp.yaw_rad, self.hold_heading_rad
+                if target is None:
+                    m[CL.YAW_SP_SET] = 0.0
+                else:
+                    m[CL.YAW_SP_SET], m[CL.YAW_SP] = 1.0, target
+                if held is None:
+                    m[CL.HOLD_SET] = 0.0
+                else:
+                    m[CL.HOLD_SET], m[CL.HOLD] = 1.0, held
+            else:
+                m[CL.HDG_MODE] = 0.0
         m[CL.NOW] = now
         m[CL.IN_FLIGHT] = self.in_flight
         if rates is None:
@@ -211,14 +240,18 @@ class FlightControl:
         g = CL.GYRO
         m[g], m[g + 1], m[g + 2] = att.rates_rad_s
         m[CL.YAW_RATE] = yaw_rate
-        m[CL.THROTTLE] = throttle
-        m[CL.STICK] = throttle if stick_us is None else stick_us
+        if stick_us is None:
+            m[CL.STICK_SET] = 0.0
+        else:
+            m[CL.STICK_SET], m[CL.STICK] = 1.0, stick_us
         m[CL.RATE_MODE] = sp.rate_mode
         self._law(self._b)
+        if not timed_capture and self._hdg_hold:
+            self.hold_heading_rad = m[CL.HOLD] if m[CL.HOLD_SET] != 0.0 else None
         self.in_flight = m[CL.IN_FLIGHT] != 0.0
         c = CL.CMD
         self.axis_cmd = (m[c], m[c + 1], m[c + 2])
-        self.throttle_us = throttle
+        self.throttle_us = int(m[CL.THROTTLE])
         o = CL.OUT
         self.motors_us = [int(m[o]), int(m[o + 1]), int(m[o + 2]), int(m[o + 3])]
         self._hal.pwm.write_us(self.motors_us)

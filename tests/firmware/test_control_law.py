@@ -1,6 +1,7 @@
 """control_law.control_step (Python and compiled) inside FlightControl equals the readable
 cascade (update_pid, motor_outputs) bit for bit over random frames: rate and angle modes,
-saturation, the low-stick rule, heading hold, altitude hold, parameter changes."""
+saturation, the low-stick rule, heading hold (fcsim's in the law, AeroQuad's timed capture
+in Python), altitude hold with its throttle floor and ceiling, parameter changes."""
 from __future__ import annotations
 
 import math
@@ -66,12 +67,15 @@ def test_control_law_equals_the_readable_cascade_bit_for_bit(variant):
     ref, law = FlightControl(hal_ref, params), FlightControl(hal_law, params, compile=hook(variant))
     assert law._law is not None and ref._law is None
     sp_ref, sp_law = Setpoint(), Setpoint()
-    saturated = low_stick = 0
+    saturated = low_stick = floor = ceiling = 0
     for k in range(1, 3000):
         if k % 500 == 0:                       # a parameter change mid-flight re-reads the gains
             params.set("RATE_RLL_P", float(rng.uniform(50, 300)))
             params.set("MOT_YAW_DIR", -1 if k % 1000 else 1)
             params.set("HDG_CAPTURE_MS", 0.0 if k % 1500 else 500.0)
+        if k == 2000:                          # wide altitude terms: the 1000 µs floor and THR_MAX
+            params.set("ALT_LIMIT_US", 500.0)
+            params.set("THR_MAX", 1400)
         if k % 900 == 0:                       # disarm, then arm again
             for fc in (ref, law):
                 fc.reset_flight()
@@ -87,4 +91,8 @@ def test_control_law_equals_the_readable_cascade_bit_for_bit(variant):
         assert _state(law, hal_law) == _state(ref, hal_ref), k
         saturated += max(ref.motors_us) == params.get("MOT_MAX")
         low_stick += armed and stick is not None and max(ref.motors_us) == ref.limits.min_armed_us
+        alt_hold = armed and sp_ref.altitude_m is not None
+        floor += alt_hold and ref.throttle_us == 1000
+        ceiling += alt_hold and ref.throttle_us == params.get("THR_MAX")
     assert saturated > 50 and low_stick > 50            # both limit paths were exercised
+    assert floor > 5 and ceiling > 5                    # and both ends of the altitude hold's throttle
