@@ -18,7 +18,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-#: the modules whose numba kernels ``warm`` compiles
+#: the modules whose numba kernels ``warm`` compiles (and, beside them, the firmware's laws:
+#: ``fcsim.firmware_jit.LAWS``, compiled through the firmware's hook, not module attributes)
 KERNEL_MODULES = ("fcsim.plant.kernel", "fcsim.plant.vehicle", "fcsim.plant.batch")
 #: niceness of the background compile (it shares the CPU with the running simulation)
 BACKGROUND_NICE = 10
@@ -47,8 +48,8 @@ def warm() -> float:
 
 
 def kernels_in_cache() -> tuple[int, list[str]]:
-    """How many kernels of :data:`KERNEL_MODULES` are compiled in this process, and the names of
-    those whose index file is not in numba's on-disk cache."""
+    """How many kernels of :data:`KERNEL_MODULES` and firmware laws are compiled in this process,
+    and the names of those whose index file is not in numba's on-disk cache."""
     from numba.core.dispatcher import Dispatcher
     from fcsim.firmware_jit import law_dispatchers
     found = [(f"{name}.{attr}", obj) for name in KERNEL_MODULES if (mod := sys.modules.get(name))
