@@ -32,7 +32,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.scheduler import Task
 from firmware_model.vehicle_api import VehicleApi
-from gcs_bridge import identity
+from gcs_bridge import identity, wire_pack
 from gcs_bridge.codec import ParamEncoding, encode_text
 from gcs_bridge.command_protocol import CommandProtocol
 from gcs_bridge.framing import DatagramReceiver, RxCounters, StreamReceiver
@@ -258,7 +258,7 @@ class MavlinkBridge:
     def send(self, msg) -> None:
         """Pack ``msg`` once; send the bytes to every endpoint and the tlog."""
         mav = self._mav
-        buf = msg.pack(mav)
+        buf = wire_pack.pack(msg, mav)
         mav.seq = (mav.seq + 1) % 256
         for link in self._links:
             try:

@@ -1,0 +1,77 @@
+"""gcs_bridge.wire_pack frames every message of the dialect byte for byte as pymavlink's pack."""
+from __future__ import annotations
+
+import random
+
+import gcs_bridge  # noqa: F401  (sets MAVLINK20 before any mavutil import)
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from gcs_bridge import wire_pack
+from gcs_bridge.identity import protocol_version
+from gcs_bridge.signing import MavSigning
+
+_INT_RANGE = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767),
+              "uint16_t": (0, 65535), "int32_t": (-2**31, 2**31 - 1), "uint32_t": (0, 2**32 - 1),
+              "int64_t": (-2**63, 2**63 - 1), "uint64_t": (0, 2**64 - 1)}
+
+
+def _value(rng: random.Random, ftype: str, zero: bool):
+    if ftype in ("float", "double"):
+        return 0.0 if zero else rng.uniform(-1e6, 1e6)
+    lo, hi = _INT_RANGE[ftype]
+    return 0 if zero else rng.randint(lo, hi)
+
+
+def _message(cls, rng: random.Random, zero_tail: bool):
+    """An instance with random fields; ``zero_tail``: the last wire fields zero (truncation)."""
+    lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths))
+    wire_pos = {n: i for i, n in enumerate(cls.ordered_fieldnames)}
+    cut = rng.randrange(len(cls.ordered_fieldnames)) if zero_tail else len(cls.ordered_fieldnames)
+    args = []
+    for name, ftype in zip(cls.fieldnames, cls.fieldtypes):
+        zero = wire_pos[name] >= cut
+        n = lengths[name]
+        if ftype == "char":
+            k = 0 if zero else rng.randint(1, max(n, 1))
+            args.append(bytes(rng.randint(32, 126) for _ in range(k)))
+        elif n:
+            args.append([_value(rng, ftype, zero or rng.random() < 0.3) for _ in range(n)])
+        else:
+            args.append(_value(rng, ftype, zero))
+    return cls(*args)
+
+
+@pytest.mark.parametrize("zero_tail", [False, True])
+def test_every_dialect_message_is_framed_as_pymavlink_frames_it(zero_tail):
+    rng = random.Random(16)
+    classes = sorted(mavlink.mavlink_map.values(), key=lambda c: c.id)
+    assert len(classes) > 150
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    for k, cls in enumerate(classes):
+        for rep in range(3):
+            mav.seq = rng.randrange(256)
+            mav.srcSystem, mav.srcComponent = rng.randint(1, 255), rng.randint(1, 255)
+            msg = _message(cls, rng, zero_tail)
+            fast = wire_pack.pack(msg, mav)
+            assert fast == msg.pack(mav), (cls.msgname, rep)
+            back = mav.decode(bytearray(fast))       # and pymavlink reads it back
+            assert back.get_type() == cls.msgname
+
+
+def test_an_all_zero_payload_keeps_one_byte():
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    msg = mav.attitude_encode(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    fast = wire_pack.pack(msg, mav)
+    assert fast[1] == 1 and len(fast) == 10 + 1 + 2
+    assert fast == msg.pack(mav)
+
+
+def test_a_message_class_of_our_own_and_a_signed_link_use_pymavlinks_pack():
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    msg = protocol_version(None)
+    assert wire_pack.pack(msg, mav) == msg.pack(mav)
+    signing = MavSigning(b"k" * 32, epoch_us=1_700_000_000_000_000)
+    signing.attach(mav)
+    frame = wire_pack.pack(mav.attitude_encode(1, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0), mav)
+    assert frame[2] & 0x01 and len(frame) == 10 + frame[1] + 2 + 13    # signed: flag and signature
