@@ -93,6 +93,12 @@ class GatedTransport:
         """UDP-like (whole frames per datagram) as the transport inside."""
         return getattr(self._inner, "message_aligned", False)
 
+    def __getattr__(self, name: str):
+        # ``fileno`` only when the transport inside has one (the bridge then waits on it)
+        if name == "fileno":
+            return self._inner.fileno
+        raise AttributeError(name)
+
     def poll(self) -> list[bytes]:
         """What arrived, or nothing (counted) while the gate is shut."""
         chunks = self._inner.poll()

@@ -24,6 +24,7 @@ update_send``).
 """
 from __future__ import annotations
 
+import select
 from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
@@ -131,6 +132,24 @@ class _Link:
         return rx
 
 
+def _idle_poller(links: Sequence[_Link]) -> "select.poll | None":
+    """A ``poll`` set over the links' sockets when every link is a socket that only needs reading
+    (``fileno()``: UDP), so that an idle tick costs one system call; None when any transport must
+    be polled every tick (TCP accepts and reconnects, serial, loopback)."""
+    if not links or not hasattr(select, "poll"):
+        return None
+    p = select.poll()
+    for link in links:
+        fileno = getattr(link.transport, "fileno", None)
+        if fileno is None:
+            return None
+        try:
+            p.register(fileno(), select.POLLIN)
+        except (OSError, ValueError):
+            return None
+    return p
+
+
 class MavlinkBridge:
     """See the module docstring.
 
@@ -190,6 +209,8 @@ class MavlinkBridge:
         self.signing = signing if signing is not None else MavSigning(epoch_us=epoch_us)
         self.signing.attach(self._mav)
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
+        self._idle_poller = _idle_poller(self._links)
+        self._waiting = False                 # a backlog holds datagrams for the next tick
         self._wall_us = wall_us
         self.rx_budget_us = rx_budget_us
         self._burst: tuple[int, int, int, int] | None = None   # (t0, datagrams0, bytes0, last drop)
@@ -315,6 +336,14 @@ class MavlinkBridge:
         and the mission retry timer."""
         now = self._api.now_us()
         self.signing.tick(now)
+        idle = self._idle_poller
+        if idle is not None and not self._waiting and not idle.poll(0):
+            # the idle tick: no socket has a datagram and nothing waits (one poll(2) call
+            # instead of a failed recvfrom per endpoint)
+            if self._burst is not None:
+                self._report_drops(now)
+            self._mission_poll()
+            return
         wall = self._wall_us
         deadline = wall() + self.rx_budget_us if wall is not None else None
         pending = False
@@ -350,8 +379,12 @@ class MavlinkBridge:
             for link in busy:                   # the endpoints take turns: one flood cannot
                 self._receive(link, link.backlog.popleft())     # starve another link
             busy = [l for l in busy if l.backlog]
+        self._waiting = bool(busy)
         if pending or self._burst is not None:
             self._report_drops(now)     # the drop counters move only when something was read
+        self._mission_poll()
+
+    def _mission_poll(self) -> None:
         try:
             self.mission.poll()
         except Exception:

@@ -6,6 +6,10 @@ arrived (UDP datagrams or TCP/serial chunks) and returns at once, and
 dropped and counted (a GCS link is lossy anyway; the lockstep must never
 stall on I/O, the pymavlink #610 / dronekit #864 complaints).
 
+A transport that is one socket needing nothing but reads (UDP) also has ``fileno()``: when
+every endpoint has one, the bridge asks ``poll(2)`` once per tick whether anything arrived and
+skips the reads of an idle tick.
+
 Serial and pty transports live in :mod:`gcs_bridge.serial_transport`.
 """
 from __future__ import annotations
@@ -141,6 +145,11 @@ class _UdpTransport:
     @property
     def local_address(self) -> tuple[str, int]:
         return self._sock.getsockname()
+
+    def fileno(self) -> int:
+        """The socket's descriptor: readable exactly when :meth:`poll` has a datagram to return
+        (the bridge waits on it to skip idle polls)."""
+        return self._sock.fileno()
 
     def poll(self) -> list[bytes]:
         got = _drain_udp(self._sock)

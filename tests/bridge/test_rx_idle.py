@@ -1,0 +1,122 @@
+"""The idle receive tick (issue 16): with only UDP endpoints the bridge asks poll(2) once whether a
+datagram arrived and reads no socket when none did; a datagram is still handled on the tick after
+it arrived, a shut link gate still counts what it swallows, and a transport without ``fileno``
+(loopback, TCP) is read every tick as before. Real sockets on 127.0.0.1, fake clock."""
+import gcs_bridge  # noqa: F401  (MAVLINK20=1 before mavutil)
+
+import socket
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from fake_vehicle import FakeClock, FakeVehicle
+from fcsim.faults import GatedTransport, LinkGate
+from firmware_model.scheduler import Scheduler
+from gcs_bridge.bridge import MavlinkBridge
+from gcs_bridge.transport import LoopbackTransport, UdpInTransport
+
+
+class CountingUdpIn(UdpInTransport):
+    __slots__ = ("polls",)
+
+    def __init__(self) -> None:
+        super().__init__("127.0.0.1", 0)
+        self.polls = 0
+
+    def poll(self):
+        self.polls += 1
+        return super().poll()
+
+
+class CountingLoopback(LoopbackTransport):
+    __slots__ = ("polls",)
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.polls = 0
+
+    def poll(self):
+        self.polls += 1
+        return super().poll()
+
+
+class _Faults:
+    """The one question a LinkGate asks of the fault state."""
+
+    up = True
+
+    def link_open(self) -> bool:
+        return self.up
+
+
+def _rig(transports):
+    clock = FakeClock()
+    bridge = MavlinkBridge(FakeVehicle(clock), transports)
+    sched = Scheduler(100, bridge.tasks())
+
+    def tick(n=1):
+        for _ in range(n):
+            clock.advance(10_000)
+            sched.tick()
+    return bridge, tick
+
+
+def _gcs_ping(seq: int) -> bytes:
+    gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    gcs.seq = seq
+    return gcs.ping_encode(1000 + seq, seq, 0, 0).pack(gcs)
+
+
+@pytest.mark.udp
+def test_idle_udp_ticks_read_no_socket_and_a_datagram_is_handled_on_the_next_tick():
+    a, b = CountingUdpIn(), CountingUdpIn()
+    bridge, tick = _rig([a, b])
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.bind(("127.0.0.1", 0))
+    client.setblocking(False)
+    try:
+        tick(50)
+        assert a.polls == 0 and b.polls == 0
+        client.sendto(_gcs_ping(1), b.local_address)
+        tick(1)
+        assert bridge.stats().rx.get("PING") == 1       # handled on the next tick
+        assert a.polls == 1 and b.polls == 1            # every endpoint read on a busy tick
+        assert b.peer == client.getsockname()
+        reply = client.recv(512)                        # answered on the sender's address
+        assert mavlink.MAVLink(None).decode(bytearray(reply)).get_type() == "PING"
+        tick(20)
+        assert a.polls == 1 and b.polls == 1
+        client.sendto(b"\xfd\x05 not a frame", a.local_address)
+        tick(1)
+        assert bridge.stats().rx_dropped_datagrams == 1 and a.polls == 2
+    finally:
+        client.close()
+        bridge.close()
+
+
+@pytest.mark.udp
+def test_a_shut_gate_still_counts_the_datagrams_it_swallows():
+    faults = _Faults()
+    gate = LinkGate(faults)
+    inner = CountingUdpIn()
+    bridge, tick = _rig([GatedTransport(inner, gate)])
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        faults.up = False
+        client.sendto(_gcs_ping(2), inner.local_address)
+        tick(3)
+        assert gate.dropped_in == 1 and inner.polls == 1
+        assert "PING" not in bridge.stats().rx
+    finally:
+        client.close()
+        bridge.close()
+
+
+def test_a_transport_without_fileno_is_read_every_tick():
+    udp, loop = CountingUdpIn(), CountingLoopback()
+    bridge, tick = _rig([udp, loop])
+    try:
+        tick(10)
+        assert loop.polls == 10 and udp.polls == 10     # one endpoint must be read: all are
+    finally:
+        bridge.close()
