@@ -10,7 +10,7 @@ from typing import Sequence
 from firmware_model.messages import (
     AltitudeEstimate, AttitudeEstimate, AttitudeTarget, BatteryStatus, CommandOutcome,
     FlightMode, GpsFix, ImuSample, MagSample, ManualControl, MissionItem, PositionEstimate,
-    StatusText, VehicleStatus,
+    StatusText, SystemState, VehicleStatus,
 )
 from firmware_model.parts import FirmwareParts
 
@@ -37,6 +37,9 @@ class FirmwareApi:
     # -- telemetry ---------------------------------------------------------------------
     def status(self) -> VehicleStatus:
         return self._fw.status()
+
+    def heartbeat_state(self) -> tuple[bool, FlightMode, SystemState]:
+        return self._fw.heartbeat_state()
 
     def attitude(self) -> AttitudeEstimate:
         a = self._fw.attitude_topic.latest

@@ -303,13 +303,22 @@ class Firmware:
             landed = LandedState.LANDING
         else:
             landed = LandedState.IN_AIR
+        return VehicleStatus(self.hal.clock.now_us(), c.armed, c.mode, self._system_state(),
+                             landed, in_flight, not failures, failures, c.failsafe, present,
+                             healthy)
+
+    def _system_state(self) -> SystemState:
+        c = self.commander
         if c.crashed or c.failsafe in ("gyro_failure",):
-            state = SystemState.EMERGENCY
-        elif c.failsafe is not None:
-            state = SystemState.CRITICAL
-        elif self.imu.calibrating:
-            state = SystemState.CALIBRATING
-        else:
-            state = SystemState.ACTIVE if c.armed else SystemState.STANDBY
-        return VehicleStatus(self.hal.clock.now_us(), c.armed, c.mode, state, landed, in_flight,
-                             not failures, failures, c.failsafe, present, healthy)
+            return SystemState.EMERGENCY
+        if c.failsafe is not None:
+            return SystemState.CRITICAL
+        if self.imu.calibrating:
+            return SystemState.CALIBRATING
+        return SystemState.ACTIVE if c.armed else SystemState.STANDBY
+
+    def heartbeat_state(self) -> tuple[bool, FlightMode, SystemState]:
+        """``(armed, mode, system_state)`` of :meth:`status`, without its sensor and pre-arm
+        checks: what a heartbeat says, cheap enough to look at every few frames."""
+        c = self.commander
+        return c.armed, c.mode, self._system_state()

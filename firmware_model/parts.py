@@ -14,8 +14,8 @@ from typing import Protocol
 from firmware_model.bus import Topic
 from firmware_model.hal import Hal
 from firmware_model.messages import (
-    AltitudeEstimate, AttitudeEstimate, AttitudeTarget, CommandOutcome, GpsFix, ImuSample,
-    MagSample, PositionEstimate, VehicleStatus,
+    AltitudeEstimate, AttitudeEstimate, AttitudeTarget, CommandOutcome, FlightMode, GpsFix,
+    ImuSample, MagSample, PositionEstimate, SystemState, VehicleStatus,
 )
 from firmware_model.modules.altitude import AltitudeModule
 from firmware_model.modules.battery import BatteryModule
@@ -56,6 +56,10 @@ class FirmwareParts(Protocol):
 
     def status(self) -> VehicleStatus:
         """The vehicle status message of this frame."""
+        ...
+
+    def heartbeat_state(self) -> tuple[bool, FlightMode, SystemState]:
+        """``(armed, mode, system_state)`` of :meth:`status`, without its checks."""
         ...
 
     def request_reboot(self) -> CommandOutcome:

@@ -16,7 +16,7 @@ from typing import Protocol, Sequence
 from firmware_model.messages import (
     AltitudeEstimate, AttitudeEstimate, AttitudeTarget, BatteryStatus, CommandOutcome,
     FlightMode, GpsFix, ImuSample, MagSample, ManualControl, MissionItem, StatusText,
-    VehicleStatus,
+    SystemState, VehicleStatus,
 )
 from firmware_model.params import ParamRegistry
 
@@ -29,6 +29,10 @@ class VehicleApi(Protocol):
 
     # -- telemetry sources ------------------------------------------------------------
     def status(self) -> VehicleStatus: ...
+    def heartbeat_state(self) -> tuple[bool, FlightMode, SystemState]:
+        """``(armed, mode, system_state)`` as in :meth:`status`, at a fraction of its cost
+        (no sensor or pre-arm checks): the bridge looks at it for heartbeat-worthy changes."""
+        ...
     def attitude(self) -> AttitudeEstimate: ...
     def imu(self) -> ImuSample | None: ...
     def mag(self) -> MagSample | None: ...

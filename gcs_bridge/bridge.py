@@ -451,15 +451,15 @@ class MavlinkBridge:
         """Heartbeat on change, home on change, operator text, due streams, mission progress."""
         api = self._api
         try:
-            # VehicleStatus is the costliest getter (pre-arm checks); looking for an
-            # arm/mode change every STATUS_CHECK_EVERY ticks keeps the extra heartbeat
-            # within 50 ms of the change at a fifth of the cost
+            # an arm/mode change is looked for every STATUS_CHECK_EVERY ticks (the extra
+            # heartbeat within 50 ms of the change) in heartbeat_state(), which skips the
+            # sensor and pre-arm checks of the full status built only when a change is seen
             self._status_tick = (self._status_tick + 1) % STATUS_CHECK_EVERY
             if self._status_tick == 0:
-                st = api.status()
-                key = heartbeat_key(st)
-                if key != self._hb_key:
-                    self._hb_key = key
+                armed, mode, state = api.heartbeat_state()
+                if (armed, mode, int(state)) != self._hb_key:
+                    st = api.status()
+                    self._hb_key = heartbeat_key(st)
                     self.send(build_heartbeat(self._mav, st))
             home = api.home()
             hk = None if home is None else (home.latitude_deg, home.longitude_deg,

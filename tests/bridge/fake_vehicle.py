@@ -86,6 +86,10 @@ class FakeVehicle:
     def status(self) -> VehicleStatus:
         return self.status_value
 
+    def heartbeat_state(self) -> tuple[bool, FlightMode, SystemState]:
+        st = self.status_value
+        return st.armed, st.mode, st.system_state
+
     def attitude(self) -> AttitudeEstimate:
         return self.attitude_value
 
