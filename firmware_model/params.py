@@ -262,8 +262,13 @@ class ParamRegistry:
         return self._by_name.get(name)
 
     def get(self, name: str) -> float | int:
-        """Current value of ``name`` (``KeyError`` if undeclared)."""
-        return self.handle(name).value
+        """Current value of ``name`` (``KeyError`` if undeclared).
+
+        One dict look-up (the firmware's 50 Hz modules ask dozens of times a frame)."""
+        try:
+            return self._by_name[name].value
+        except KeyError:
+            raise KeyError(f"ParamRegistry: unknown parameter {name!r}") from None
 
     def index_of(self, name: str) -> int:
         """MAVLink ``param_index`` of ``name`` (``KeyError`` if undeclared)."""

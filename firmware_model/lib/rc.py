@@ -58,6 +58,9 @@ def default_cals(channel_count: int = 8) -> tuple[ChannelCal, ...]:
                  for ch in range(channel_count))
 
 
+_THROTTLE = int(Channel.THROTTLE)
+
+
 class ReceiverProcessor:
     """Calibration, smoothing and centring of raw receiver pulses.
 
@@ -74,13 +77,23 @@ class ReceiverProcessor:
     so a smoothed channel (yaw) ramps in over the first few reads.
     """
 
-    __slots__ = ("cals", "xmit_factor", "_smooth", "commands_us")
+    __slots__ = ("cals", "xmit_factor", "_smooth", "commands_us", "_plan", "_plan_cals")
 
     def __init__(self, cals: Sequence[ChannelCal] | None = None, xmit_factor: float = 1.0) -> None:
         self.cals: tuple[ChannelCal, ...] = tuple(cals) if cals is not None else default_cals()
         self.xmit_factor = xmit_factor
         self._smooth: list[int] = [0] * len(self.cals)
         self.commands_us: list[int] = [0] * len(self.cals)
+        self._plan: tuple[tuple[int, float, float, float, float], ...] = ()
+        self._plan_cals: tuple[ChannelCal, ...] | None = None
+
+    def _plan_for(self, cals: tuple[ChannelCal, ...]) -> tuple:
+        """Per channel ``(index, slope, offset, 1 - smooth, smooth)``, rebuilt when ``cals``
+        is replaced (the same numbers the per-channel arithmetic reads from the table)."""
+        self._plan = tuple((ch, c.slope, c.offset, 1.0 - c.smooth_factor, c.smooth_factor)
+                           for ch, c in enumerate(cals))
+        self._plan_cals = cals
+        return self._plan
 
     def process(self, raw_us: Sequence[int]) -> list[int]:
         """One ``readReceiver()``; returns (and keeps) ``receiverCommand`` in µs.
@@ -93,14 +106,11 @@ class ReceiverProcessor:
             raise ValueError(f"ReceiverProcessor.process: got {len(raw_us)} channels, "
                              f"calibration has {n}")
         sm, cmd, xf = self._smooth, self.commands_us, self.xmit_factor
-        for ch in range(n):
-            c = self.cals[ch]
-            data = int(c.slope * raw_us[ch] + c.offset)
-            sm[ch] = int(sm[ch] * (1.0 - c.smooth_factor) + data * c.smooth_factor)
-            if ch < Channel.THROTTLE:
-                cmd[ch] = int((sm[ch] - MIDCOMMAND_US) * xf + MIDCOMMAND_US)
-            else:
-                cmd[ch] = sm[ch]
+        plan = self._plan if self._plan_cals is self.cals else self._plan_for(self.cals)
+        for ch, slope, offset, keep, f in plan:
+            data = int(slope * raw_us[ch] + offset)
+            s = sm[ch] = int(sm[ch] * keep + data * f)
+            cmd[ch] = int((s - MIDCOMMAND_US) * xf + MIDCOMMAND_US) if ch < _THROTTLE else s
         return list(cmd)
 
     def reset(self) -> None:

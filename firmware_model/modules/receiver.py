@@ -24,6 +24,9 @@ OVERRIDE_TIMEOUT_US = 1_000_000
 FS_THROTTLE_US = 975
 #: what the firmware uses for a channel that never saw a pulse, µs
 NEUTRAL_US = (1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000)
+#: channel indices as plain ints (an IntEnum member is a slower list index)
+_ROLL, _PITCH, _YAW, _THROTTLE = (int(c) for c in (Channel.ROLL, Channel.PITCH, Channel.YAW,
+                                                  Channel.THROTTLE))
 
 
 class ReceiverModule:
@@ -31,6 +34,7 @@ class ReceiverModule:
         self._hal = hal
         self._params = params
         self._version = -1
+        self._timeout_us = 0             # FS_RC_TIMEOUT in µs, read when the parameters change
         self._proc = ReceiverProcessor(default_cals(CHANNELS))
         self.commands_us: list[int] = list(NEUTRAL_US)
         self.raw_us: list[int] = [0] * CHANNELS
@@ -55,19 +59,21 @@ class ReceiverModule:
         cals[Channel.YAW] = ChannelCal(smooth_factor=p.get("RC_YAW_SMOOTH"))
         self._proc.cals = tuple(cals)
         self._proc.xmit_factor = p.get("RC_XMIT_FACTOR")
+        self._timeout_us = int(p.get("FS_RC_TIMEOUT") * 1e6)
 
     def run(self) -> None:
         """50 Hz ``readPilotCommands`` front half: read, merge overrides, smooth."""
         if self._params.version != self._version:
             self._refresh_params()
-        now = self._hal.clock.now_us()
-        raw = list(self._hal.rc.channels_us())[:CHANNELS]
-        raw += [0] * (CHANNELS - len(raw))
-        last = self._hal.rc.last_frame_us()
-        timeout_us = int(self._params.get("FS_RC_TIMEOUT") * 1e6)
+        hal = self._hal
+        now = hal.clock.now_us()
+        raw = list(hal.rc.channels_us())[:CHANNELS]
+        if len(raw) < CHANNELS:
+            raw += [0] * (CHANNELS - len(raw))
+        last = hal.rc.last_frame_us()
         self.rc_seen = self.rc_seen or last > 0
-        thr = raw[Channel.THROTTLE]
-        self.rc_lost = self.rc_seen and (now - last > timeout_us or 0 < thr < FS_THROTTLE_US)
+        thr = raw[_THROTTLE]
+        self.rc_lost = self.rc_seen and (now - last > self._timeout_us or 0 < thr < FS_THROTTLE_US)
         # a channel without a valid pulse holds its last value once frames were seen
         held = self.commands_us if self.rc_seen else NEUTRAL_US
         merged = [r if 900 <= r <= 2100 else h for r, h in zip(raw, held)]
@@ -79,10 +85,10 @@ class ReceiverModule:
             gcs = True
         mc = self._manual
         if mc is not None and now - mc.timestamp_us <= OVERRIDE_TIMEOUT_US:
-            merged[Channel.ROLL] = 1500 + max(-1000, min(1000, mc.y)) // 2
-            merged[Channel.PITCH] = 1500 + max(-1000, min(1000, mc.x)) // 2
-            merged[Channel.YAW] = 1500 + max(-1000, min(1000, mc.r)) // 2
-            merged[Channel.THROTTLE] = 1000 + max(0, min(1000, mc.z))
+            merged[_ROLL] = 1500 + max(-1000, min(1000, mc.y)) // 2
+            merged[_PITCH] = 1500 + max(-1000, min(1000, mc.x)) // 2
+            merged[_YAW] = 1500 + max(-1000, min(1000, mc.r)) // 2
+            merged[_THROTTLE] = 1000 + max(0, min(1000, mc.z))
             gcs = joystick = True
         self.gcs_controlled = gcs
         self.joystick_throttle = joystick
