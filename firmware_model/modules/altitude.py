@@ -17,7 +17,6 @@ import math
 
 from firmware_model.bus import Topic
 from firmware_model.hal import PIN_RANGEFINDER, Hal
-from firmware_model.lib import quat
 from firmware_model.messages import AltitudeEstimate, AttitudeEstimate, ImuSample
 
 #: MaxSonar LV analog output: Vcc/512 per inch, on a 3.3 V board
@@ -115,10 +114,15 @@ class AltitudeModule:
         up_accel = 0.0
         cos_tilt = 1.0
         if att is not None and imu is not None:
-            a_ned = quat.rotate(att.q_ned_frd, imu.accel_m_s2)
-            up_accel = -(a_ned[2] + 9.8065)
-            r = quat.to_matrix(att.q_ned_frd)
-            cos_tilt = r[8]
+            # the down row of quat.rotate(q, accel) and quat.to_matrix(q)[8], written out
+            # (the same operations in the same order: only the terms used are computed)
+            w, x, y, z = att.q_ned_frd
+            vx, vy, vz = imu.accel_m_s2
+            tx = 2.0 * (y * vz - z * vy)
+            ty = 2.0 * (z * vx - x * vz)
+            tz = 2.0 * (x * vy - y * vx)
+            up_accel = -((vz + w * tz + (x * ty - y * tx)) + 9.8065)
+            cos_tilt = 1.0 - 2.0 * (x * x + y * y)
         kf = self._kf
         kf.predict(up_accel)
         rng = range_from_volts(self._hal.analog.read_volts(PIN_RANGEFINDER))

@@ -14,7 +14,6 @@ import math
 
 from firmware_model.bus import Topic
 from firmware_model.hal import Hal
-from firmware_model.lib import quat
 from firmware_model.messages import AttitudeEstimate, GpsFix, ImuSample, PositionEstimate
 
 EARTH_RADIUS_M = 6_371_000.0
@@ -59,8 +58,15 @@ class PositionModule:
             self.vn, self.ve = fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1]
         dt = self._dt
         if att is not None and imu is not None:
-            a = quat.rotate(att.q_ned_frd, imu.accel_m_s2)   # specific force, NED
-            an, ae = a[0], a[1]
+            # specific force, NED: the north and east rows of quat.rotate(q, accel) written
+            # out (the same operations in the same order)
+            w, x, y, z = att.q_ned_frd
+            vx, vy, vz = imu.accel_m_s2
+            tx = 2.0 * (y * vz - z * vy)
+            ty = 2.0 * (z * vx - x * vz)
+            tz = 2.0 * (x * vy - y * vx)
+            an = vx + w * tx + (y * tz - z * ty)
+            ae = vy + w * ty + (z * tx - x * tz)
         else:
             an = ae = 0.0
         self.n += self.vn * dt + 0.5 * an * dt * dt
