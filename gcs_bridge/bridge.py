@@ -61,6 +61,9 @@ RX_BACKLOG_MAX = 20_000
 DROP_BURST_QUIET_US = 1_000_000
 #: ... or every this often while it lasts
 DROP_BURST_REPORT_US = 10_000_000
+#: the largest datagram the frames of one tick are gathered into (an Ethernet MTU's UDP payload
+#: with room to spare: no IP fragmentation on a LAN)
+MAX_DATAGRAM_BYTES = 1400
 LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 
 # name, method, rate_hz (LOOP = loop rate), budget_us, priority.  Priorities put rx
@@ -218,6 +221,9 @@ class MavlinkBridge:
         self._burst_reported_us = 0
         self._drop_reports = 0
         self._tlog = tlog
+        self._out: list[bytes] | None = None     # frames of the running task's tick
+        self._out_buf: list[bytes] = []
+        self._out_len = 0
         self._rx: dict[str, int] = {}
         self._tx: dict[str, int] = {}
         self._unknown: dict[str, int] = {}
@@ -277,19 +283,53 @@ class MavlinkBridge:
 
     # -- output -------------------------------------------------------------------------
     def send(self, msg) -> None:
-        """Pack ``msg`` once; send the bytes to every endpoint and the tlog."""
+        """Pack ``msg`` once; the bytes go to every endpoint and the tlog.
+
+        Inside a bridge task the frames of the tick are gathered and leave together at its
+        end, whole frames in one datagram of at most ``MAX_DATAGRAM_BYTES`` (what ArduPilot's
+        UDP links and PX4's mavlink module send too; every MAVLink parser reads a datagram as
+        a byte stream), so that a tick costs one ``sendto`` per endpoint rather than one per
+        message. Outside a task the bytes leave at once."""
         mav = self._mav
         buf = wire_pack.pack(msg, mav)
         mav.seq = (mav.seq + 1) % 256
-        for link in self._links:
-            try:
-                link.transport.send(buf)
-            except Exception:
-                self._dropped += 1
+        out = self._out
+        if out is None:
+            self._transmit(buf)
+        else:
+            if out and self._out_len + len(buf) > MAX_DATAGRAM_BYTES:
+                self._flush()
+            out.append(buf)
+            self._out_len += len(buf)
         if self._tlog is not None:
             self._tlog.write(self._api.now_us(), buf)
         t = msg.get_type()
         self._tx[t] = self._tx.get(t, 0) + 1
+
+    def _transmit(self, data: bytes) -> None:
+        for link in self._links:
+            try:
+                link.transport.send(data)
+            except Exception:
+                self._dropped += 1
+
+    def _flush(self) -> None:
+        """Send the frames gathered in this tick (one datagram per endpoint)."""
+        out = self._out
+        if out:
+            data = out[0] if len(out) == 1 else b"".join(out)
+            out.clear()
+            self._out_len = 0
+            self._transmit(data)
+
+    def _in_tick(self, body: Callable[[], None]) -> None:
+        """Run a task's body with its sends gathered, and send them at its end."""
+        self._out = self._out_buf
+        try:
+            body()
+        finally:
+            self._flush()
+            self._out = None
 
     def statustext(self, severity: int, text: str) -> None:
         """STATUSTEXT, split into 50-char chunks with an id when longer (common.xml).
@@ -333,7 +373,10 @@ class MavlinkBridge:
 
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
-        and the mission retry timer."""
+        and the mission retry timer (the replies leave at the end of the tick)."""
+        self._in_tick(self._rx_tick)
+
+    def _rx_tick(self) -> None:
         now = self._api.now_us()
         self.signing.tick(now)
         idle = self._idle_poller
@@ -448,7 +491,11 @@ class MavlinkBridge:
             self._status_tick = -1   # a command may arm or switch modes: look at once
 
     def telemetry_task(self) -> None:
-        """Heartbeat on change, home on change, operator text, due streams, mission progress."""
+        """Heartbeat on change, home on change, operator text, due streams, mission progress
+        (sent together at the end of the tick)."""
+        self._in_tick(self._telemetry_tick)
+
+    def _telemetry_tick(self) -> None:
         api = self._api
         try:
             # an arm/mode change is looked for every STATUS_CHECK_EVERY ticks (the extra
@@ -491,6 +538,9 @@ class MavlinkBridge:
 
     def heartbeat_task(self) -> None:
         """1 Hz HEARTBEAT on its own task row."""
+        self._in_tick(self._heartbeat_tick)
+
+    def _heartbeat_tick(self) -> None:
         try:
             st = self._api.status()
             self.send(build_heartbeat(self._mav, st))
@@ -500,6 +550,9 @@ class MavlinkBridge:
 
     def param_stream_task(self) -> None:
         """50 Hz: the next PARAM_VALUEs of a running PARAM_REQUEST_LIST."""
+        self._in_tick(self._param_stream_tick)
+
+    def _param_stream_tick(self) -> None:
         try:
             self.params.stream_task()
         except Exception:

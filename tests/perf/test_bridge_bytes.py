@@ -5,7 +5,9 @@ A scripted ground station on an in-memory link (no sockets, no wall clock: the r
 off in lockstep, signing is off, SYSTEM_TIME has no epoch) flies the benchmark scenario while it
 sends heartbeats, a parameter list request, a parameter set, a REQUEST_MESSAGE, a
 SET_MESSAGE_INTERVAL, a mode command, MANUAL_CONTROL and a garbage datagram. Every byte the vehicle
-sends (telemetry streams, heartbeats, replies, STATUSTEXTs, drop reports) is hashed in order. The
+sends (telemetry streams, heartbeats, replies, STATUSTEXTs, drop reports) is hashed in order, and the
+frames in them are counted (since the bridge's speed work the frames of one tick share a
+datagram: the bytes and the frames are what must not change, not the datagram boundaries). The
 digest was computed on the code before the bridge's speed work and must never be re-pinned for a
 speed change: a fast path that changes one byte is wrong.
 """
@@ -20,12 +22,17 @@ from pymavlink.dialects.v20 import common as mavlink
 from fcsim.config import load_vehicle
 from fcsim.scenario import load_scenario
 from fcsim.sitl_app import SitlApp, SitlOptions
+from gcs_bridge.bridge import MAX_DATAGRAM_BYTES
+from gcs_bridge.framing import datagram_frames
+from gcs_bridge.bridge import MAX_DATAGRAM_BYTES
+from gcs_bridge.framing import datagram_frames
 from gcs_bridge.transport import LoopbackTransport
 
 SCENARIO = Path(__file__).resolve().parents[2] / "benchmarks" / "hover_steps.toml"
-#: SHA-256 of every byte sent, in order, computed before the bridge's speed work (issue 16)
+#: SHA-256 of every byte sent, in order, computed before the bridge's speed work (issue 16), and
+#: the number of frames in them (then one datagram each; since a tick's frames share a datagram)
 PINNED_SHA256 = "41e8797c561a5306eac21ff91f351d240f4a74ee9f6d166cd39fcc1df6876b4c"
-PINNED_PACKETS = 966
+PINNED_FRAMES = 966
 
 
 def _gcs_script(gcs: mavlink.MAVLink) -> dict[int, list[bytes]]:
@@ -57,20 +64,23 @@ def _gcs_script(gcs: mavlink.MAVLink) -> dict[int, list[bytes]]:
     return out
 
 
-def _fly() -> tuple[str, int, int]:
-    """(SHA-256 of the sent bytes, packets, bytes) of the scripted 10 s flight."""
+def _fly() -> tuple[str, int, int, int]:
+    """(SHA-256 of the sent bytes, frames, bytes, datagrams) of the scripted 10 s flight."""
     vehicle_end, gcs_end = LoopbackTransport.pair()
     app = SitlApp(SitlOptions(vehicle=load_vehicle(), transports=[vehicle_end],
                               scenario=load_scenario(SCENARIO), spins_per_frame=5))
     script = _gcs_script(mavlink.MAVLink(None, srcSystem=255, srcComponent=190))
     digest = hashlib.sha256()
-    counts = [0, 0, 0]                  # frames, packets, bytes
+    counts = [0, 0, 0, 0]               # sim frames, MAVLink frames, bytes, datagrams
 
     def after_frame(_sim) -> bool:
         for chunk in gcs_end.poll():
+            spans = datagram_frames(chunk)
+            assert spans is not None and len(chunk) <= MAX_DATAGRAM_BYTES, chunk   # whole frames
             digest.update(chunk)
-            counts[1] += 1
+            counts[1] += len(spans)
             counts[2] += len(chunk)
+            counts[3] += 1
         for d in script.get(counts[0], ()):
             gcs_end.send(d)
         counts[0] += 1
@@ -80,10 +90,11 @@ def _fly() -> tuple[str, int, int]:
         app.sim.run(10.0, until=after_frame)
     finally:
         app.close()
-    return digest.hexdigest(), counts[1], counts[2]
+    return digest.hexdigest(), counts[1], counts[2], counts[3]
 
 
 def test_sent_mavlink_bytes_are_pinned():
-    sha, packets, nbytes = _fly()
-    assert packets > 900 and nbytes > 30_000, (packets, nbytes)
-    assert (sha, packets) == (PINNED_SHA256, PINNED_PACKETS)
+    sha, frames, nbytes, datagrams = _fly()
+    assert frames > 900 and nbytes > 30_000, (frames, nbytes)
+    assert (sha, frames) == (PINNED_SHA256, PINNED_FRAMES)
+    assert datagrams < frames / 2           # the frames of a tick leave in one datagram
