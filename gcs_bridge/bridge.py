@@ -71,6 +71,7 @@ LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 # after them; the composition root may override them with ``tasks(priorities=...)``.
 #: telemetry ticks between checks for a heartbeat-worthy status change (5 = 50 ms at 100 Hz)
 STATUS_CHECK_EVERY = 5
+_NOT_SEEN = object()
 #: messages after which the next telemetry tick checks the status at once
 _STATE_CHANGING = frozenset(("COMMAND_LONG", "COMMAND_INT", "SET_MODE"))
 
@@ -235,7 +236,11 @@ class MavlinkBridge:
         self._hb_key: tuple | None = None
         self._status_tick = -1
         self._home_key: tuple | None = None
-        self.ctx = TelemetryContext(api, self._mav, sysid=sysid, compid=compid,
+        self._home_seen: object = _NOT_SEEN    # the home object the key was taken from
+        # builders, commands and the mission protocol encode Frames (gcs_bridge/wire_pack.py):
+        # no pymavlink message object per outgoing message, the same bytes
+        self.ctx = TelemetryContext(api, wire_pack.FrameEncoder(self._mav), sysid=sysid,
+                                    compid=compid,
                                     capabilities=identity.capabilities(param_encoding),
                                     epoch_us=epoch_us)
         self.streams = StreamScheduler(STREAMS, api.now_us())
@@ -374,19 +379,23 @@ class MavlinkBridge:
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
         and the mission retry timer (the replies leave at the end of the tick)."""
-        self._in_tick(self._rx_tick)
-
-    def _rx_tick(self) -> None:
         now = self._api.now_us()
         self.signing.tick(now)
         idle = self._idle_poller
-        if idle is not None and not self._waiting and not idle.poll(0):
-            # the idle tick: no socket has a datagram and nothing waits (one poll(2) call
-            # instead of a failed recvfrom per endpoint)
-            if self._burst is not None:
-                self._report_drops(now)
+        if (idle is not None and not self._waiting and self._burst is None
+                and not idle.poll(0)):
+            # the idle tick: no socket has a datagram, nothing waits, no drop burst to
+            # report (one poll(2) call instead of a failed recvfrom per endpoint)
             self._mission_poll()
             return
+        self._out = self._out_buf
+        try:
+            self._rx_tick(now)
+        finally:
+            self._flush()
+            self._out = None
+
+    def _rx_tick(self, now: int) -> None:
         wall = self._wall_us
         deadline = wall() + self.rx_budget_us if wall is not None else None
         pending = False
@@ -501,33 +510,41 @@ class MavlinkBridge:
             # an arm/mode change is looked for every STATUS_CHECK_EVERY ticks (the extra
             # heartbeat within 50 ms of the change) in heartbeat_state(), which skips the
             # sensor and pre-arm checks of the full status built only when a change is seen
-            self._status_tick = (self._status_tick + 1) % STATUS_CHECK_EVERY
-            if self._status_tick == 0:
+            tick = self._status_tick + 1
+            self._status_tick = tick = 0 if tick == STATUS_CHECK_EVERY else tick
+            if tick == 0:
                 armed, mode, state = api.heartbeat_state()
                 if (armed, mode, int(state)) != self._hb_key:
                     st = api.status()
                     self._hb_key = heartbeat_key(st)
                     self.send(build_heartbeat(self._mav, st))
             home = api.home()
-            hk = None if home is None else (home.latitude_deg, home.longitude_deg,
-                                            home.altitude_msl_m)
-            if hk != self._home_key:
-                self._home_key = hk
-                m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
-                if m is not None:
-                    self.send(m)
-            for s in api.drain_status_text():
-                self.statustext(s.severity, s.text)
+            if home is not self._home_seen:        # a GpsFix is immutable: same object, same key
+                self._home_seen = home
+                hk = None if home is None else (home.latitude_deg, home.longitude_deg,
+                                                home.altitude_msl_m)
+                if hk != self._home_key:
+                    self._home_key = hk
+                    m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
+                    if m is not None:
+                        self.send(m)
+            texts = api.drain_status_text()
+            if texts:
+                for s in texts:
+                    self.statustext(s.severity, s.text)
         except Exception:
             self._errors += 1
-        for sd in self.streams.due(api.now_us()):
-            try:
-                m = sd.builder(self.ctx)
-            except Exception:
-                self._errors += 1
-                continue
-            if m is not None:
-                self.send(m)
+        due = self.streams.due(api.now_us())
+        if due:
+            ctx = self.ctx
+            for sd in due:
+                try:
+                    m = sd.builder(ctx)
+                except Exception:
+                    self._errors += 1
+                    continue
+                if m is not None:
+                    self.send(m)
         for job in self._jobs:
             try:
                 job()

@@ -11,6 +11,7 @@ One-shot identity messages (AUTOPILOT_VERSION, PROTOCOL_VERSION) live in
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -18,6 +19,9 @@ from firmware_model.messages import FlightMode, GpsFix
 from firmware_model.vehicle_api import VehicleApi
 from gcs_bridge.codec import UINT32_MASK, time_boot_ms
 from gcs_bridge.heartbeat import build_heartbeat
+
+if TYPE_CHECKING:
+    from gcs_bridge.wire_pack import FrameEncoder
 
 G_M_S2 = 9.80665
 EARTH_RADIUS_M = 6378137.0          # WGS-84 equatorial; flat-earth offsets near home
@@ -47,11 +51,14 @@ NO_BREACH_BITS = _S.MAV_SYS_STATUS_GEOFENCE
 
 
 class TelemetryContext:
-    """What builders need: the vehicle, an encoder and identity constants."""
+    """What builders need: the vehicle, an encoder (the ``<name>_encode`` methods of a pymavlink
+    ``MAVLink`` object, or the bridge's :class:`gcs_bridge.wire_pack.FrameEncoder`) and identity
+    constants."""
 
     __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us")
 
-    def __init__(self, api: VehicleApi, mav: mavlink.MAVLink, *, sysid: int, compid: int,
+    def __init__(self, api: VehicleApi, mav: "mavlink.MAVLink | FrameEncoder", *, sysid: int,
+                 compid: int,
                  capabilities: int, epoch_us: int = 0) -> None:
         self.api = api
         self.mav = mav
@@ -324,7 +331,7 @@ def mission_current(ctx: TelemetryContext):
     """MISSION_CURRENT: the current item, the item count and the mission state."""
     api = ctx.api
     total = len(api.mission_items())
-    in_mission = api.status().mode is FlightMode.AUTO_MISSION
+    in_mission = api.heartbeat_state()[1] is FlightMode.AUTO_MISSION   # the status's mode
     state = (mavlink.MISSION_STATE_NO_MISSION if total == 0
              else mavlink.MISSION_STATE_ACTIVE if in_mission
              else mavlink.MISSION_STATE_NOT_STARTED)

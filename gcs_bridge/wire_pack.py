@@ -14,9 +14,16 @@ Only messages whose class is the dialect's own generated class are framed here, 
 signing is off; anything else (a signed link, a hand-written message class such as
 PROTOCOL_VERSION's) goes through pymavlink's ``pack``. tests/bridge/test_wire_pack.py checks
 every message of the dialect against pymavlink, byte for byte.
+
+:class:`FrameEncoder` stands in for a ``MAVLink`` object's ``<name>_encode`` methods: it returns a
+:class:`Frame`, the message class and the encode call's arguments, without building pymavlink's
+message object (a header object, a bytearray and a dozen attributes per message); :func:`pack`
+serialises a Frame from its arguments. Anything else asked of a Frame (a field, ``get_srcSystem``)
+is answered by the pymavlink message built from the same arguments on first use.
 """
 from __future__ import annotations
 
+import inspect
 import struct
 from typing import Callable
 
@@ -48,6 +55,106 @@ def _payload_source(cls) -> str:
     return f"def payload(m):\n    return pack({', '.join(args)})\n"
 
 
+def _args_payload_source(cls) -> str:
+    """Python source of ``f(a) -> payload`` from the encode call's arguments ``a`` (in the
+    class's ``fieldnames`` order, that of its ``__init__``), as :func:`_payload_source` does from
+    the message's attributes: ``char`` arrays are the raw argument, the generated ``__init__``
+    keeps them as ``_<name>_raw``."""
+    pos = {name: i for i, name in enumerate(cls.fieldnames)}
+    types = dict(zip(cls.fieldnames, cls.fieldtypes))
+    args = []
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths):
+        i = pos[name]
+        if n and types[name] != "char":
+            args.extend(f"a[{i}][{k}]" for k in range(n))
+        else:
+            args.append(f"a[{i}]")
+    return f"def payload(a):\n    return pack({', '.join(args)})\n"
+
+
+#: message id -> payload serialiser from a Frame's arguments
+_ARGS_PAYLOAD: dict[int, Payload] = {}
+
+
+def _args_payload_for(cls) -> Payload:
+    scope = {"pack": cls.unpacker.pack}
+    exec(compile(_args_payload_source(cls), f"<wire_pack args {cls.msgname}>", "exec"), scope)
+    fn = _ARGS_PAYLOAD[cls.id] = scope["payload"]
+    return fn
+
+
+class Frame:
+    """An outgoing message: its pymavlink class and the arguments of its encode call."""
+
+    __slots__ = ("cls", "args", "_msg")
+
+    def __init__(self, cls, args: tuple) -> None:
+        self.cls = cls
+        self.args = args
+        self._msg = None
+
+    def get_type(self) -> str:
+        """The message name, as pymavlink's ``get_type``."""
+        return self.cls.msgname
+
+    def message(self):
+        """The pymavlink message of the same arguments (built once, on first use)."""
+        m = self._msg
+        if m is None:
+            m = self._msg = self.cls(*self.args)
+        return m
+
+    def pack(self, mav: mavlink.MAVLink, force_mavlink1: bool = False) -> bytes:
+        """pymavlink's ``pack`` of :meth:`message`."""
+        return self.message().pack(mav, force_mavlink1=force_mavlink1)
+
+    def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.message(), name)
+
+    def __str__(self) -> str:
+        return str(self.message())
+
+
+def _encoder_for(cls) -> Callable[..., Frame]:
+    """``<name>_encode`` with the signature of ``cls.__init__`` (its defaults too), returning a
+    :class:`Frame` of the arguments."""
+    params = list(inspect.signature(cls.__init__).parameters.values())[1:]
+    scope: dict = {"Frame": Frame, "cls": cls}
+    sig = []
+    for i, p in enumerate(params):
+        if p.default is inspect.Parameter.empty:
+            sig.append(p.name)
+        else:
+            scope[f"_d{i}"] = p.default
+            sig.append(f"{p.name}=_d{i}")
+    names = ", ".join(p.name for p in params)
+    src = (f"def encode({', '.join(sig)}):\n"
+           f"    return Frame(cls, ({names}{',' if len(params) == 1 else ''}))\n")
+    exec(compile(src, f"<wire_pack encode {cls.msgname}>", "exec"), scope)
+    return scope["encode"]
+
+
+_CLASS_BY_ENCODE = {f"{cls.msgname.lower()}_encode": cls for cls in mavlink.mavlink_map.values()}
+
+
+class FrameEncoder:
+    """The ``<name>_encode`` methods of a ``MAVLink`` object, returning :class:`Frame` objects;
+    anything else (and an encode of a message outside the dialect) is the wrapped object's."""
+
+    def __init__(self, mav: mavlink.MAVLink) -> None:
+        self._mav = mav
+
+    def __getattr__(self, name: str):
+        cls = _CLASS_BY_ENCODE.get(name)
+        if cls is None:
+            return getattr(self._mav, name)
+        fn = _encoder_for(cls)
+        setattr(self, name, fn)          # later look-ups find it in the instance
+        return fn
+
+
 def _payload_for(msg_id: int) -> Payload | None:
     cls = mavlink.mavlink_map.get(msg_id)
     if cls is None:
@@ -59,15 +166,26 @@ def _payload_for(msg_id: int) -> Payload | None:
 
 def pack(msg, mav: mavlink.MAVLink) -> bytes:
     """The frame ``msg.pack(mav)`` would return (sequence number ``mav.seq``), without its side
-    copies on ``msg``; pymavlink's own ``pack`` for a signed link or a class of its own."""
-    cls = type(msg)
-    mid = cls.id
-    if mav.signing.sign_outgoing or mavlink.mavlink_map.get(mid) is not cls:
-        return msg.pack(mav)
-    fn = _PAYLOAD.get(mid)
-    if fn is None:
-        fn = _PAYLOAD[mid] = _payload_for(mid)
-    payload = fn(msg)
+    copies on ``msg``, for a pymavlink message or a :class:`Frame`; pymavlink's own ``pack`` for
+    a signed link or a message class of our own."""
+    if type(msg) is Frame:
+        if mav.signing.sign_outgoing:
+            return msg.pack(mav)
+        cls = msg.cls
+        mid = cls.id
+        fn = _ARGS_PAYLOAD.get(mid)
+        if fn is None:
+            fn = _args_payload_for(cls)
+        payload = fn(msg.args)
+    else:
+        cls = type(msg)
+        mid = cls.id
+        if mav.signing.sign_outgoing or mavlink.mavlink_map.get(mid) is not cls:
+            return msg.pack(mav)
+        fn = _PAYLOAD.get(mid)
+        if fn is None:
+            fn = _PAYLOAD[mid] = _payload_for(mid)
+        payload = fn(msg)
     body = payload.rstrip(b"\0") or payload[:1]       # MAVLink 2 truncation keeps one byte
     head = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
                         mid & 0xFFFF, mid >> 16)

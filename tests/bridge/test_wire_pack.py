@@ -25,6 +25,11 @@ def _value(rng: random.Random, ftype: str, zero: bool):
 
 def _message(cls, rng: random.Random, zero_tail: bool):
     """An instance with random fields; ``zero_tail``: the last wire fields zero (truncation)."""
+    return cls(*_args(cls, rng, zero_tail))
+
+
+def _args(cls, rng: random.Random, zero_tail: bool) -> list:
+    """Random encode arguments in ``fieldnames`` order (see :func:`_message`)."""
     lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths))
     wire_pos = {n: i for i, n in enumerate(cls.ordered_fieldnames)}
     cut = rng.randrange(len(cls.ordered_fieldnames)) if zero_tail else len(cls.ordered_fieldnames)
@@ -39,7 +44,7 @@ def _message(cls, rng: random.Random, zero_tail: bool):
             args.append([_value(rng, ftype, zero or rng.random() < 0.3) for _ in range(n)])
         else:
             args.append(_value(rng, ftype, zero))
-    return cls(*args)
+    return args
 
 
 @pytest.mark.parametrize("zero_tail", [False, True])
@@ -75,3 +80,32 @@ def test_a_message_class_of_our_own_and_a_signed_link_use_pymavlinks_pack():
     signing.attach(mav)
     frame = wire_pack.pack(mav.attitude_encode(1, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0), mav)
     assert frame[2] & 0x01 and len(frame) == 10 + frame[1] + 2 + 13    # signed: flag and signature
+
+
+@pytest.mark.parametrize("zero_tail", [False, True])
+def test_every_dialect_message_encoded_as_a_frame_is_framed_as_pymavlink_frames_it(zero_tail):
+    rng = random.Random(17)
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = wire_pack.FrameEncoder(mav)
+    for cls in sorted(mavlink.mavlink_map.values(), key=lambda c: c.id):
+        name = f"{cls.msgname.lower()}_encode"
+        assert hasattr(mav, name), name
+        for rep in range(3):
+            mav.seq = rng.randrange(256)
+            args = _args(cls, rng, zero_tail)
+            frame = getattr(enc, name)(*args)
+            assert isinstance(frame, wire_pack.Frame) and frame.get_type() == cls.msgname
+            assert wire_pack.pack(frame, mav) == getattr(mav, name)(*args).pack(mav), cls.msgname
+
+
+def test_a_frame_takes_the_encode_defaults_and_answers_fields_like_the_message():
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = wire_pack.FrameEncoder(mav)
+    frame = enc.statustext_encode(6, b"hello")                 # id and chunk_seq default to 0
+    assert wire_pack.pack(frame, mav) == mav.statustext_encode(6, b"hello").pack(mav)
+    assert (frame.text, frame.id, frame.severity) == ("hello", 0, 6)
+    assert enc.seq is mav.seq and enc.signing is mav.signing    # the rest is the MAVLink object's
+    signing = MavSigning(b"k" * 32, epoch_us=1_700_000_000_000_000)
+    signing.attach(mav)
+    signed = wire_pack.pack(enc.attitude_encode(1, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0), mav)
+    assert signed[2] & 0x01 and len(signed) == 10 + signed[1] + 2 + 13
