@@ -47,6 +47,7 @@ from gcs_bridge.signing import MavSigning
 from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
+from gcs_bridge.wire_pack import pack as _pack_frame
 from gcs_bridge.transport import Transport
 
 STATUSTEXT_LEN = 50
@@ -296,7 +297,7 @@ class MavlinkBridge:
         a byte stream), so that a tick costs one ``sendto`` per endpoint rather than one per
         message. Outside a task the bytes leave at once."""
         mav = self._mav
-        buf = wire_pack.pack(msg, mav)
+        buf = _pack_frame(msg, mav)
         mav.seq = (mav.seq + 1) % 256
         out = self._out
         if out is None:

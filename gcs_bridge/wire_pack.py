@@ -34,6 +34,7 @@ from gcs_bridge.framing import MAGIC_V2, _crc16
 #: header after the magic byte: len, incompat flags, compat flags, seq, sysid, compid, msgid (3 B)
 _HEADER = struct.Struct("<BBBBBBHB")
 _MAGIC = bytes((MAGIC_V2,))
+_CRC = struct.Struct("<H")
 _EXTRA = [bytes((i,)) for i in range(256)]
 
 Payload = Callable[[object], bytes]
@@ -72,15 +73,17 @@ def _args_payload_source(cls) -> str:
     return f"def payload(a):\n    return pack({', '.join(args)})\n"
 
 
-#: message id -> payload serialiser from a Frame's arguments
-_ARGS_PAYLOAD: dict[int, Payload] = {}
+#: message class -> (payload serialiser from a Frame's arguments, msgid low 16 bits, msgid high
+#: 8 bits, CRC_EXTRA as a byte)
+_FRAME_SPEC: dict[type, tuple[Payload, int, int, bytes]] = {}
 
 
-def _args_payload_for(cls) -> Payload:
+def _frame_spec(cls) -> tuple[Payload, int, int, bytes]:
     scope = {"pack": cls.unpacker.pack}
     exec(compile(_args_payload_source(cls), f"<wire_pack args {cls.msgname}>", "exec"), scope)
-    fn = _ARGS_PAYLOAD[cls.id] = scope["payload"]
-    return fn
+    spec = _FRAME_SPEC[cls] = (scope["payload"], cls.id & 0xFFFF, cls.id >> 16,
+                               _EXTRA[cls.crc_extra])
+    return spec
 
 
 class Frame:
@@ -171,12 +174,15 @@ def pack(msg, mav: mavlink.MAVLink) -> bytes:
     if type(msg) is Frame:
         if mav.signing.sign_outgoing:
             return msg.pack(mav)
-        cls = msg.cls
-        mid = cls.id
-        fn = _ARGS_PAYLOAD.get(mid)
-        if fn is None:
-            fn = _args_payload_for(cls)
+        spec = _FRAME_SPEC.get(msg.cls)
+        if spec is None:
+            spec = _frame_spec(msg.cls)
+        fn, lo, hi, extra = spec
         payload = fn(msg.args)
+        body = payload.rstrip(b"\0") or payload[:1]   # MAVLink 2 truncation keeps one byte
+        frame = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
+                             lo, hi) + body
+        return _MAGIC + frame + _CRC.pack(_crc16(frame + extra))
     else:
         cls = type(msg)
         mid = cls.id
@@ -190,5 +196,4 @@ def pack(msg, mav: mavlink.MAVLink) -> bytes:
     head = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
                         mid & 0xFFFF, mid >> 16)
     frame = head + body
-    crc = _crc16(frame + _EXTRA[cls.crc_extra])
-    return _MAGIC + frame + crc.to_bytes(2, "little")
+    return _MAGIC + frame + _CRC.pack(_crc16(frame + _EXTRA[cls.crc_extra]))

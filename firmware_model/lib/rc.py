@@ -59,6 +59,7 @@ def default_cals(channel_count: int = 8) -> tuple[ChannelCal, ...]:
 
 
 _THROTTLE = int(Channel.THROTTLE)
+_EXACT = 2 ** 53                    # integers a float holds exactly
 
 
 class ReceiverProcessor:
@@ -88,9 +89,12 @@ class ReceiverProcessor:
         self._plan_cals: tuple[ChannelCal, ...] | None = None
 
     def _plan_for(self, cals: tuple[ChannelCal, ...]) -> tuple:
-        """Per channel ``(index, slope, offset, 1 - smooth, smooth)``, rebuilt when ``cals``
-        is replaced (the same numbers the per-channel arithmetic reads from the table)."""
-        self._plan = tuple((ch, c.slope, c.offset, 1.0 - c.smooth_factor, c.smooth_factor)
+        """Per channel ``(index, slope, offset, 1 - smooth, smooth, unit)``, rebuilt when
+        ``cals`` is replaced (the same numbers the per-channel arithmetic reads from the table);
+        ``unit``: slope 1, offset 0, no smoothing, where the arithmetic returns an integer pulse
+        unchanged (exact below 2**53)."""
+        self._plan = tuple((ch, c.slope, c.offset, 1.0 - c.smooth_factor, c.smooth_factor,
+                            c.slope == 1.0 and c.offset == 0.0 and c.smooth_factor == 1.0)
                            for ch, c in enumerate(cals))
         self._plan_cals = cals
         return self._plan
@@ -107,9 +111,13 @@ class ReceiverProcessor:
                              f"calibration has {n}")
         sm, cmd, xf = self._smooth, self.commands_us, self.xmit_factor
         plan = self._plan if self._plan_cals is self.cals else self._plan_for(self.cals)
-        for ch, slope, offset, keep, f in plan:
-            data = int(slope * raw_us[ch] + offset)
-            s = sm[ch] = int(sm[ch] * keep + data * f)
+        for ch, slope, offset, keep, f, unit in plan:
+            r = raw_us[ch]
+            if unit and type(r) is int and -_EXACT < r < _EXACT:
+                s = sm[ch] = r                  # int(0·sm + 1·int(1·r + 0)) == r
+            else:
+                data = int(slope * r + offset)
+                s = sm[ch] = int(sm[ch] * keep + data * f)
             cmd[ch] = int((s - MIDCOMMAND_US) * xf + MIDCOMMAND_US) if ch < _THROTTLE else s
         return list(cmd)
 

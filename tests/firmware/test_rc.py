@@ -58,3 +58,35 @@ def test_rc_stick_scaling_constants():
 
 def test_rc_mode_switch_threshold():
     assert is_attitude_mode(1501) and not is_attitude_mode(1500)
+
+
+def _reference_process(cals, xf, sm, cmd, raw_us):
+    """ReceiverProcessor.process as first written (per channel, straight from the table)."""
+    for ch in range(len(cals)):
+        c = cals[ch]
+        data = int(c.slope * raw_us[ch] + c.offset)
+        sm[ch] = int(sm[ch] * (1.0 - c.smooth_factor) + data * c.smooth_factor)
+        if ch < Channel.THROTTLE:
+            cmd[ch] = int((sm[ch] - 1500) * xf + 1500)
+        else:
+            cmd[ch] = sm[ch]
+    return list(cmd)
+
+
+def test_process_equals_the_straight_table_arithmetic_on_any_input():
+    import random
+    rng = random.Random(16)
+    for trial in range(40):
+        cals = list(default_cals(8))
+        if trial % 3 == 1:
+            cals[1] = ChannelCal(slope=rng.uniform(0.5, 1.5), offset=rng.uniform(-50, 50),
+                                 smooth_factor=rng.uniform(0.1, 1.0))
+        proc = ReceiverProcessor(cals, xmit_factor=rng.choice([1.0, 0.8, 1.25]))
+        sm, cmd = [0] * 8, [0] * 8
+        for step in range(60):
+            raw = [rng.choice([rng.randint(900, 2100), 0, -3, rng.uniform(800, 2200),
+                               2 ** 60 + rng.randint(0, 99), -(2 ** 55)]) for _ in range(8)]
+            if step == 30:
+                proc.cals = tuple(default_cals(8))      # a replaced table is followed
+                cals = list(proc.cals)
+            assert proc.process(raw) == _reference_process(cals, proc.xmit_factor, sm, cmd, raw)
