@@ -33,6 +33,11 @@ ALTITUDE_MODES = (FlightMode.ALT_HOLD, FlightMode.POSITION) + AUTO_MODES
 ACTION_LAND, ACTION_LOITER, ACTION_RTL = 1, 2, 3
 CRASH_REASON = "crashed (reboot to reset)"
 
+#: receiver channel indices as plain ints (an IntEnum member is a slower list index)
+_ROLL, _PITCH, _YAW, _THROTTLE, _MODE, _AUX1, _AUX2, _AUX3 = (int(c) for c in (
+    Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE, Channel.MODE, Channel.AUX1,
+    Channel.AUX2, Channel.AUX3))
+
 
 class Commander:
     """Owns ``armed``, the flight mode and the failsafe state.
@@ -167,10 +172,10 @@ class Commander:
         The mode switch is read only from a receiver that delivers frames: without
         one (a ground station flying alone) its neutral pulses must not pick a mode.
         """
-        throttle = commands_us[Channel.THROTTLE]
-        yaw = commands_us[Channel.YAW]
-        cal = (throttle < MINCHECK_US and yaw < MINCHECK_US and commands_us[Channel.ROLL] > MAXCHECK_US
-               and commands_us[Channel.PITCH] < MINCHECK_US and bool(self._params.get("RC_CAL_GESTURE")))
+        throttle = commands_us[_THROTTLE]
+        yaw = commands_us[_YAW]
+        cal = (throttle < MINCHECK_US and yaw < MINCHECK_US and commands_us[_ROLL] > MAXCHECK_US
+               and commands_us[_PITCH] < MINCHECK_US and bool(self._params.get("RC_CAL_GESTURE")))
         if throttle < MINCHECK_US:
             if yaw < MINCHECK_US and self.armed:
                 self.disarm(force=True, source="rc")
@@ -187,21 +192,21 @@ class Commander:
         self._cal_gesture = cal
         if not rc_present:
             return
-        switch_mode = FlightMode.ATTITUDE if commands_us[Channel.MODE] > 1500 else FlightMode.RATE
+        switch_mode = FlightMode.ATTITUDE if commands_us[_MODE] > 1500 else FlightMode.RATE
         if int(self._params.get("ALT_HOLD_TYPE")) == 1:
             # AeroQuad isPositionHoldEnabledByUser: AUX1 below 1750, in rate or attitude mode
-            if commands_us[Channel.AUX1] < 1750:
+            if commands_us[_AUX1] < 1750:
                 switch_mode = FlightMode.ALT_HOLD
-        elif switch_mode is FlightMode.ATTITUDE and commands_us[Channel.AUX1] > 1500:
+        elif switch_mode is FlightMode.ATTITUDE and commands_us[_AUX1] > 1500:
             switch_mode = FlightMode.ALT_HOLD
         if int(self._params.get("AQ_NAV")) == 1:
             # AeroQuad processGpsNavigationStateFromReceiverCommand: AUX2 < 1750 flies the
             # mission (then home), else AUX1 < 1250 holds the position (both on the altitude hold)
-            if commands_us[Channel.AUX2] < 1750:
+            if commands_us[_AUX2] < 1750:
                 switch_mode = FlightMode.AUTO_MISSION
-            elif commands_us[Channel.AUX1] < 1250:
+            elif commands_us[_AUX1] < 1250:
                 switch_mode = FlightMode.POSITION
-        if (self._params.get("ALT_AUTOLAND") and commands_us[Channel.AUX3] < 1750
+        if (self._params.get("ALT_AUTOLAND") and commands_us[_AUX3] < 1750
                 and switch_mode in (FlightMode.RATE, FlightMode.ATTITUDE)):
             switch_mode = FlightMode.ALT_HOLD       # AeroQuad AUX3 auto-land runs on the altitude hold
         if switch_mode is not self._last_switch_mode:
