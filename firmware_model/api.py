@@ -75,6 +75,8 @@ class FirmwareApi:
 
     def drain_status_text(self) -> list[StatusText]:
         q = self._fw.commander.texts
+        if not q:
+            return []
         out = list(q)
         q.clear()
         return out

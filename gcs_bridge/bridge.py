@@ -330,11 +330,12 @@ class MavlinkBridge:
 
     def _in_tick(self, body: Callable[[], None]) -> None:
         """Run a task's body with its sends gathered, and send them at its end."""
-        self._out = self._out_buf
+        out = self._out = self._out_buf
         try:
             body()
         finally:
-            self._flush()
+            if out:
+                self._flush()
             self._out = None
 
     def statustext(self, severity: int, text: str) -> None:
@@ -389,11 +390,12 @@ class MavlinkBridge:
             # report (one poll(2) call instead of a failed recvfrom per endpoint)
             self._mission_poll()
             return
-        self._out = self._out_buf
+        out = self._out = self._out_buf
         try:
             self._rx_tick(now)
         finally:
-            self._flush()
+            if out:
+                self._flush()
             self._out = None
 
     def _rx_tick(self, now: int) -> None:
@@ -503,7 +505,13 @@ class MavlinkBridge:
     def telemetry_task(self) -> None:
         """Heartbeat on change, home on change, operator text, due streams, mission progress
         (sent together at the end of the tick)."""
-        self._in_tick(self._telemetry_tick)
+        out = self._out = self._out_buf          # _in_tick, written out: this runs every tick
+        try:
+            self._telemetry_tick()
+        finally:
+            if out:
+                self._flush()
+            self._out = None
 
     def _telemetry_tick(self) -> None:
         api = self._api

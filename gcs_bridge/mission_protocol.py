@@ -71,6 +71,8 @@ class MissionProtocol:
         self._say = say
         self._upload: _Upload | None = None
         self._last_current = -1
+        #: the vehicle's log of items reached, if it keeps one (looked up once)
+        self._drain_reached = getattr(api, "drain_mission_reached", None)
         self.handlers = {
             "MISSION_REQUEST_LIST": self.handle_request_list,
             "MISSION_REQUEST_INT": self.handle_request_item,
@@ -254,7 +256,7 @@ class MissionProtocol:
         actually reached and held, across DO_JUMPs) is reported from that log;
         otherwise every item the current index moved past counts.
         """
-        drain = getattr(self._api, "drain_mission_reached", None)
+        drain = self._drain_reached
         if drain is not None:
             for seq in drain():
                 self._send(self._mav.mission_item_reached_encode(seq))
