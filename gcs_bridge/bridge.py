@@ -546,14 +546,18 @@ class MavlinkBridge:
         due = self.streams.due(api.now_us())
         if due:
             ctx = self.ctx
-            for sd in due:
-                try:
-                    m = sd.builder(ctx)
-                except Exception:
-                    self._errors += 1
-                    continue
-                if m is not None:
-                    self.send(m)
+            ctx.memo_status(True)
+            try:
+                for sd in due:
+                    try:
+                        m = sd.builder(ctx)
+                    except Exception:
+                        self._errors += 1
+                        continue
+                    if m is not None:
+                        self.send(m)
+            finally:
+                ctx.memo_status(False)
         for job in self._jobs:
             try:
                 job()

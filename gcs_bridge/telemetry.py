@@ -55,7 +55,8 @@ class TelemetryContext:
     ``MAVLink`` object, or the bridge's :class:`gcs_bridge.wire_pack.FrameEncoder`) and identity
     constants."""
 
-    __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us")
+    __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us", "_status",
+                 "_memo")
 
     def __init__(self, api: VehicleApi, mav: "mavlink.MAVLink | FrameEncoder", *, sysid: int,
                  compid: int,
@@ -66,12 +67,37 @@ class TelemetryContext:
         self.compid = compid
         self.capabilities = capabilities
         self.epoch_us = epoch_us
+        self._status = None
+        self._memo = False
+
+    def status(self):
+        """``api.status()``, built once per telemetry tick while the bridge runs its due
+        streams (SYS_STATUS and EXTENDED_SYS_STATE fall due together; nothing flies between
+        two builders of one tick), fresh otherwise."""
+        st = self._status
+        if st is None:
+            st = self.api.status()
+            if self._memo:
+                self._status = st
+        return st
+
+    def memo_status(self, on: bool) -> None:
+        """Start (True) or end (False) the tick during which :meth:`status` is kept."""
+        self._memo = on
+        self._status = None
 
 
 def _clamp(v: float, lo: int, hi: int) -> int:
     if v != v:  # NaN
         return 0
     return lo if v < lo else hi if v > hi else int(round(v))
+
+
+def _i16(v: float) -> int:
+    """``_clamp(v, INT16_MIN, INT16_MAX)`` in one call (the IMU and velocity fields)."""
+    if v != v:  # NaN
+        return 0
+    return INT16_MIN if v < INT16_MIN else INT16_MAX if v > INT16_MAX else int(round(v))
 
 
 def heartbeat(ctx: TelemetryContext):
@@ -81,7 +107,7 @@ def heartbeat(ctx: TelemetryContext):
 
 def sensor_bits(ctx: TelemetryContext) -> tuple[int, int, int]:
     """``(present, enabled, health)`` SYS_STATUS masks from ``status.present/healthy``."""
-    st = ctx.api.status()
+    st = ctx.status()
     present = health = 0
     for name, bit in SENSOR_BITS:
         if getattr(st.present, name):
@@ -127,7 +153,7 @@ def battery_status(ctx: TelemetryContext):
 def extended_sys_state(ctx: TelemetryContext):
     """EXTENDED_SYS_STATE: VTOL state (none) and the landed state."""
     return ctx.mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED,
-                                             int(ctx.api.status().landed_state))
+                                             int(ctx.status().landed_state))
 
 
 def attitude(ctx: TelemetryContext):
@@ -191,7 +217,7 @@ def raw_imu(ctx: TelemetryContext):
     a, g = imu.accel_raw, imu.gyro_raw
     mag = ctx.api.mag()
     m = mag.raw if mag is not None else (0, 0, 0)
-    c = lambda v: _clamp(v, INT16_MIN, INT16_MAX)  # noqa: E731
+    c = _i16
     return ctx.mav.raw_imu_encode(ctx.api.now_us(), c(a[0]), c(a[1]), c(a[2]),
                                   c(g[0]), c(g[1]), c(g[2]), c(m[0]), c(m[1]), c(m[2]))
 
@@ -202,7 +228,7 @@ def scaled_imu(ctx: TelemetryContext):
     if imu is None:
         return None
     mg = 1000.0 / G_M_S2
-    c = lambda v: _clamp(v, INT16_MIN, INT16_MAX)  # noqa: E731
+    c = _i16
     ax, ay, az = imu.accel_m_s2
     gx, gy, gz = imu.gyro_rad_s
     mag = ctx.api.mag()
@@ -250,7 +276,6 @@ def global_position_int(ctx: TelemetryContext):
         return None
     home = ctx.api.home()
     vn, ve, vd = fix.velocity_ned_m_s
-    c = lambda v: _clamp(v * 100.0, INT16_MIN, INT16_MAX)  # noqa: E731
     height = _height_m(ctx, fix, home)
     # AMSL = home + the estimated height, as PX4 reports its estimate: a GCS that adds a
     # height to this altitude (QGC's take-off, go-to) gets no GPS vertical noise in it
@@ -258,7 +283,8 @@ def global_position_int(ctx: TelemetryContext):
     return ctx.mav.global_position_int_encode(
         time_boot_ms(ctx.api.now_us()), int(round(fix.latitude_deg * 1e7)),
         int(round(fix.longitude_deg * 1e7)), int(round(amsl * 1000.0)),
-        int(round(height * 1000.0)), c(vn), c(ve), c(vd), _heading_cdeg(ctx))
+        int(round(height * 1000.0)), _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0),
+        _heading_cdeg(ctx))
 
 
 def gps_raw_int(ctx: TelemetryContext):
@@ -306,10 +332,9 @@ def vfr_hud(ctx: TelemetryContext):
 
 def servo_output_raw(ctx: TelemetryContext):
     """SERVO_OUTPUT_RAW: the ESC pulses of the motors, µs."""
-    out = list(ctx.api.servo_outputs_us()[:16])
-    out += [0] * (16 - len(out))
-    return ctx.mav.servo_output_raw_encode(ctx.api.now_us() & UINT32_MASK, 0,
-                                           *(_clamp(v, 0, UINT16_MAX) for v in out))
+    out = [_clamp(v, 0, UINT16_MAX) for v in ctx.api.servo_outputs_us()[:16]]
+    out += [0] * (16 - len(out))          # unused outputs: 0 (what clamping a 0 gives)
+    return ctx.mav.servo_output_raw_encode(ctx.api.now_us() & UINT32_MASK, 0, *out)
 
 
 def rc_channels(ctx: TelemetryContext):
