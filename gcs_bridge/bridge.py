@@ -137,21 +137,27 @@ class _Link:
         return rx
 
 
-def _idle_poller(links: Sequence[_Link]) -> "select.poll | None":
-    """A ``poll`` set over the links' sockets when every link is a socket that only needs reading
-    (``fileno()``: UDP), so that an idle tick costs one system call; None when any transport must
-    be polled every tick (TCP accepts and reconnects, serial, loopback)."""
-    if not links or not hasattr(select, "poll"):
+def _idle_poller(links: Sequence[_Link]):
+    """A readiness set over the links' sockets (``epoll`` on Linux, else ``poll``; its
+    ``poll(0)`` is empty when nothing arrived) when every link is a socket that only needs
+    reading (``fileno()``: UDP), so that an idle tick costs one system call; None when any
+    transport must be polled every tick (TCP accepts and reconnects, serial, loopback)."""
+    filenos = [getattr(link.transport, "fileno", None) for link in links]
+    if not links or None in filenos:
         return None
-    p = select.poll()
-    for link in links:
-        fileno = getattr(link.transport, "fileno", None)
-        if fileno is None:
-            return None
-        try:
-            p.register(fileno(), select.POLLIN)
-        except (OSError, ValueError):
-            return None
+    if hasattr(select, "epoll"):
+        p, flag = select.epoll(), select.EPOLLIN
+    elif hasattr(select, "poll"):
+        p, flag = select.poll(), select.POLLIN
+    else:
+        return None
+    try:
+        for fileno in filenos:
+            p.register(fileno(), flag)
+    except (OSError, ValueError):
+        if hasattr(p, "close"):
+            p.close()
+        return None
     return p
 
 
@@ -387,7 +393,7 @@ class MavlinkBridge:
         if (idle is not None and not self._waiting and self._burst is None
                 and not idle.poll(0)):
             # the idle tick: no socket has a datagram, nothing waits, no drop burst to
-            # report (one poll(2) call instead of a failed recvfrom per endpoint)
+            # report (one epoll_wait(2) call instead of a failed recvfrom per endpoint)
             self._mission_poll()
             return
         out = self._out = self._out_buf
@@ -605,6 +611,9 @@ class MavlinkBridge:
     def close(self) -> None:
         """Flush and close the tlog and every transport (idempotent)."""
         self.logs.close()
+        if self._idle_poller is not None and hasattr(self._idle_poller, "close"):
+            self._idle_poller.close()
+        self._idle_poller = None
         if self._tlog is not None:
             self._tlog.close()
         for link in self._links:

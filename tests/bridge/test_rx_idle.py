@@ -1,4 +1,4 @@
-"""The idle receive tick (issue 16): with only UDP endpoints the bridge asks poll(2) once whether a
+"""The idle receive tick (issue 16): with only UDP endpoints the bridge asks epoll_wait(2) once whether a
 datagram arrived and reads no socket when none did; a datagram is still handled on the tick after
 it arrived, a shut link gate still counts what it swallows, and a transport without ``fileno``
 (loopback, TCP) is read every tick as before. Real sockets on 127.0.0.1, fake clock."""
