@@ -7,8 +7,8 @@ dropped and counted (a GCS link is lossy anyway; the lockstep must never
 stall on I/O, the pymavlink #610 / dronekit #864 complaints).
 
 A transport that is one socket needing nothing but reads (UDP) also has ``fileno()``: when
-every endpoint has one, the bridge asks ``epoll_wait(2)`` (``poll(2)`` off Linux) once per tick whether anything arrived and
-skips the reads of an idle tick.
+every endpoint has one, the bridge asks ``epoll_wait(2)`` (``poll(2)`` off Linux) once per tick
+whether anything arrived and skips the reads of an idle tick.
 
 Serial and pty transports live in :mod:`gcs_bridge.serial_transport`.
 """
