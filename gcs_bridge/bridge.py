@@ -586,7 +586,8 @@ class MavlinkBridge:
 
     def param_stream_task(self) -> None:
         """50 Hz: the next PARAM_VALUEs of a running PARAM_REQUEST_LIST."""
-        self._in_tick(self._param_stream_tick)
+        if self.params.pending:              # nothing to stream (the usual tick): no batch
+            self._in_tick(self._param_stream_tick)
 
     def _param_stream_tick(self) -> None:
         try:
