@@ -22,7 +22,9 @@ def test_full_stack_figure_streams_to_the_sink_and_reference_path_flies_the_same
     fast = fly_full_stack(100, 5, 1.0)
     ref = fly_full_stack(100, 5, 1.0, reference=True)
     assert fast["outcome"] == "complete" and fast["spins_per_frame"] == 5
-    assert fast["mavlink_tx"] > 10 and fast["sink_received"] == fast["mavlink_tx"]
+    # the sink counts datagrams; the bridge sends the frames of one tick in one datagram
+    # (docs/mavlink.md, Endpoints), so fewer datagrams than messages arrive, none empty
+    assert fast["mavlink_tx"] > 10 and 0 < fast["sink_received"] <= fast["mavlink_tx"]
     assert fast["rtf"] == pytest.approx(fast["sim_s"] / fast["wall_s"])
     assert fast["rtf_cpu"] == pytest.approx(fast["sim_s"] / fast["cpu_s"])
     assert fast["us_per_frame"] == pytest.approx(fast["wall_s"] / 100 * 1e6)   # 1 s at 100 Hz
