@@ -47,8 +47,8 @@ from gcs_bridge.signing import MavSigning
 from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
-from gcs_bridge.wire_pack import pack as _pack_frame
 from gcs_bridge.transport import Transport
+from gcs_bridge.wire_pack import pack as _pack_frame
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_REPEAT_US = 1_000_000
@@ -72,7 +72,7 @@ LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 # after them; the composition root may override them with ``tasks(priorities=...)``.
 #: telemetry ticks between checks for a heartbeat-worthy status change (5 = 50 ms at 100 Hz)
 STATUS_CHECK_EVERY = 5
-_NOT_SEEN = object()
+_NOT_SEEN = object()        # no home object looked at yet (None is a home state: no home)
 #: messages after which the next telemetry tick checks the status at once
 _STATE_CHANGING = frozenset(("COMMAND_LONG", "COMMAND_INT", "SET_MODE"))
 
