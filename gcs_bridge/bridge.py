@@ -3,11 +3,13 @@ firmware tasks (docs/architecture.md; ArduPilot ``GCS::update_receive /
 update_send``).
 
 * One packing ``MAVLink`` object (sysid/compid, one sequence counter): every
-  outgoing message is packed once and the bytes go to every endpoint and the
-  tlog.  Each endpoint has its own receiver (gcs_bridge/framing.py): UDP is
+  outgoing message is packed once (gcs_bridge/wire_pack.py: pymavlink's bytes) and
+  the bytes go to every endpoint and the tlog; the frames one task sends in a tick
+  leave together at its end, one datagram (or stream write) per endpoint.  Each endpoint has its own receiver (gcs_bridge/framing.py): UDP is
   parsed per datagram (a datagram that is not whole valid frames is dropped
   whole, counted, without a byte scan), streams resynchronise on the next good
   frame; any receiver exception resets that receiver, counted.
+* An idle receive tick (UDP endpoints only) is one ``epoll_wait`` over their sockets.
 * The receive work per tick is bounded: a datagram is checked (header, CRC) as
   it is read, at most ``_MAX_READS_PER_POLL`` a tick, and garbage is dropped there;
   the frames that pass wait in order in a bounded backlog (the oldest dropped when
