@@ -267,7 +267,8 @@ class MavlinkBridge:
                                 before_read=tlog.flush if tlog is not None else lambda: None,
                                 writing=tlog.path if tlog is not None and isinstance(tlog.path, str) and tlog.path
                                 else None, say=say)
-        # the per-tick jobs after the streams, bound once (no tuple of bound methods per tick)
+        # the per-tick jobs after the streams, bound once (no tuple of bound methods per tick):
+        # mission progress, then log download
         self._jobs = (self.mission.report, self.logs.stream)
         self._handlers: dict[str, Callable[[object], None]] = {
             "HEARTBEAT": self.link.handle_heartbeat,
@@ -396,7 +397,10 @@ class MavlinkBridge:
                 and not idle.poll(0)):
             # the idle tick: no socket has a datagram, nothing waits, no drop burst to
             # report (one epoll_wait(2) call instead of a failed recvfrom per endpoint)
-            self._mission_poll()
+            try:
+                self.mission.poll()
+            except Exception:
+                self._errors += 1
             return
         out = self._out = self._out_buf
         try:
@@ -566,11 +570,15 @@ class MavlinkBridge:
                         self.send(m)
             finally:
                 ctx.memo_status(False)
-        for job in self._jobs:
-            try:
-                job()
-            except Exception:
-                self._errors += 1
+        report, stream = self._jobs
+        try:
+            report()
+        except Exception:
+            self._errors += 1
+        try:
+            stream()
+        except Exception:
+            self._errors += 1
         if self._tlog is not None:
             self._tlog.flush()
 
