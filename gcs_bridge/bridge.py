@@ -3,11 +3,13 @@ firmware tasks (docs/architecture.md; ArduPilot ``GCS::update_receive /
 update_send``).
 
 * One packing ``MAVLink`` object (sysid/compid, one sequence counter): every
-  outgoing message is packed once and the bytes go to every endpoint and the
-  tlog.  Each endpoint has its own receiver (gcs_bridge/framing.py): UDP is
+  outgoing message is packed once (gcs_bridge/wire_pack.py: pymavlink's bytes) and
+  the bytes go to every endpoint and the tlog; the frames one task sends in a tick
+  leave together at its end, one datagram (or stream write) per endpoint.  Each endpoint has its own receiver (gcs_bridge/framing.py): UDP is
   parsed per datagram (a datagram that is not whole valid frames is dropped
   whole, counted, without a byte scan), streams resynchronise on the next good
   frame; any receiver exception resets that receiver, counted.
+* An idle receive tick (UDP endpoints only) is one ``epoll_wait`` over their sockets.
 * The receive work per tick is bounded: a datagram is checked (header, CRC) as
   it is read, at most ``_MAX_READS_PER_POLL`` a tick, and garbage is dropped there;
   the frames that pass wait in order in a bounded backlog (the oldest dropped when
@@ -24,6 +26,7 @@ update_send``).
 """
 from __future__ import annotations
 
+import select
 from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
@@ -32,7 +35,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.scheduler import Task
 from firmware_model.vehicle_api import VehicleApi
-from gcs_bridge import identity
+from gcs_bridge import identity, wire_pack
 from gcs_bridge.codec import ParamEncoding, encode_text
 from gcs_bridge.command_protocol import CommandProtocol
 from gcs_bridge.framing import DatagramReceiver, RxCounters, StreamReceiver
@@ -47,6 +50,7 @@ from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
 from gcs_bridge.transport import Transport
+from gcs_bridge.wire_pack import pack as _pack_frame
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_REPEAT_US = 1_000_000
@@ -60,6 +64,9 @@ RX_BACKLOG_MAX = 20_000
 DROP_BURST_QUIET_US = 1_000_000
 #: ... or every this often while it lasts
 DROP_BURST_REPORT_US = 10_000_000
+#: the largest datagram the frames of one tick are gathered into (an Ethernet MTU's UDP payload
+#: with room to spare: no IP fragmentation on a LAN)
+MAX_DATAGRAM_BYTES = 1400
 LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 
 # name, method, rate_hz (LOOP = loop rate), budget_us, priority.  Priorities put rx
@@ -67,6 +74,7 @@ LOOP = 0  # rate placeholder in TASKS: the bridge's loop_rate_hz
 # after them; the composition root may override them with ``tasks(priorities=...)``.
 #: telemetry ticks between checks for a heartbeat-worthy status change (5 = 50 ms at 100 Hz)
 STATUS_CHECK_EVERY = 5
+_NOT_SEEN = object()        # no home object looked at yet (None is a home state: no home)
 #: messages after which the next telemetry tick checks the status at once
 _STATE_CHANGING = frozenset(("COMMAND_LONG", "COMMAND_INT", "SET_MODE"))
 
@@ -131,6 +139,30 @@ class _Link:
         return rx
 
 
+def _idle_poller(links: Sequence[_Link]):
+    """A readiness set over the links' sockets (``epoll`` on Linux, else ``poll``; its
+    ``poll(0)`` is empty when nothing arrived) when every link is a socket that only needs
+    reading (``fileno()``: UDP), so that an idle tick costs one system call; None when any
+    transport must be polled every tick (TCP accepts and reconnects, serial, loopback)."""
+    filenos = [getattr(link.transport, "fileno", None) for link in links]
+    if not links or None in filenos:
+        return None
+    if hasattr(select, "epoll"):
+        p, flag = select.epoll(), select.EPOLLIN
+    elif hasattr(select, "poll"):
+        p, flag = select.poll(), select.POLLIN
+    else:
+        return None
+    try:
+        for fileno in filenos:
+            p.register(fileno(), flag)
+    except (OSError, ValueError):
+        if hasattr(p, "close"):
+            p.close()
+        return None
+    return p
+
+
 class MavlinkBridge:
     """See the module docstring.
 
@@ -190,6 +222,8 @@ class MavlinkBridge:
         self.signing = signing if signing is not None else MavSigning(epoch_us=epoch_us)
         self.signing.attach(self._mav)
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
+        self._idle_poller = _idle_poller(self._links)
+        self._waiting = False                 # a backlog holds datagrams for the next tick
         self._wall_us = wall_us
         self.rx_budget_us = rx_budget_us
         self._burst: tuple[int, int, int, int] | None = None   # (t0, datagrams0, bytes0, last drop)
@@ -197,6 +231,9 @@ class MavlinkBridge:
         self._burst_reported_us = 0
         self._drop_reports = 0
         self._tlog = tlog
+        self._out: list[bytes] | None = None     # frames of the running task's tick
+        self._out_buf: list[bytes] = []
+        self._out_len = 0
         self._rx: dict[str, int] = {}
         self._tx: dict[str, int] = {}
         self._unknown: dict[str, int] = {}
@@ -208,7 +245,11 @@ class MavlinkBridge:
         self._hb_key: tuple | None = None
         self._status_tick = -1
         self._home_key: tuple | None = None
-        self.ctx = TelemetryContext(api, self._mav, sysid=sysid, compid=compid,
+        self._home_seen: object = _NOT_SEEN    # the home object the key was taken from
+        # builders, commands and the mission protocol encode Frames (gcs_bridge/wire_pack.py):
+        # no pymavlink message object per outgoing message, the same bytes
+        self.ctx = TelemetryContext(api, wire_pack.FrameEncoder(self._mav), sysid=sysid,
+                                    compid=compid,
                                     capabilities=identity.capabilities(param_encoding),
                                     epoch_us=epoch_us)
         self.streams = StreamScheduler(STREAMS, api.now_us())
@@ -226,7 +267,8 @@ class MavlinkBridge:
                                 before_read=tlog.flush if tlog is not None else lambda: None,
                                 writing=tlog.path if tlog is not None and isinstance(tlog.path, str) and tlog.path
                                 else None, say=say)
-        # the per-tick jobs after the streams, bound once (no tuple of bound methods per tick)
+        # the per-tick jobs after the streams, bound once (no tuple of bound methods per tick):
+        # mission progress, then log download
         self._jobs = (self.mission.report, self.logs.stream)
         self._handlers: dict[str, Callable[[object], None]] = {
             "HEARTBEAT": self.link.handle_heartbeat,
@@ -256,19 +298,54 @@ class MavlinkBridge:
 
     # -- output -------------------------------------------------------------------------
     def send(self, msg) -> None:
-        """Pack ``msg`` once; send the bytes to every endpoint and the tlog."""
+        """Pack ``msg`` once; the bytes go to every endpoint and the tlog.
+
+        Inside a bridge task the frames of the tick are gathered and leave together at its
+        end, whole frames in one datagram of at most ``MAX_DATAGRAM_BYTES`` (what ArduPilot's
+        UDP links and PX4's mavlink module send too; every MAVLink parser reads a datagram as
+        a byte stream), so that a tick costs one ``sendto`` per endpoint rather than one per
+        message. Outside a task the bytes leave at once."""
         mav = self._mav
-        buf = msg.pack(mav)
+        buf = _pack_frame(msg, mav)
         mav.seq = (mav.seq + 1) % 256
-        for link in self._links:
-            try:
-                link.transport.send(buf)
-            except Exception:
-                self._dropped += 1
+        out = self._out
+        if out is None:
+            self._transmit(buf)
+        else:
+            if out and self._out_len + len(buf) > MAX_DATAGRAM_BYTES:
+                self._flush()
+            out.append(buf)
+            self._out_len += len(buf)
         if self._tlog is not None:
             self._tlog.write(self._api.now_us(), buf)
         t = msg.get_type()
         self._tx[t] = self._tx.get(t, 0) + 1
+
+    def _transmit(self, data: bytes) -> None:
+        for link in self._links:
+            try:
+                link.transport.send(data)
+            except Exception:
+                self._dropped += 1
+
+    def _flush(self) -> None:
+        """Send the frames gathered in this tick (one datagram per endpoint)."""
+        out = self._out
+        if out:
+            data = out[0] if len(out) == 1 else b"".join(out)
+            out.clear()
+            self._out_len = 0
+            self._transmit(data)
+
+    def _in_tick(self, body: Callable[[], None]) -> None:
+        """Run a task's body with its sends gathered, and send them at its end."""
+        out = self._out = self._out_buf
+        try:
+            body()
+        finally:
+            if out:
+                self._flush()
+            self._out = None
 
     def statustext(self, severity: int, text: str) -> None:
         """STATUSTEXT, split into 50-char chunks with an id when longer (common.xml).
@@ -312,9 +389,28 @@ class MavlinkBridge:
 
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
-        and the mission retry timer."""
+        and the mission retry timer (the replies leave at the end of the tick)."""
         now = self._api.now_us()
         self.signing.tick(now)
+        idle = self._idle_poller
+        if (idle is not None and not self._waiting and self._burst is None
+                and not idle.poll(0)):
+            # the idle tick: no socket has a datagram, nothing waits, no drop burst to
+            # report (one epoll_wait(2) call instead of a failed recvfrom per endpoint)
+            try:
+                self.mission.poll()
+            except Exception:
+                self._errors += 1
+            return
+        out = self._out = self._out_buf
+        try:
+            self._rx_tick(now)
+        finally:
+            if out:
+                self._flush()
+            self._out = None
+
+    def _rx_tick(self, now: int) -> None:
         wall = self._wall_us
         deadline = wall() + self.rx_budget_us if wall is not None else None
         pending = False
@@ -350,8 +446,12 @@ class MavlinkBridge:
             for link in busy:                   # the endpoints take turns: one flood cannot
                 self._receive(link, link.backlog.popleft())     # starve another link
             busy = [l for l in busy if l.backlog]
+        self._waiting = bool(busy)
         if pending or self._burst is not None:
             self._report_drops(now)     # the drop counters move only when something was read
+        self._mission_poll()
+
+    def _mission_poll(self) -> None:
         try:
             self.mission.poll()
         except Exception:
@@ -415,49 +515,78 @@ class MavlinkBridge:
             self._status_tick = -1   # a command may arm or switch modes: look at once
 
     def telemetry_task(self) -> None:
-        """Heartbeat on change, home on change, operator text, due streams, mission progress."""
+        """Heartbeat on change, home on change, operator text, due streams, mission progress
+        (sent together at the end of the tick)."""
+        out = self._out = self._out_buf          # _in_tick, written out: this runs every tick
+        try:
+            self._telemetry_tick()
+        finally:
+            if out:
+                self._flush()
+            self._out = None
+
+    def _telemetry_tick(self) -> None:
         api = self._api
         try:
-            # VehicleStatus is the costliest getter (pre-arm checks); looking for an
-            # arm/mode change every STATUS_CHECK_EVERY ticks keeps the extra heartbeat
-            # within 50 ms of the change at a fifth of the cost
-            self._status_tick = (self._status_tick + 1) % STATUS_CHECK_EVERY
-            if self._status_tick == 0:
-                st = api.status()
-                key = heartbeat_key(st)
-                if key != self._hb_key:
-                    self._hb_key = key
+            # an arm/mode change is looked for every STATUS_CHECK_EVERY ticks (the extra
+            # heartbeat within 50 ms of the change) in heartbeat_state(), which skips the
+            # sensor and pre-arm checks of the full status built only when a change is seen
+            tick = self._status_tick + 1
+            self._status_tick = tick = 0 if tick == STATUS_CHECK_EVERY else tick
+            if tick == 0:
+                armed, mode, state = api.heartbeat_state()
+                if (armed, mode, int(state)) != self._hb_key:
+                    st = api.status()
+                    self._hb_key = heartbeat_key(st)
                     self.send(build_heartbeat(self._mav, st))
             home = api.home()
-            hk = None if home is None else (home.latitude_deg, home.longitude_deg,
-                                            home.altitude_msl_m)
-            if hk != self._home_key:
-                self._home_key = hk
-                m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
-                if m is not None:
-                    self.send(m)
-            for s in api.drain_status_text():
-                self.statustext(s.severity, s.text)
+            if home is not self._home_seen:        # a GpsFix is immutable: same object, same key
+                self._home_seen = home
+                hk = None if home is None else (home.latitude_deg, home.longitude_deg,
+                                                home.altitude_msl_m)
+                if hk != self._home_key:
+                    self._home_key = hk
+                    m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
+                    if m is not None:
+                        self.send(m)
+            texts = api.drain_status_text()
+            if texts:
+                for s in texts:
+                    self.statustext(s.severity, s.text)
         except Exception:
             self._errors += 1
-        for sd in self.streams.due(api.now_us()):
+        due = self.streams.due(api.now_us())
+        if due:
+            ctx = self.ctx
+            ctx.memo_status(True)
             try:
-                m = sd.builder(self.ctx)
-            except Exception:
-                self._errors += 1
-                continue
-            if m is not None:
-                self.send(m)
-        for job in self._jobs:
-            try:
-                job()
-            except Exception:
-                self._errors += 1
+                for sd in due:
+                    try:
+                        m = sd.builder(ctx)
+                    except Exception:
+                        self._errors += 1
+                        continue
+                    if m is not None:
+                        self.send(m)
+            finally:
+                ctx.memo_status(False)
+        report, stream = self._jobs
+        try:
+            report()
+        except Exception:
+            self._errors += 1
+        try:
+            stream()
+        except Exception:
+            self._errors += 1
         if self._tlog is not None:
             self._tlog.flush()
 
     def heartbeat_task(self) -> None:
         """1 Hz HEARTBEAT on its own task row."""
+        self._in_tick(self._heartbeat_tick)
+
+    def _heartbeat_tick(self) -> None:
         try:
             st = self._api.status()
             self.send(build_heartbeat(self._mav, st))
@@ -467,6 +596,10 @@ class MavlinkBridge:
 
     def param_stream_task(self) -> None:
         """50 Hz: the next PARAM_VALUEs of a running PARAM_REQUEST_LIST."""
+        if self.params.pending:              # nothing to stream (the usual tick): no batch
+            self._in_tick(self._param_stream_tick)
+
+    def _param_stream_tick(self) -> None:
         try:
             self.params.stream_task()
         except Exception:
@@ -489,6 +622,9 @@ class MavlinkBridge:
     def close(self) -> None:
         """Flush and close the tlog and every transport (idempotent)."""
         self.logs.close()
+        if self._idle_poller is not None and hasattr(self._idle_poller, "close"):
+            self._idle_poller.close()
+        self._idle_poller = None
         if self._tlog is not None:
             self._tlog.close()
         for link in self._links:

@@ -1,0 +1,199 @@
+"""MAVLink 2 framing of an outgoing message, byte-identical to pymavlink's ``pack`` at a third
+of its cost (issue 16: the bridge packs ~80 messages a second).
+
+pymavlink's generated ``MAVLink_<name>_message.pack`` serialises the payload with the message's
+``struct`` and then ``MAVLink_message._pack`` builds a header object, a bytearray, a CRC object
+and keeps copies of all of them on the message. This module does the same serialisation with
+the same ``struct`` and arguments in the same order (the message's ``ordered_fieldnames``, numeric
+arrays spread element by element, ``char`` arrays as their raw bytes, exactly as the generated
+``pack`` passes them), strips trailing zero bytes of the payload but the first (MAVLink 2 payload
+truncation, mavlink.io/en/guide/serialization.html), and appends the X.25 checksum over header,
+payload and the message's CRC_EXTRA.
+
+Only messages whose class is the dialect's own generated class are framed here, and only while
+signing is off; anything else (a signed link, a hand-written message class such as
+PROTOCOL_VERSION's) goes through pymavlink's ``pack``. tests/bridge/test_wire_pack.py checks
+every message of the dialect against pymavlink, byte for byte.
+
+:class:`FrameEncoder` stands in for a ``MAVLink`` object's ``<name>_encode`` methods: it returns a
+:class:`Frame`, the message class and the encode call's arguments, without building pymavlink's
+message object (a header object, a bytearray and a dozen attributes per message); :func:`pack`
+serialises a Frame from its arguments. Anything else asked of a Frame (a field, ``get_srcSystem``)
+is answered by the pymavlink message built from the same arguments on first use.
+"""
+from __future__ import annotations
+
+import inspect
+import struct
+from typing import Callable
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from gcs_bridge.framing import MAGIC_V2, _crc16
+
+#: header after the magic byte: len, incompat flags, compat flags, seq, sysid, compid, msgid (3 B)
+_HEADER = struct.Struct("<BBBBBBHB")
+_MAGIC = bytes((MAGIC_V2,))
+_CRC = struct.Struct("<H")
+_EXTRA = [bytes((i,)) for i in range(256)]
+
+Payload = Callable[[object], bytes]
+#: message id -> payload serialiser (built on first use: a few dozen ids are ever sent)
+_PAYLOAD: dict[int, Payload | None] = {}
+
+
+def _payload_source(cls) -> str:
+    """Python source of ``f(m) -> payload``: the generated ``pack``'s arguments, in its order."""
+    types = dict(zip(cls.fieldnames, cls.fieldtypes))
+    args = []
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths):
+        if n and types[name] == "char":
+            args.append(f"m._{name}_raw")
+        elif n:
+            args.extend(f"m.{name}[{i}]" for i in range(n))
+        else:
+            args.append(f"m.{name}")
+    return f"def payload(m):\n    return pack({', '.join(args)})\n"
+
+
+def _args_payload_source(cls) -> str:
+    """Python source of ``f(a) -> payload`` from the encode call's arguments ``a`` (in the
+    class's ``fieldnames`` order, that of its ``__init__``), as :func:`_payload_source` does from
+    the message's attributes: ``char`` arrays are the raw argument, the generated ``__init__``
+    keeps them as ``_<name>_raw``."""
+    pos = {name: i for i, name in enumerate(cls.fieldnames)}
+    types = dict(zip(cls.fieldnames, cls.fieldtypes))
+    args = []
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths):
+        i = pos[name]
+        if n and types[name] != "char":
+            args.extend(f"a[{i}][{k}]" for k in range(n))
+        else:
+            args.append(f"a[{i}]")
+    return f"def payload(a):\n    return pack({', '.join(args)})\n"
+
+
+#: message class -> (payload serialiser from a Frame's arguments, msgid low 16 bits, msgid high
+#: 8 bits, CRC_EXTRA as a byte)
+_FRAME_SPEC: dict[type, tuple[Payload, int, int, bytes]] = {}
+
+
+def _frame_spec(cls) -> tuple[Payload, int, int, bytes]:
+    scope = {"pack": cls.unpacker.pack}
+    exec(compile(_args_payload_source(cls), f"<wire_pack args {cls.msgname}>", "exec"), scope)
+    spec = _FRAME_SPEC[cls] = (scope["payload"], cls.id & 0xFFFF, cls.id >> 16,
+                               _EXTRA[cls.crc_extra])
+    return spec
+
+
+class Frame:
+    """An outgoing message: its pymavlink class and the arguments of its encode call."""
+
+    __slots__ = ("cls", "args", "_msg")
+
+    def __init__(self, cls, args: tuple) -> None:
+        self.cls = cls
+        self.args = args
+        self._msg = None
+
+    def get_type(self) -> str:
+        """The message name, as pymavlink's ``get_type``."""
+        return self.cls.msgname
+
+    def message(self):
+        """The pymavlink message of the same arguments (built once, on first use)."""
+        m = self._msg
+        if m is None:
+            m = self._msg = self.cls(*self.args)
+        return m
+
+    def pack(self, mav: mavlink.MAVLink, force_mavlink1: bool = False) -> bytes:
+        """pymavlink's ``pack`` of :meth:`message`."""
+        return self.message().pack(mav, force_mavlink1=force_mavlink1)
+
+    def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.message(), name)
+
+    def __str__(self) -> str:
+        return str(self.message())
+
+
+def _encoder_for(cls) -> Callable[..., Frame]:
+    """``<name>_encode`` with the signature of ``cls.__init__`` (its defaults too), returning a
+    :class:`Frame` of the arguments."""
+    params = list(inspect.signature(cls.__init__).parameters.values())[1:]
+    scope: dict = {"Frame": Frame, "cls": cls}
+    sig = []
+    for i, p in enumerate(params):
+        if p.default is inspect.Parameter.empty:
+            sig.append(p.name)
+        else:
+            scope[f"_d{i}"] = p.default
+            sig.append(f"{p.name}=_d{i}")
+    names = ", ".join(p.name for p in params)
+    src = (f"def encode({', '.join(sig)}):\n"
+           f"    return Frame(cls, ({names}{',' if len(params) == 1 else ''}))\n")
+    exec(compile(src, f"<wire_pack encode {cls.msgname}>", "exec"), scope)
+    return scope["encode"]
+
+
+_CLASS_BY_ENCODE = {f"{cls.msgname.lower()}_encode": cls for cls in mavlink.mavlink_map.values()}
+
+
+class FrameEncoder:
+    """The ``<name>_encode`` methods of a ``MAVLink`` object, returning :class:`Frame` objects;
+    anything else (and an encode of a message outside the dialect) is the wrapped object's."""
+
+    def __init__(self, mav: mavlink.MAVLink) -> None:
+        self._mav = mav
+
+    def __getattr__(self, name: str):
+        cls = _CLASS_BY_ENCODE.get(name)
+        if cls is None:
+            return getattr(self._mav, name)
+        fn = _encoder_for(cls)
+        setattr(self, name, fn)          # later look-ups find it in the instance
+        return fn
+
+
+def _payload_for(msg_id: int) -> Payload | None:
+    cls = mavlink.mavlink_map.get(msg_id)
+    if cls is None:
+        return None
+    scope = {"pack": cls.unpacker.pack}
+    exec(compile(_payload_source(cls), f"<wire_pack {cls.msgname}>", "exec"), scope)
+    return scope["payload"]
+
+
+def pack(msg, mav: mavlink.MAVLink) -> bytes:
+    """The frame ``msg.pack(mav)`` would return (sequence number ``mav.seq``), without its side
+    copies on ``msg``, for a pymavlink message or a :class:`Frame`; pymavlink's own ``pack`` for
+    a signed link or a message class of our own."""
+    if type(msg) is Frame:
+        if mav.signing.sign_outgoing:
+            return msg.pack(mav)
+        spec = _FRAME_SPEC.get(msg.cls)
+        if spec is None:
+            spec = _frame_spec(msg.cls)
+        fn, lo, hi, extra = spec
+        payload = fn(msg.args)
+        body = payload.rstrip(b"\0") or payload[:1]   # MAVLink 2 truncation keeps one byte
+        frame = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
+                             lo, hi) + body
+        return _MAGIC + frame + _CRC.pack(_crc16(frame + extra))
+    else:
+        cls = type(msg)
+        mid = cls.id
+        if mav.signing.sign_outgoing or mavlink.mavlink_map.get(mid) is not cls:
+            return msg.pack(mav)
+        fn = _PAYLOAD.get(mid)
+        if fn is None:
+            fn = _PAYLOAD[mid] = _payload_for(mid)
+        payload = fn(msg)
+    body = payload.rstrip(b"\0") or payload[:1]       # MAVLink 2 truncation keeps one byte
+    head = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
+                        mid & 0xFFFF, mid >> 16)
+    frame = head + body
+    return _MAGIC + frame + _CRC.pack(_crc16(frame + _EXTRA[cls.crc_extra]))
