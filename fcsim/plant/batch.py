@@ -24,7 +24,7 @@ from fcsim.plant import kernel as K
 from fcsim.plant import layout as L
 from fcsim.config import VehicleConfig
 from fcsim.plant.jit import _enabled as _jit_enabled
-from fcsim.plant.jit import jit
+from fcsim.plant.jit_kernel import kernel_jit
 from fcsim.plant.vehicle import Plant
 
 try:  # the threaded loop needs numba; without it (or FCSIM_JIT=0) it is the serial loop
@@ -43,18 +43,18 @@ S_LEN = 4
 DEFAULT_GAINS = (120.0, 18.0, 20.0, 6.0, 6.0, 4.0)
 
 
-@jit
+@kernel_jit(inline=False)
 def advance_batch(x, pwm_us, n_steps, p, e, dt, delay, rows, heads, work, scratch, y):
     """``n_steps`` plant steps for every vehicle (row) holding its pulses ``pwm_us[i]``."""
     for i in range(x.shape[0]):
-        heads[i] = K.advance(x[i], pwm_us[i], n_steps, p[i], e[i], dt[i], delay[i, :rows[i], :],
+        heads[i] = K.advance(x[i], pwm_us[i], n_steps, p[i], e[i], dt[i], delay[i, :rows[i]],
                              heads[i], work[i], scratch[i], y[i])
 
 
 def _advance_rows(x, pwm_us, n_steps, p, e, dt, delay, rows, heads, work, scratch, y):
     # prange: vehicles are independent, so threads change nothing but the wall time
     for i in prange(x.shape[0]):
-        heads[i] = K.advance(x[i], pwm_us[i], n_steps, p[i], e[i], dt[i], delay[i, :rows[i], :],
+        heads[i] = K.advance(x[i], pwm_us[i], n_steps, p[i], e[i], dt[i], delay[i, :rows[i]],
                              heads[i], work[i], scratch[i], y[i])
 
 
@@ -64,7 +64,7 @@ else:
     advance_batch_threaded = advance_batch
 
 
-@jit
+@kernel_jit
 def hover_pwm(x, p, gains, setpoint, pwm_out):
     """ESC pulses (µs) from a PD attitude + PD altitude controller for one vehicle.
 
@@ -115,12 +115,12 @@ def hover_pwm(x, p, gains, setpoint, pwm_out):
         pwm_out[i] = p[L.P_PWM_MIN] + (p[L.P_PWM_MAX] - p[L.P_PWM_MIN]) * u
 
 
-@jit
+@kernel_jit(inline=False)
 def fly_batch(x, pwm_us, n_ctrl, steps_per_ctrl, p, e, dt, delay, rows, heads, work, scratch, y,
               gains, setpoints):
     """``n_ctrl`` control periods of ``steps_per_ctrl`` plant steps for every vehicle."""
     for i in range(x.shape[0]):
-        d = delay[i, :rows[i], :]
+        d = delay[i, :rows[i]]
         for _ in range(n_ctrl):
             hover_pwm(x[i], p[i], gains[i], setpoints[i], pwm_us[i])
             heads[i] = K.advance(x[i], pwm_us[i], steps_per_ctrl, p[i], e[i], dt[i], d,

@@ -1,7 +1,8 @@
 """The plant's dynamics on flat float64 arrays: one source, two execution modes.
 
 Every function here is written in the subset of Python that numba compiles.
-``fcsim.plant.jit.jit`` compiles them unless ``FCSIM_JIT=0``; the uncompiled
+``fcsim.plant.jit_kernel.kernel_jit`` compiles them (without numba's runtime, helpers
+inlined) unless ``FCSIM_JIT=0``; the uncompiled
 functions (``fn.py_func``) are the readable reference path and a test checks
 that both give the same trajectory.  Slot names are in ``plant.layout``.
 The rotation helpers here are compiled copies of :mod:`fcsim.frames` (numba cannot
@@ -27,7 +28,7 @@ import math
 
 import numpy as np
 
-from fcsim.plant.jit import jit
+from fcsim.plant.jit_kernel import kernel_jit
 from fcsim.plant.layout import (
     E_FX, E_FY, E_FZ, E_MX, E_MY, E_MZ, E_MOTOR_MULT, E_WIND_D, E_WIND_E, E_WIND_N, P_CAP_AS, P_CD_XY, P_CD_Z, P_CELL_EMPTY,
     P_CELL_FULL, P_CELLS, P_CG_HEIGHT, P_COM_X, P_COM_Y, P_CRASH_SPEED, P_ETA, P_G, P_GE_R,
@@ -45,7 +46,7 @@ _OCV_SOC = (0.0, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
 _OCV_FRAC = (0.0, 0.222, 0.333, 0.444, 0.556, 0.667, 0.833, 1.0)
 
 
-@jit
+@kernel_jit
 def esc_speed_rad_s(pwm_us, p):
     """Commanded steady rotor speed from the ESC pulse (linear, clamped)."""
     u = (pwm_us - p[P_PWM_MIN]) / (p[P_PWM_MAX] - p[P_PWM_MIN])
@@ -56,7 +57,7 @@ def esc_speed_rad_s(pwm_us, p):
     return p[P_WMAX] * u
 
 
-@jit
+@kernel_jit
 def open_circuit_v(x, p):
     """Battery open-circuit voltage from the charge drawn so far."""
     soc = 1.0 - x[X_CHARGE] / p[P_CAP_AS]
@@ -72,7 +73,7 @@ def open_circuit_v(x, p):
     return p[P_CELLS] * cell
 
 
-@jit
+@kernel_jit
 def battery_state(x, p):
     """Loaded voltage (V) and current (A) for the rotor speeds in ``x``.
 
@@ -82,7 +83,7 @@ def battery_state(x, p):
     return _battery_at(x, p, x[X_ROTOR:X_ROTOR + int(p[P_NMOT])], 1.0)
 
 
-@jit
+@kernel_jit
 def _battery_at(x, p, speeds, scale):
     """Loaded voltage and current with rotor speeds ``scale·speeds`` (rad/s)."""
     n = int(p[P_NMOT])
@@ -101,7 +102,7 @@ def _battery_at(x, p, speeds, scale):
     return v, power_w / v
 
 
-@jit
+@kernel_jit
 def rot_ned_frd(x, p, rm):
     """Rotation matrix body FRD → NED (row-major, 9 floats) for either variant."""
     if p[P_VARIANT] == 0.0:
@@ -120,7 +121,7 @@ def rot_ned_frd(x, p, rm):
         euler_to_rot(x[X_QW], -x[X_QX], -x[X_QY], rm)
 
 
-@jit
+@kernel_jit
 def euler_to_rot(roll, pitch, yaw, rm):
     """Row-major Rz(yaw)·Ry(pitch)·Rx(roll) (ZYX / 3-2-1 Euler)."""
     cr, sr = math.cos(roll), math.sin(roll)
@@ -137,7 +138,7 @@ def euler_to_rot(roll, pitch, yaw, rm):
     rm[8] = cp * cr
 
 
-@jit
+@kernel_jit
 def body_wrench(x, p, e, rm, w_dot, out):
     """Force (N) and moment (N·m) on the body in FRD, thrust and rotor momentum.
 
@@ -243,7 +244,7 @@ def body_wrench(x, p, e, rm, w_dot, out):
     out[7] = p[P_JR] * spin_w  # rotor angular momentum about body z, kg·m²/s
 
 
-@jit
+@kernel_jit
 def rotor_rates(x, wc, p, w_dot):
     """Rotor accelerations: first-order lag toward ``wc`` (motor_lag) or none."""
     n = int(p[P_NMOT])
@@ -252,7 +253,7 @@ def rotor_rates(x, wc, p, w_dot):
         w_dot[i] = (wc[i] - x[X_ROTOR + i]) / tau if tau > 0.0 else 0.0
 
 
-@jit
+@kernel_jit
 def derivative(x, wc, p, e, dx, scratch):
     """State derivative ``dx`` for either plant variant.
 
@@ -294,7 +295,7 @@ def derivative(x, wc, p, e, dx, scratch):
     dx[X_CHARGE] = battery_state(x, p)[1]
 
 
-@jit
+@kernel_jit
 def _thesis_rotation(x, p, wr, dx, rt):
     """Thesis eq. 2.14–2.17 as its Matlab integrates them (docs/thesis-variant.md).
 
@@ -327,29 +328,32 @@ def _thesis_rotation(x, p, wr, dx, rt):
     dx[X_QZ] = 0.0
 
 
-@jit
+@kernel_jit
 def rk4_step(x, wc, p, e, dt, work, scratch):
-    """One classical Runge–Kutta step of ``x`` in place (``work``: 5·X_LEN floats)."""
+    """One classical Runge–Kutta step of ``x`` in place (``work``: 5·X_LEN floats).
+
+    The four stages share one call of ``derivative`` (k_s at x + h_s·k_(s−1), h = 0, dt/2,
+    dt/2, dt), so the compiled step holds one inlined copy of it.
+    """
+    xt = work[4 * X_LEN:5 * X_LEN]
+    for j in range(X_LEN):
+        xt[j] = x[j]
+    for s in range(4):
+        k = work[s * X_LEN:(s + 1) * X_LEN]
+        derivative(xt, wc, p, e, k, scratch)
+        if s < 3:
+            h = dt if s == 2 else 0.5 * dt
+            for j in range(X_LEN):
+                xt[j] = x[j] + h * k[j]
     k1 = work[0:X_LEN]
     k2 = work[X_LEN:2 * X_LEN]
     k3 = work[2 * X_LEN:3 * X_LEN]
     k4 = work[3 * X_LEN:4 * X_LEN]
-    xt = work[4 * X_LEN:5 * X_LEN]
-    derivative(x, wc, p, e, k1, scratch)
-    for j in range(X_LEN):
-        xt[j] = x[j] + 0.5 * dt * k1[j]
-    derivative(xt, wc, p, e, k2, scratch)
-    for j in range(X_LEN):
-        xt[j] = x[j] + 0.5 * dt * k2[j]
-    derivative(xt, wc, p, e, k3, scratch)
-    for j in range(X_LEN):
-        xt[j] = x[j] + dt * k3[j]
-    derivative(xt, wc, p, e, k4, scratch)
     for j in range(X_LEN):
         x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-@jit
+@kernel_jit
 def _level_attitude(x, p):
     """Set roll and pitch to zero keeping the heading (resting on the gear)."""
     if p[P_VARIANT] == 0.0:
@@ -364,7 +368,7 @@ def _level_attitude(x, p):
         x[X_QX] = 0.0
 
 
-@jit
+@kernel_jit
 def tilt_cos(x, p):
     """Cosine of the angle between body z and world down."""
     if p[P_VARIANT] == 0.0:
@@ -373,7 +377,7 @@ def tilt_cos(x, p):
     return math.cos(x[X_QW]) * math.cos(x[X_QX])
 
 
-@jit
+@kernel_jit
 def ground_contact(x, p, dt, y):
     """Ground at NED z = 0; the centre of mass rests ``cg_height`` above it.
 
@@ -412,7 +416,7 @@ def ground_contact(x, p, dt, y):
         x[X_WZ] = 0.0
 
 
-@jit
+@kernel_jit
 def effective_command(wc_in, x, p, wc_out):
     """Apply battery_sag / esc_voltage to the ESC's commanded speeds (ω ∝ V_loaded / V_ref).
 
@@ -446,7 +450,7 @@ def effective_command(wc_in, x, p, wc_out):
         wc_out[i] = wc_in[i] * scale
 
 
-@jit
+@kernel_jit
 def step(x, wc_in, p, e, dt, work, scratch, y):
     """Advance the plant by ``dt`` seconds with commanded rotor speeds ``wc_in``.
 
@@ -501,7 +505,7 @@ def step(x, wc_in, p, e, dt, work, scratch, y):
     y[Y_CURRENT] = cur
 
 
-@jit
+@kernel_jit(inline=False)
 def advance(x, pwm_us, n_steps, p, e, dt, delay_buf, delay_head, work, scratch, y):
     """Run ``n_steps`` plant steps holding the ESC pulses ``pwm_us``.
 
