@@ -40,12 +40,14 @@ def _stack(rate: int, quick: bool) -> dict:
     from benchmarks import figures_stack as F
     F.warm_up()
     d = 3.0 if quick else 10.0
+    from benchmarks.figures_profile import stack_profile
     runs = [F.fly_full_stack(rate, DEFAULT_SPINS, d) for _ in range(1 if quick else 3)]
     best = max(runs, key=lambda r: r["rtf"])
     return {"headline": best, "runs_rtf": [r["rtf"] for r in runs],
             "reference_paths": F.fly_full_stack(rate, DEFAULT_SPINS, d, reference=True),
             "oversample_1": F.fly_full_stack(rate, 1, d),
-            "no_mavlink": F.fly_full_stack(rate, DEFAULT_SPINS, d, mavlink=False)}
+            "no_mavlink": F.fly_full_stack(rate, DEFAULT_SPINS, d, mavlink=False),
+            "profile": stack_profile(rate, DEFAULT_SPINS, d)}
 
 
 def _fig(name: str, quick: bool) -> dict:
@@ -176,6 +178,9 @@ def _print(r: dict) -> None:
               f"{f(fs['ratio_to_reference_paths'], 2)}x the numpy/filterpy path ({f(fs['reference_paths']['rtf'])}x); "
               f"--oversample 1: {f(fs['oversample_1']['rtf'])}x; no MAVLink: {f(fs['no_mavlink']['rtf'])}x; "
               f"peak RSS {f(fs.get('peak_rss_mb'))} MB")
+        if "profile" in fs:
+            from benchmarks.figures_profile import format_profile
+            print("\n".join("      " + line for line in format_profile(fs["profile"])))
     ps = r.get("plant_step", {})
     print(f"  (b) plant step: {f(ps.get('compiled_us_per_step_per_call'), 2)} µs per call compiled "
           f"({f(ps.get('compiled_us_per_step_in_kernel'), 2)} µs inside one call), plain Python "

@@ -45,3 +45,25 @@ def test_verdicts_judge_each_target_on_wall_and_cpu_figures():
     assert rows["first heartbeat after start, warm numba cache"]["met"] is False       # goal 1 s
     assert rows["first heartbeat after start, fresh install (empty numba cache)"]["met"] is True   # goal 2 s
     assert rows["identify on a 90 s log"]["met"] is None          # not run: no verdict invented
+
+
+def test_stack_profile_splits_the_frame_into_tasks_passes_and_bridge():
+    import json
+    import math
+
+    from benchmarks.figures_profile import format_profile, stack_profile
+    p = stack_profile(100, 5, 1.0)
+    tasks = p["tasks"]
+    assert {"imu", "estimator", "control", "gcs_rx", "gcs_telemetry"} <= set(tasks)
+    assert tasks["gcs_telemetry"]["bridge"] and not tasks["control"]["bridge"]
+    assert tasks["imu"]["runs"] == p["frames_kept"] and tasks["imu"]["us_per_run"] > 0.5   # 100 Hz: once a frame
+    g = p["groups_us_per_frame"]
+    assert g["passes"] > 5.0 and g["firmware_tasks"] > 5.0 and g["bridge_tasks"] > 1.0
+    assert sum(p["passes_us_per_frame"].values()) == pytest.approx(g["passes"])
+    assert sum(p["share_of_frame"].values()) == pytest.approx(1.0)
+    # the corrected parts account for the uninstrumented frame (generous: the machine is shared)
+    assert 0.6 * p["cpu_us_per_frame"] < p["cpu_us_per_frame_instrumented_corrected"] < 1.6 * p["cpu_us_per_frame"]
+    assert p["frames"] == 100 and p["frames_kept"] >= 30        # preempted frames are dropped, not most
+    text = json.dumps(p, allow_nan=False)                      # no NaN in results.json
+    assert all(math.isfinite(v) for v in g.values()) and "gcs_telemetry" in text
+    assert "passes" in format_profile(p)[0]
