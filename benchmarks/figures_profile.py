@@ -155,8 +155,8 @@ def _fly_instrumented(sim, duration_s: float, drain) -> dict:
         for k in _PARTS:
             pending[k] = 0.0
         state["snap"] = [(st.total_us, st.runs) for _, st in stats]
-        state["n"], state["calls"] = watch.n, watch.calls
         state["book"] = watch() - wall            # this bookkeeping's own time, out of the frame
+        state["n"], state["calls"] = watch.n, watch.calls
         state["cpu"], state["wall"] = cpu, wall
 
     def step_frame():
