@@ -11,8 +11,9 @@ CPU clock is read once per frame: a frame whose wall time exceeds its CPU time (
 preempted inside it: the machine is shared) is dropped from every part's total, so the parts
 are CPU time.  Each interval is corrected by the calibrated cost of the readings and timed calls
 inside it.  ``unattributed_us_per_frame`` (the uninstrumented frame of a second flight less the
-parts) is what the correction leaves; read the parts as shares (``share_of_frame``) of the
-uninstrumented ``cpu_us_per_frame``.  Bridge tasks are the scheduler rows whose function lives in
+parts) is what the correction leaves (the corrected parts overshoot by ≈ 10 % on the project's
+machine, most of it in ``runner_frame_glue``, the group around the most timed calls); read the
+parts as shares (``share_of_frame``) of the uninstrumented ``cpu_us_per_frame``.  Bridge tasks are the scheduler rows whose function lives in
 ``gcs_bridge``.
 """
 from __future__ import annotations
