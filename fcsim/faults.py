@@ -260,6 +260,12 @@ class SimFaults:
             self._link_until_us = None
             self._params.set("SIM_GCS_FAIL_S", 0.0)   # the outage is over; a GCS sees it end
 
+    @property
+    def turbulent(self) -> bool:
+        """True while :meth:`update` moves :attr:`plant_epoch` on every call: SIM_WIND_TURB is
+        set, or a gust is left to be cleared (the runner's frame burst stands aside then)."""
+        return self._turb[0] > 0.0 or self._gust.gust_ned_m_s != _ZERO3
+
     # -- queries of the plant ----------------------------------------------------------
     def motor_scale(self, motor_index: int) -> float:
         """Thrust and torque factor of motor ``motor_index`` (0-based): SIM_ENGINE_MUL

@@ -257,13 +257,20 @@ class SimHal:
         fault state's filter; a chip the fault state calls dead NACKs on the bus."""
         faults = self._faults
         if faults.nack_epoch != self._nack_epoch:
-            self._nack_epoch = faults.nack_epoch
-            for name, chip in self._chips:
-                self.i2c.set_nack(chip.address, faults.chip_nacked(name))
+            self.sync_nacks()
         sf, rate, mag = self.plant.imu_view()
         if faults.imu_active:
             sf, rate, mag = faults.filter_imu(sf, rate, mag)
         self.board.update(self.clock.now_us(), sf, rate, mag)
+
+    def sync_nacks(self) -> None:
+        """Make the bus NACK exactly the chips the fault state calls dead (when its
+        ``nack_epoch`` moved; part of :meth:`update_sensors`, and of the runner's frame burst)."""
+        faults = self._faults
+        if faults.nack_epoch != self._nack_epoch:
+            self._nack_epoch = faults.nack_epoch
+            for name, chip in self._chips:
+                self.i2c.set_nack(chip.address, faults.chip_nacked(name))
 
     def update_slow(self) -> None:
         """Receiver frame, analog pins and GPS (once per firmware frame)."""

@@ -32,6 +32,8 @@ from fcsim.hal_sim import SimHal
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
 from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
+from fcsim.sensors.frame_burst import FrameBurst
+from fcsim.sensors.frame_burst import compiled as frame_burst_compiled
 from firmware_model.firmware import Firmware
 from firmware_model.messages import FlightMode
 from firmware_model.param_defs import FIRMWARE_PARAMS
@@ -126,6 +128,9 @@ class Simulation:
         #: (sim time s, impact speed m/s) of the crash, None while intact
         self.crash: tuple[float, float] | None = None
         self.reboots = 0
+        #: the frame burst (fcsim/sensors/frame_burst.py): the sim side of a frame's passes in
+        #: one compiled call whenever it applies; None: always the per-pass loop
+        self.burst = FrameBurst(self.spins_per_frame) if frame_burst_compiled() else None
         self.hal.update_slow()
         self.hal.update_sensors()
         self.firmware.boot()
@@ -148,17 +153,14 @@ class Simulation:
         pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
         self._apply_scenario()
         start = clock.now_us()
-        for k in range(1, self.spins_per_frame + 1):
-            target = start + self.frame_us * k // self.spins_per_frame
-            n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
-            self.faults.update(clock.now_us())
-            for hook in self.physics_hooks:
-                hook(self)
-            if n > 0:
-                pl.advance(n)
-            clock.advance(target - clock.now_us())
-            hal.update_sensors()
-            fw.spin()
+        self.faults.update(start)                # the first pass's, before either path
+        burst = self.burst
+        if burst is not None and burst.applies(self):
+            burst.run(self, start)               # the same passes, the sim side in one call
+        else:
+            self._passes(start)
+            if burst is not None:
+                burst.frames_per_pass += 1
         hal.update_slow()
         fw.tick()
         if fw.reboot_requested:
@@ -181,6 +183,24 @@ class Simulation:
         elif not math.isfinite(pl.x.sum()):
             self.outcome = SimOutcome.NAN
         return self.outcome
+
+    def _passes(self, start: int) -> None:
+        """The frame's main-loop passes one by one (the reference path; the first pass's fault
+        update is done): advance the plant to the pass's instant, show the chips its truth,
+        let the firmware oversample."""
+        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        for k in range(1, self.spins_per_frame + 1):
+            target = start + self.frame_us * k // self.spins_per_frame
+            n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
+            if k > 1:
+                self.faults.update(clock.now_us())
+            for hook in self.physics_hooks:
+                hook(self)
+            if n > 0:
+                pl.advance(n)
+            clock.advance(target - clock.now_us())
+            hal.update_sensors()
+            fw.spin()
 
     def reboot(self) -> None:
         """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: a new firmware on the same HAL and parameters,

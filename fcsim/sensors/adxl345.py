@@ -102,6 +102,7 @@ class Adxl345Chip(BurstReadChip):
     # -- I2cDevice ----------------------------------------------------------
     def write_registers(self, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register`` on; a write to BW_RATE, DATA_FORMAT or OFSx reconfigures; ``False`` = NACK."""
+        self.writes += 1
         addrs = self._file.write(register, data)
         if addrs is None:
             return False

@@ -33,6 +33,9 @@ class BurstReadChip:
         self._fast: dict[tuple[int, int], bool] = {}
         #: False: every read goes through RegisterFile.read (the readable reference path)
         self.cached_reads = True
+        #: register writes attempted so far (configuration may have changed when it moved;
+        #: the runner's frame burst reloads the chip's state then)
+        self.writes = 0
 
     def _burst_clears(self, addresses: list[int]) -> bool:
         """Whether a burst over ``addresses`` clears the data-ready flag (chip-specific)."""

@@ -97,6 +97,7 @@ class Itg3200Chip(BurstReadChip):
     # -- I2cDevice ----------------------------------------------------------
     def write_registers(self, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register`` on; H_RESET powers the chip on again, DLPF_FS / SMPLRT_DIV reconfigure; ``False`` = NACK."""
+        self.writes += 1
         addrs = self._file.write(register, data)
         if addrs is None:
             return False

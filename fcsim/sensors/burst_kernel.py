@@ -1,0 +1,168 @@
+"""The compiled half of :class:`fcsim.sensors.frame_burst.FrameBurst`: one call per frame.
+
+Between two PWM updates a frame's main-loop passes depend only on the plant state, the pulses
+and the pass schedule, so one call can do what the per-pass loop of ``Simulation.step_frame``
+does for the simulated side of every pass: advance the plant to the pass's instant
+(``fcsim.plant.vehicle._advance_buf``), take its IMU view (``_imu_view_buf``), rotate it into
+each chip's axes and run the ADXL345's and the ITG-3200's ``sample`` logic -- the first-order
+low-pass, the output-data-rate timing, a draw from the chip's pre-drawn noise block, the
+quantisation and saturation -- writing, per pass, a "new sample" flag and the six data-register
+bytes of each chip.  The magnetometer's inputs are handed back per pass (a conversion lands at
+most once per 100 ms; the chip object measures it itself).
+
+The arithmetic is that of ``Adxl345Chip.sample`` / ``Itg3200Chip.sample`` written out on the
+same IEEE doubles in the same order (numba compiles without fastmath, and ``math.exp`` is the
+same libm), so the bytes are identical (tests/perf/test_frame_burst.py).  Times are integer µs
+(int64) as in the chips; ``floor`` is taken on doubles and saturated before the conversion to an
+integer (Python's ``math.floor`` gives an unbounded int, numba's would overflow).  A NaN or
+infinite value to be quantised stops the burst at that pass (Python's ``floor`` raises there).
+
+Layouts (written by ``FrameBurst``):
+
+* ``ist`` row 2 (the control row) int64: plant time µs, plant step µs, frame start µs, frame µs, passes, delay-ring
+  head (in/out), passes completed (out), stop reason (out: 0 none, 1 NaN, 2 infinite), the
+  chip that stopped (out: 0 accel, 1 gyro).
+* ``ist`` rows 0, 1 int64 (:data:`I_LEN`), ``fst`` rows 0, 1 float64 (:data:`F_LEN`): the accel's
+  and the gyro's low-pass, timing, scale and noise-cursor state (slots below).
+* ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs.
+* ``out`` uint8 (passes × 14): accel flag + 6 bytes (DATAX0..DATAZ1, little-endian), gyro flag
+  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian); ``mag_in`` float64 (passes × 3).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fcsim.plant.jit import jit
+from fcsim.plant.vehicle import _B_VIEW, _advance_buf, _imu_view_buf
+
+# control slots
+C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP = range(9)
+C_LEN = 9
+STOP_NONE, STOP_NAN, STOP_INF = 0, 1, 2
+# per-chip int64 slots
+(I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_LEN,
+ I_ENABLED, I_FS_OK, I_CUTOFF_SET, I_SHIFT, I_LO, I_HI, I_KIND) = range(15)
+I_LEN = 15
+CTL_ROW = MOUNT_ROW = 2
+# per-chip float64 slots
+F_CUTOFF_HZ, F_Y0, F_Y1, F_Y2, F_ALPHA, F_SIGMA, F_K, F_OFF0, F_OFF1, F_OFF2 = range(10)
+F_LEN = 18                    # 10 used by a chip, 18 by the mount row
+KIND_ADXL345, KIND_ITG3200 = 0, 1
+OUT_COLS = 14
+TWO_PI = 2.0 * math.pi
+
+
+@jit
+def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
+    """One chip's ``sample`` at ``t_us``; returns the stop reason (0: sampled or held)."""
+    out[k, col] = 0
+    if ist[c, I_LPF_T_SET] == 0 or ist[c, I_CUTOFF_SET] == 0:
+        y0, y1, y2 = u0, u1, u2
+    else:
+        dt_us = t_us - ist[c, I_LPF_T_US]
+        if dt_us != ist[c, I_LPF_DT_US]:
+            ist[c, I_LPF_DT_US] = dt_us
+            fst[c, F_ALPHA] = 1.0 - math.exp(-max(dt_us, 0) * 1e-6 * TWO_PI * fst[c, F_CUTOFF_HZ])
+        a = fst[c, F_ALPHA]
+        y0 = fst[c, F_Y0] + a * (u0 - fst[c, F_Y0])
+        y1 = fst[c, F_Y1] + a * (u1 - fst[c, F_Y1])
+        y2 = fst[c, F_Y2] + a * (u2 - fst[c, F_Y2])
+    ist[c, I_LPF_T_SET] = 1
+    ist[c, I_LPF_T_US] = t_us
+    fst[c, F_Y0], fst[c, F_Y1], fst[c, F_Y2] = y0, y1, y2
+    if ist[c, I_ENABLED] == 0:
+        ist[c, I_NEXT_SET] = 0
+        return STOP_NONE
+    per = ist[c, I_PERIOD_US]
+    if ist[c, I_NEXT_SET] != 0:
+        nxt = ist[c, I_NEXT_US]
+        if t_us < nxt:
+            return STOP_NONE                 # between output samples the registers hold
+    else:
+        nxt = t_us
+    ist[c, I_NEXT_SET] = 1
+    ist[c, I_NEXT_US] = nxt + per if nxt + per > t_us else t_us + per
+    kind = ist[c, I_KIND]
+    if kind == KIND_ITG3200 and ist[c, I_FS_OK] == 0:
+        for j in range(6):
+            out[k, col + 1 + j] = 0
+        out[k, col] = 1
+        return STOP_NONE
+    sigma = fst[c, F_SIGMA]
+    if sigma > 0.0:
+        i = ist[c, I_NOISE_I]                # FrameBurst made sure the block lasts the frame
+        ist[c, I_NOISE_I] = i + 3
+        n0, n1, n2 = noise[i], noise[i + 1], noise[i + 2]
+    else:
+        n0 = n1 = n2 = 0.0
+    kk = fst[c, F_K]
+    if kind == KIND_ADXL345:
+        v0 = (y0 + fst[c, F_OFF0] + sigma * n0) * kk + 0.5
+        v1 = (y1 + fst[c, F_OFF1] + sigma * n1) * kk + 0.5
+        v2 = (y2 + fst[c, F_OFF2] + sigma * n2) * kk + 0.5
+    else:
+        v0 = (y0 + sigma * n0) * kk + 0.5
+        v1 = (y1 + sigma * n1) * kk + 0.5
+        v2 = (y2 + sigma * n2) * kk + 0.5
+    lo, hi = ist[c, I_LO], ist[c, I_HI]
+    for j in range(3):
+        v = v0 if j == 0 else v1 if j == 1 else v2
+        if v != v:
+            return STOP_NAN
+        if math.isinf(v):
+            return STOP_INF
+        f = math.floor(v)
+        cnt = lo if f < lo else hi if f > hi else np.int64(f)
+        if kind == KIND_ADXL345:
+            w = (cnt << ist[c, I_SHIFT]) & 0xFFFF
+            out[k, col + 1 + 2 * j] = w & 0xFF
+            out[k, col + 2 + 2 * j] = w >> 8
+        else:
+            w = cnt & 0xFFFF
+            out[k, col + 1 + 2 * j] = w >> 8
+            out[k, col + 2 + 2 * j] = w & 0xFF
+    out[k, col] = 1
+    return STOP_NONE
+
+
+@jit
+def frame_burst(b, delay, ist, fst, noise_a, noise_g, out, mag_in):
+    """Every pass of one frame on the simulated side (see the module's docstring)."""
+    ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]
+    plant_us, dt_us, start, frame_us, passes = ctl[C_PLANT_US], ctl[C_DT_US], ctl[C_START_US], \
+        ctl[C_FRAME_US], ctl[C_PASSES]
+    head = ctl[C_HEAD]
+    ctl[C_STOP] = STOP_NONE
+    v = _B_VIEW
+    for k in range(passes):
+        target = start + frame_us * (k + 1) // passes
+        n = (target - plant_us + dt_us - 1) // dt_us
+        if n > 0:
+            head = _advance_buf(b, n, delay, head)
+            plant_us += n * dt_us
+        _imu_view_buf(b)
+        for c in range(3):
+            m = 6 * c
+            for j in range(3):
+                src = v + 3 * c + int(mounts[m + 2 * j])
+                val = mounts[m + 2 * j + 1] * b[src]
+                if j == 0:
+                    u0 = val
+                elif j == 1:
+                    u1 = val
+                else:
+                    u2 = val
+            if c == 0:
+                stop = _chip_sample(ist, fst, 0, noise_a, u0, u1, u2, target, out, k, 0)
+            elif c == 1:
+                stop = _chip_sample(ist, fst, 1, noise_g, u0, u1, u2, target, out, k, 7)
+            else:
+                mag_in[k, 0], mag_in[k, 1], mag_in[k, 2] = u0, u1, u2
+                stop = STOP_NONE
+            if stop != STOP_NONE:
+                ctl[C_STOP], ctl[C_STOP_CHIP] = stop, c
+                ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, k
+                return
+    ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, passes

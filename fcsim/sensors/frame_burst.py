@@ -1,0 +1,218 @@
+"""``FrameBurst``: the simulated side of a whole frame's main-loop passes in one compiled call.
+
+The runner's per-pass loop (``Simulation.step_frame``) does, before each of the frame's
+``spins_per_frame`` firmware passes: the fault state's update, the plant's advance to the
+pass's instant, its IMU view and the three chips' ``sample``.  The PWM pulses change only at
+the frame's end, so as long as nothing outside the plant and the chips takes part (no physics
+hook, no IMU fault filtering the truth, no turbulence stepping the wind per pass, the fast
+chip paths and the compiled plant) the simulated half of every pass is known at the frame's
+start.  :func:`fcsim.sensors.burst_kernel.frame_burst` computes it in one call: the plant
+advanced pass by pass and, per pass, the accelerometer's and the gyro's new-sample flag and
+data-register bytes.  Then, per pass, as before: the fault state's update, the clock, the
+bytes laid into the chips' register files (data-ready bit set as ``sample`` sets it) and
+``fw.spin()`` -- the firmware reads the bus between passes exactly as on the per-pass path,
+through its drivers and the chips' ``read_registers``.  The magnetometer measures itself from
+the pass's view the burst hands back (its conversion and data lock follow the bus).
+
+The chip objects stay the truth: their low-pass, timing and noise-cursor state is copied into
+the burst's arrays at the frame's start and back at its end, so the per-pass path can take
+over on any frame (it does whenever the burst does not apply).  Flights are bit-identical
+on both paths (tests/perf/test_frame_burst.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fcsim.plant import vehicle as V
+from fcsim.sensors import burst_kernel as BK
+from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
+                                   REG_POWER_CTL, Adxl345Chip)
+from fcsim.sensors.hmc5883l import Hmc5883lChip
+from fcsim.sensors.imu_board import SparkfunImuBoard
+from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
+                                   REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
+
+_A0, _G0 = REG_DATAX0, REG_GYRO_XOUT_H
+#: methods a test or a benchmark may shadow on an instance; the burst then stands aside
+_PLANT_METHODS = ("advance", "imu_view")
+_CHIP_METHODS = ("sample", "set_input", "read_registers")
+
+
+def compiled() -> bool:
+    """True when the burst kernel is numba-compiled (the plant's kernels are selected)."""
+    return BK.frame_burst is not getattr(BK.frame_burst, "py_func", None)
+
+
+class FrameBurst:
+    """The burst path of one simulation's frames (built by ``Simulation``; see the module doc)."""
+
+    def __init__(self, spins_per_frame: int) -> None:
+        self.passes = int(spins_per_frame)
+        self._ist = np.zeros((3, BK.I_LEN), dtype=np.int64)
+        self._fst = np.zeros((3, BK.F_LEN))
+        self._ctl = self._ist[BK.CTL_ROW]
+        self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
+        self._mag_in = np.zeros((self.passes, 3))
+        self._mount_key = None
+        self._noise_lists: list = [None, None]
+        self._noise_arrays = [np.zeros(3), np.zeros(3)]
+        #: per chip, what the arrays were last synchronised with: (the chip's register-write
+        #: count, the low-pass time object written back); None: reload from the chip
+        self._synced: list = [None, None]
+        self._bound = None
+        self._checks: tuple = ()
+        self._compiled = compiled()
+        #: frames flown on the burst path, and on the per-pass path (since construction)
+        self.frames_burst = 0
+        self.frames_per_pass = 0
+
+    # -- when it applies ----------------------------------------------------------------
+    def _bind(self, sim) -> bool:
+        """The structural conditions (kept until the plant, HAL or board object changes)."""
+        pl, hal = sim.plant, sim.hal
+        board = hal.board
+        self._bound = (pl, hal, board)
+        self._synced = [None, None]
+        ok = self._compiled and type(board) is SparkfunImuBoard and not pl.thesis and \
+            type(board.accel) is Adxl345Chip and type(board.gyro) is Itg3200Chip and \
+            type(board.mag) is Hmc5883lChip
+        # instance attributes that would shadow a method (a reference view, a truth hook)
+        self._checks = (vars(pl), _PLANT_METHODS), (vars(hal), ("update_sensors",)), \
+            (vars(board), ("update",)), (vars(board.accel), _CHIP_METHODS), \
+            (vars(board.gyro), _CHIP_METHODS)
+        self._structural = ok
+        return ok
+
+    def applies(self, sim) -> bool:
+        """Whether this frame may run on the burst (checked after the frame's first fault update)."""
+        hal = sim.hal
+        bound = self._bound
+        if bound is None or bound[0] is not sim.plant or bound[1] is not hal or bound[2] is not hal.board:
+            self._bind(sim)
+        if not self._structural:
+            return False
+        faults = sim.faults
+        if sim.physics_hooks or faults.imu_active or faults.turbulent or hal.board._reference:
+            return False
+        for d, names in self._checks:
+            if d:
+                for m in names:
+                    if m in d:
+                        return False
+        board = hal.board
+        return self._noise_lasts(board.accel._noise, board.accel.noise_m_s2) and \
+            self._noise_lasts(board.gyro._noise, board.gyro.noise_rad_s)
+
+    def _noise_lasts(self, g, sigma: float) -> bool:
+        """The chip's noise block holds a whole frame's draws (a refill falls on the per-pass path)."""
+        return sigma <= 0.0 or g._i + 3 * self.passes <= len(g._buf)
+
+    # -- one frame --------------------------------------------------------------------------
+    def run(self, sim, start_us: int) -> None:
+        """The frame's passes from ``start_us`` (its first fault update done, :meth:`applies` true)."""
+        pl, clock, fw, hal, faults = sim.plant, sim.clock, sim.firmware, sim.hal, sim.faults
+        board = hal.board
+        accel, gyro, mag = board.accel, board.gyro, board.mag
+        hal.sync_nacks()
+        frame_us, passes = sim.frame_us, self.passes
+        targets = [start_us + frame_us * k // passes for k in range(1, passes + 1)]
+        if targets[-1] > pl.time_us and faults.plant_epoch != pl._fault_epoch:
+            pl._apply_faults(faults)         # as the frame's first plant advance does
+        plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
+        ctl = self._ctl
+        ctl[BK.C_PLANT_US], ctl[BK.C_DT_US], ctl[BK.C_START_US] = pl.time_us, pl.dt_us, start_us
+        ctl[BK.C_FRAME_US], ctl[BK.C_PASSES], ctl[BK.C_HEAD] = frame_us, passes, pl._delay_head
+        if board._a is not self._mount_key:
+            self._load_mounts(board)
+        sa, sg = self._synced
+        if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us:
+            self._load_chip(0, accel, BK.KIND_ADXL345)
+        if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us:
+            self._load_chip(1, gyro, BK.KIND_ITG3200)
+        na, ng = self._noise_arrays
+        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, na, ng, self._out, self._mag_in)
+        ia, ig, ctl_l = self._ist.tolist()
+        pl.time_us = ctl_l[BK.C_PLANT_US]
+        pl._delay_head = ctl_l[BK.C_HEAD]
+        fa, fg = self._fst[0, :BK.F_Y2 + 2].tolist(), self._fst[1, :BK.F_Y2 + 2].tolist()
+        self._store_chip(0, accel, ia, fa)
+        self._store_chip(1, gyro, ig, fg)
+        done, stop = ctl_l[BK.C_DONE], ctl_l[BK.C_STOP]
+        raw = self._out.tobytes()
+        aregs, gregs = accel._file.regs, gyro._file.regs
+        due = mag._due_us
+        mag_live = due is not None and not mag._locked and due <= targets[-1]
+        mag_in = self._mag_in.tolist() if mag_live else None
+        update, advance = faults.update, clock.advance
+        o = 0
+        for k in range(done if stop == BK.STOP_NONE else done + 1):
+            if k:
+                update(clock.now_us())
+                if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch \
+                        or faults.imu_active:
+                    raise RuntimeError("frame burst: the fault state changed inside a frame "
+                                       "(a parameter set during a main-loop pass?)")
+            t = targets[k]
+            advance(t - clock.now_us())
+            if raw[o]:
+                aregs[_A0:_A0 + 6] = raw[o + 1:o + 7]
+                aregs[REG_INT_SOURCE] |= DATA_READY_BIT
+            if k == done:                    # the pass where a sample could not be quantised
+                self._stop(stop)
+            if raw[o + 7]:
+                gregs[_G0:_G0 + 6] = raw[o + 8:o + 14]
+                gregs[REG_INT_STATUS] |= RAW_DATA_RDY_BIT
+            if mag_live:
+                u = mag_in[k]
+                mag.sample(u[0], u[1], u[2], t)
+            fw.spin()
+            o += BK.OUT_COLS
+        mag._t_us = targets[-1]
+        self.frames_burst += 1
+
+    @staticmethod
+    def _stop(stop: int) -> None:
+        # what Python's math.floor says about the value the chip's quantise was handed
+        if stop == BK.STOP_NAN:
+            raise ValueError("cannot convert float NaN to integer")
+        raise OverflowError("cannot convert float infinity to integer")
+
+    # -- chip state in and out --------------------------------------------------------------
+    def _load_mounts(self, board) -> None:
+        self._mount_key = board._a
+        self._fst[BK.MOUNT_ROW] = [float(v) for tbl in (board._a, board._g, board._m) for v in tbl]
+
+    def _load_chip(self, c: int, chip, kind: int) -> None:
+        f, g = chip._lpf, chip._noise
+        regs = chip._file.regs
+        t0, nxt = f._t_us, chip._next_sample_us
+        if kind == BK.KIND_ADXL345:
+            sigma, k = chip.noise_m_s2, chip._counts_per_m_s2
+            lo, hi, shift = chip._lo, chip._hi, chip._justify_shift
+            off = chip._offset_m_s2
+            enabled, fs_ok = regs[REG_POWER_CTL] & MEASURE_BIT, 1
+        else:
+            sigma, k = chip.noise_rad_s, LSB_PER_RAD_S
+            lo, hi, shift, off = -32768, 32767, 0, (0.0, 0.0, 0.0)
+            enabled, fs_ok = not regs[REG_PWR_MGM] & SLEEP_BIT, chip._fs_ok
+        self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
+                        g._i, len(g._buf), bool(enabled), bool(fs_ok), f.cutoff_hz is not None, shift,
+                        lo, hi, kind)
+        self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
+                                        off[0], off[1], off[2])
+        if self._noise_lists[c] is not g._buf:
+            self._noise_lists[c] = g._buf
+            self._noise_arrays[c] = np.array(g._buf) if g._buf else np.zeros(3)
+        self._synced[c] = (chip.writes, t0)
+
+    def _store_chip(self, c: int, chip, i: list, y: list) -> None:
+        """The kernel's state back into the chip object (which stays the truth)."""
+        f = chip._lpf
+        if i[BK.I_LPF_T_SET]:                # (not on a frame stopped before the chip's first pass)
+            f._t_us = i[BK.I_LPF_T_US]
+        t = f._t_us
+        f._dt_us = i[BK.I_LPF_DT_US]
+        f._y0, f._y1, f._y2, f._alpha = y[BK.F_Y0], y[BK.F_Y1], y[BK.F_Y2], y[BK.F_ALPHA]
+        chip._next_sample_us = i[BK.I_NEXT_US] if i[BK.I_NEXT_SET] else None
+        chip._noise._i = i[BK.I_NOISE_I]
+        self._synced[c] = (chip.writes, t)
