@@ -22,6 +22,9 @@ import os
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+#: the runner's frame burst (``fcsim/sensors/burst_kernel.py``) compiles the plant's kernels into
+#: its own code: its cache depends on both directories' sources
+SENSORS_DIR = PACKAGE_DIR.parent / "sensors"
 STAMP_NAME = "fcsim-jit-sources.sha256"
 
 
@@ -53,35 +56,45 @@ def _enabled() -> bool:
     return os.environ.get("FCSIM_JIT", "1") not in ("0", "false", "no")
 
 
+def kernel_dirs(package_dir: Path = PACKAGE_DIR) -> tuple[Path, ...]:
+    """The directories holding compiled kernels whose code depends on ``package_dir``'s: the
+    plant's and the sensors' (the frame burst) for the installed package, else ``package_dir``."""
+    return (package_dir, SENSORS_DIR) if package_dir == PACKAGE_DIR else (package_dir,)
+
+
 def sources_hash(package_dir: Path = PACKAGE_DIR) -> str:
-    """SHA-256 over the names and bytes of the package's ``*.py`` files, in name order."""
+    """SHA-256 over the names and bytes of the ``*.py`` files of :func:`kernel_dirs`, in name
+    order (a second directory's names prefixed with the directory's)."""
     h = hashlib.sha256()
-    for f in sorted(package_dir.glob("*.py")):
-        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    for i, d in enumerate(kernel_dirs(package_dir)):
+        prefix = f"{d.name}/" if i else ""
+        for f in sorted(d.glob("*.py")):
+            h.update((prefix + f.name).encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
 
 def clear_stale_cache(package_dir: Path = PACKAGE_DIR) -> int:
-    """Delete numba's cached files in ``package_dir/__pycache__`` unless its stamp matches
-    the sources; write the stamp.  Returns how many files were removed (0 where the
-    directory cannot be written: numba then caches elsewhere)."""
-    cache = package_dir / "__pycache__"
+    """Delete numba's cached files in the ``__pycache__`` of each of :func:`kernel_dirs` unless
+    its stamp matches the sources; write the stamp.  Returns how many files were removed (0
+    where a directory cannot be written: numba then caches elsewhere)."""
     digest = sources_hash(package_dir)
-    stamp = cache / STAMP_NAME
-    try:
-        if stamp.read_text().strip() == digest:
-            return 0
-    except OSError:
-        pass
     removed = 0
-    try:
-        cache.mkdir(exist_ok=True)
-        for f in (*cache.glob("*.nbi"), *cache.glob("*.nbc")):
-            f.unlink()
-            removed += 1
-        stamp.write_text(digest + "\n")
-    except OSError:
-        pass
+    for d in kernel_dirs(package_dir):
+        cache = d / "__pycache__"
+        stamp = cache / STAMP_NAME
+        try:
+            if stamp.read_text().strip() == digest:
+                continue
+        except OSError:
+            pass
+        try:
+            cache.mkdir(exist_ok=True)
+            for f in (*cache.glob("*.nbi"), *cache.glob("*.nbc")):
+                f.unlink()
+                removed += 1
+            stamp.write_text(digest + "\n")
+        except OSError:
+            pass
     return removed
 
 
