@@ -155,9 +155,7 @@ class Simulation:
         start = clock.now_us()
         self.faults.update(start)                # the first pass's, before either path
         burst = self.burst
-        if burst is not None and burst.applies(self):
-            burst.run(self, start)               # the same passes, the sim side in one call
-        else:
+        if burst is None or not burst.run(self, start):   # the same passes, the sim side in one call
             self._passes(start)
             if burst is not None:
                 burst.frames_per_pass += 1

@@ -32,7 +32,7 @@ from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
                                    REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
 
-_A0, _G0 = REG_DATAX0, REG_GYRO_XOUT_H
+_A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
@@ -53,7 +53,6 @@ class FrameBurst:
         self._ctl = self._ist[BK.CTL_ROW]
         self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
         self._mag_in = np.zeros((self.passes, 3))
-        self._mount_key = None
         self._noise_lists: list = [None, None]
         self._noise_arrays = [np.zeros(3), np.zeros(3)]
         #: per chip, what the arrays were last synchronised with: (the chip's register-write
@@ -67,63 +66,69 @@ class FrameBurst:
         self.frames_per_pass = 0
 
     # -- when it applies ----------------------------------------------------------------
-    def _bind(self, sim) -> bool:
-        """The structural conditions (kept until the plant, HAL or board object changes)."""
+    def _bind(self, sim) -> None:
+        """The structural conditions and per-simulation constants (kept until the plant, HAL,
+        board or firmware object changes: a reboot builds a new firmware)."""
         pl, hal = sim.plant, sim.hal
         board = hal.board
-        self._bound = (pl, hal, board)
+        self._bound = (pl, hal, board, sim.firmware)
         self._synced = [None, None]
-        ok = self._compiled and type(board) is SparkfunImuBoard and not pl.thesis and \
+        self._structural = self._compiled and type(board) is SparkfunImuBoard and not pl.thesis and \
             type(board.accel) is Adxl345Chip and type(board.gyro) is Itg3200Chip and \
             type(board.mag) is Hmc5883lChip
         # instance attributes that would shadow a method (a reference view, a truth hook)
-        self._checks = (vars(pl), _PLANT_METHODS), (vars(hal), ("update_sensors",)), \
-            (vars(board), ("update",)), (vars(board.accel), _CHIP_METHODS), \
-            (vars(board.gyro), _CHIP_METHODS)
-        self._structural = ok
-        return ok
+        self._shadows = tuple((vars(obj), name) for obj, names in (
+            (pl, _PLANT_METHODS), (hal, ("update_sensors",)), (board, ("update",)),
+            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)) for name in names)
+        frame_us, passes = sim.frame_us, self.passes
+        offsets = [frame_us * k // passes for k in range(passes + 1)]
+        self._offsets = offsets[1:]
+        self._steps = [b - a for a, b in zip(offsets, offsets[1:])]
+        ctl = self._ctl
+        ctl[BK.C_DT_US], ctl[BK.C_FRAME_US], ctl[BK.C_PASSES] = pl.dt_us, frame_us, passes
+        self._load_mounts(board)
+        self._draws = 3 * passes
 
     def applies(self, sim) -> bool:
-        """Whether this frame may run on the burst (checked after the frame's first fault update)."""
+        """Whether this frame may run on the burst (asked after the frame's first fault update)."""
         hal = sim.hal
+        board = hal.board
         bound = self._bound
-        if bound is None or bound[0] is not sim.plant or bound[1] is not hal or bound[2] is not hal.board:
+        if bound is None or bound[0] is not sim.plant or bound[1] is not hal or bound[2] is not board \
+                or bound[3] is not sim.firmware:
             self._bind(sim)
         if not self._structural:
             return False
         faults = sim.faults
-        if sim.physics_hooks or faults.imu_active or faults.turbulent or hal.board._reference:
+        if sim.physics_hooks or faults.imu_active or faults.turbulent or board._reference:
             return False
-        for d, names in self._checks:
-            if d:
-                for m in names:
-                    if m in d:
-                        return False
-        board = hal.board
-        return self._noise_lasts(board.accel._noise, board.accel.noise_m_s2) and \
-            self._noise_lasts(board.gyro._noise, board.gyro.noise_rad_s)
-
-    def _noise_lasts(self, g, sigma: float) -> bool:
-        """The chip's noise block holds a whole frame's draws (a refill falls on the per-pass path)."""
-        return sigma <= 0.0 or g._i + 3 * self.passes <= len(g._buf)
+        for d, name in self._shadows:
+            if name in d:
+                return False
+        # a noise-block refill inside the frame falls on the per-pass path
+        draws, accel, gyro = self._draws, board.accel, board.gyro
+        g = accel._noise
+        if accel.noise_m_s2 > 0.0 and g._i + draws > len(g._buf):
+            return False
+        g = gyro._noise
+        return gyro.noise_rad_s <= 0.0 or g._i + draws <= len(g._buf)
 
     # -- one frame --------------------------------------------------------------------------
-    def run(self, sim, start_us: int) -> None:
-        """The frame's passes from ``start_us`` (its first fault update done, :meth:`applies` true)."""
-        pl, clock, fw, hal, faults = sim.plant, sim.clock, sim.firmware, sim.hal, sim.faults
+    def run(self, sim, start_us: int) -> bool:
+        """The frame's passes from ``start_us`` (its first fault update done) when the burst
+        :meth:`applies`; False (nothing done) when it does not."""
+        if not self.applies(sim):
+            return False
+        pl, fw, hal, faults = sim.plant, sim.firmware, sim.hal, sim.faults
         board = hal.board
         accel, gyro, mag = board.accel, board.gyro, board.mag
         hal.sync_nacks()
-        frame_us, passes = sim.frame_us, self.passes
-        targets = [start_us + frame_us * k // passes for k in range(1, passes + 1)]
-        if targets[-1] > pl.time_us and faults.plant_epoch != pl._fault_epoch:
+        end_us = start_us + self._offsets[-1]
+        if end_us > pl.time_us and faults.plant_epoch != pl._fault_epoch:
             pl._apply_faults(faults)         # as the frame's first plant advance does
         plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
         ctl = self._ctl
-        ctl[BK.C_PLANT_US], ctl[BK.C_DT_US], ctl[BK.C_START_US] = pl.time_us, pl.dt_us, start_us
-        ctl[BK.C_FRAME_US], ctl[BK.C_PASSES], ctl[BK.C_HEAD] = frame_us, passes, pl._delay_head
-        if board._a is not self._mount_key:
-            self._load_mounts(board)
+        ctl[BK.C_PLANT_US], ctl[BK.C_START_US], ctl[BK.C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
         if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us:
             self._load_chip(0, accel, BK.KIND_ADXL345)
@@ -132,28 +137,25 @@ class FrameBurst:
         na, ng = self._noise_arrays
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, na, ng, self._out, self._mag_in)
         ia, ig, ctl_l = self._ist.tolist()
+        fa, fg, _ = self._fst.tolist()
         pl.time_us = ctl_l[BK.C_PLANT_US]
         pl._delay_head = ctl_l[BK.C_HEAD]
-        fa, fg = self._fst[0, :BK.F_Y2 + 2].tolist(), self._fst[1, :BK.F_Y2 + 2].tolist()
         self._store_chip(0, accel, ia, fa)
         self._store_chip(1, gyro, ig, fg)
         done, stop = ctl_l[BK.C_DONE], ctl_l[BK.C_STOP]
         raw = self._out.tobytes()
-        aregs, gregs = accel._file.regs, gyro._file.regs
+        aregs, gregs = accel._regs, gyro._regs
         due = mag._due_us
-        mag_live = due is not None and not mag._locked and due <= targets[-1]
+        mag_live = due is not None and not mag._locked and due <= end_us
         mag_in = self._mag_in.tolist() if mag_live else None
-        update, advance = faults.update, clock.advance
+        update, advance, spin, steps = faults.update, sim.clock.advance, fw.spin, self._steps
+        t = start_us
         o = 0
         for k in range(done if stop == BK.STOP_NONE else done + 1):
             if k:
-                update(clock.now_us())
-                if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch \
-                        or faults.imu_active:
-                    raise RuntimeError("frame burst: the fault state changed inside a frame "
-                                       "(a parameter set during a main-loop pass?)")
-            t = targets[k]
-            advance(t - clock.now_us())
+                update(t)                    # at the previous pass's instant, as the loop does
+            advance(steps[k])
+            t += steps[k]
             if raw[o]:
                 aregs[_A0:_A0 + 6] = raw[o + 1:o + 7]
                 aregs[REG_INT_SOURCE] |= DATA_READY_BIT
@@ -165,10 +167,14 @@ class FrameBurst:
             if mag_live:
                 u = mag_in[k]
                 mag.sample(u[0], u[1], u[2], t)
-            fw.spin()
-            o += BK.OUT_COLS
-        mag._t_us = targets[-1]
+            spin()
+            o += _COLS
+        mag._t_us = end_us
+        if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch or faults.imu_active:
+            raise RuntimeError("frame burst: the fault state changed inside a frame "
+                               "(a parameter set during a main-loop pass?)")
         self.frames_burst += 1
+        return True
 
     @staticmethod
     def _stop(stop: int) -> None:
@@ -179,7 +185,6 @@ class FrameBurst:
 
     # -- chip state in and out --------------------------------------------------------------
     def _load_mounts(self, board) -> None:
-        self._mount_key = board._a
         self._fst[BK.MOUNT_ROW] = [float(v) for tbl in (board._a, board._g, board._m) for v in tbl]
 
     def _load_chip(self, c: int, chip, kind: int) -> None:
