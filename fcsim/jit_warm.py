@@ -20,7 +20,7 @@ from pathlib import Path
 
 #: the modules whose numba kernels ``warm`` compiles
 KERNEL_MODULES = ("fcsim.plant.kernel", "fcsim.plant.vehicle", "fcsim.plant.batch",
-                  "fcsim.sensors.burst_kernel")
+                  "fcsim.burst.kernel")
 #: niceness of the background compile (it shares the CPU with the running simulation)
 BACKGROUND_NICE = 10
 #: a lock file without a readable pid older than this is stale (its writer died mid-write)

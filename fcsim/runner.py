@@ -24,6 +24,8 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from fcsim.burst.frame import FrameBurst
+from fcsim.burst.frame import compiled as frame_burst_compiled
 from fcsim.clock import SimClock
 from fcsim.config import VehicleConfig
 from fcsim.fault_params import SIM_PARAM_NAMES, SIM_PARAMS
@@ -32,8 +34,6 @@ from fcsim.hal_sim import SimHal
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
 from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
-from fcsim.sensors.frame_burst import FrameBurst
-from fcsim.sensors.frame_burst import compiled as frame_burst_compiled
 from firmware_model.firmware import Firmware
 from firmware_model.messages import FlightMode
 from firmware_model.param_defs import FIRMWARE_PARAMS
@@ -128,7 +128,7 @@ class Simulation:
         #: (sim time s, impact speed m/s) of the crash, None while intact
         self.crash: tuple[float, float] | None = None
         self.reboots = 0
-        #: the frame burst (fcsim/sensors/frame_burst.py): the sim side of a frame's passes in
+        #: the frame burst (fcsim/burst/frame.py): the sim side of a frame's passes in
         #: one compiled call whenever it applies; None: always the per-pass loop
         self.burst = FrameBurst(self.spins_per_frame) if frame_burst_compiled() else None
         self.hal.update_slow()

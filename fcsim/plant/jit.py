@@ -22,9 +22,9 @@ import os
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-#: the runner's frame burst (``fcsim/sensors/burst_kernel.py``) compiles the plant's kernels into
+#: the runner's frame burst (``fcsim/burst/kernel.py``) compiles the plant's kernels into
 #: its own code: its cache depends on both directories' sources
-SENSORS_DIR = PACKAGE_DIR.parent / "sensors"
+BURST_DIR = PACKAGE_DIR.parent / "burst"
 STAMP_NAME = "fcsim-jit-sources.sha256"
 
 
@@ -58,8 +58,8 @@ def _enabled() -> bool:
 
 def kernel_dirs(package_dir: Path = PACKAGE_DIR) -> tuple[Path, ...]:
     """The directories holding compiled kernels whose code depends on ``package_dir``'s: the
-    plant's and the sensors' (the frame burst) for the installed package, else ``package_dir``."""
-    return (package_dir, SENSORS_DIR) if package_dir == PACKAGE_DIR else (package_dir,)
+    plant's and the frame burst's for the installed package, else ``package_dir`` alone."""
+    return (package_dir, BURST_DIR) if package_dir == PACKAGE_DIR else (package_dir,)
 
 
 def sources_hash(package_dir: Path = PACKAGE_DIR) -> str:

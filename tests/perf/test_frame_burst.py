@@ -1,4 +1,4 @@
-"""The frame burst (fcsim/sensors/frame_burst.py) flies bit for bit what the per-pass loop flies.
+"""The frame burst (fcsim/burst/frame.py) flies bit for bit what the per-pass loop flies.
 
 Every comparison is exact: plant state, every chip's register bytes, PWM and the firmware's
 attitude after every frame, for a seeded flight on the burst path against the same flight with
@@ -21,10 +21,10 @@ from fcsim.config import load_vehicle
 from fcsim.plant import layout as L
 from fcsim.runner import Simulation
 from fcsim.scenario import Scenario, Step, load_scenario
-from fcsim.sensors import burst_kernel as BK
+from fcsim.burst import kernel as BK
 from fcsim.sensors.adxl345 import (REG_BW_RATE, REG_DATA_FORMAT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_OFSX, REG_POWER_CTL, Adxl345Chip)
-from fcsim.sensors.frame_burst import FrameBurst, compiled
+from fcsim.burst.frame import FrameBurst, compiled
 from fcsim.sensors.itg3200 import (REG_DLPF_FS, REG_GYRO_XOUT_H, REG_INT_STATUS, REG_PWR_MGM,
                                    REG_SMPLRT_DIV, Itg3200Chip)
 
@@ -188,7 +188,7 @@ def test_numba_integer_and_floor_semantics_match_python():
 def test_python_reference_kernels_run_the_per_pass_loop():
     code = ("from fcsim.config import load_vehicle; from fcsim.runner import Simulation; "
             "sim = Simulation(load_vehicle()); sim.run(0.05); "
-            "from fcsim.sensors.frame_burst import compiled; print(sim.burst is None, compiled(), sim.frames)")
+            "from fcsim.burst.frame import compiled; print(sim.burst is None, compiled(), sim.frames)")
     env = {**os.environ, "FCSIM_JIT": "0", "PYTHONPATH": str(ROOT)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env,
                          cwd=ROOT)

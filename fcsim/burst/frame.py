@@ -6,7 +6,7 @@ pass's instant, its IMU view and the three chips' ``sample``.  The PWM pulses ch
 the frame's end, so as long as nothing outside the plant and the chips takes part (no physics
 hook, no IMU fault filtering the truth, no turbulence stepping the wind per pass, the fast
 chip paths and the compiled plant) the simulated half of every pass is known at the frame's
-start.  :func:`fcsim.sensors.burst_kernel.frame_burst` computes it in one call: the plant
+start.  :func:`fcsim.burst.kernel.frame_burst` computes it in one call: the plant
 advanced pass by pass and, per pass, the accelerometer's and the gyro's new-sample flag and
 data-register bytes.  Then, per pass, as before: the fault state's update, the clock, the
 bytes laid into the chips' register files (data-ready bit set as ``sample`` sets it) and
@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from fcsim.plant import vehicle as V
-from fcsim.sensors import burst_kernel as BK
+from fcsim.burst import kernel as BK
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip

@@ -1,4 +1,4 @@
-"""The compiled half of :class:`fcsim.sensors.frame_burst.FrameBurst`: one call per frame.
+"""The compiled half of :class:`fcsim.burst.frame.FrameBurst`: one call per frame.
 
 Between two PWM updates a frame's main-loop passes depend only on the plant state, the pulses
 and the pass schedule, so one call can do what the per-pass loop of ``Simulation.step_frame``
