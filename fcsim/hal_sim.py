@@ -38,6 +38,8 @@ SONAR_VOLTS_PER_M = (3.3 / 512.0) / 0.0254
 #: Throttle is 950us")
 NEUTRAL_RC_US = (1500, 1500, 1500, 950) + (1500,) * (len(DEFAULT_RC_US) - 4)
 RC_FAIL_NO_PULSES, RC_FAIL_NEUTRAL = 1, 2
+#: deviates per draw of the range finder's noise generator
+NOISE_BLOCK = 1024
 
 
 class DeviceFaults(Protocol):
@@ -153,27 +155,41 @@ class SimAnalog:
         self._max = rangefinder_max_m
         self._faults = faults
         self.volts = {PIN_BATTERY_V: 0.0, PIN_BATTERY_A: 0.0, PIN_RANGEFINDER: 0.0}
+        # the range finder's deviates, drawn a block at a time: the same sequence as one
+        # ``standard_normal()`` per frame (this generator serves nothing else)
+        self._deviates: list[float] = []
+        self._next_deviate = 0
+
+    def _standard_normal(self) -> float:
+        i = self._next_deviate
+        if i >= len(self._deviates):
+            self._deviates = self._rng.standard_normal(NOISE_BLOCK).tolist()
+            i = 0
+        self._next_deviate = i + 1
+        return self._deviates[i]
 
     def update(self) -> None:
         """Sample the pins from the plant (once per frame)."""
         pl, faults = self._plant, self._faults
-        self.volts[PIN_BATTERY_V] = faults.battery_v(pl.battery_v)
-        self.volts[PIN_BATTERY_A] = pl.battery_a
+        # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
+        y, x = pl.y, pl.x
+        v = y.item(L.Y_VBAT)
+        self.volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
+        self.volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
         if faults.rangefinder_dead():
             self.volts[PIN_RANGEFINDER] = 0.0
             return
         # the sonar looks along body z from the centre-of-mass plane; the quaternion's x, y
         # read as Python floats (q_ned_frd's tuple of numpy scalars cost 4 µs a frame here)
-        if pl.thesis:
+        if pl.p.item(L.P_VARIANT) == 1.0:
             q = pl.q_ned_frd
             qx, qy = float(q[1]), float(q[2])
         else:
-            x = pl.x
             qx, qy = x.item(L.X_QX), x.item(L.X_QY)
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
-        height = max(0.0, pl.height_m())
+        height = max(0.0, -x.item(L.X_PD))
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
-        dist = min(self._max, max(0.0, dist + self._noise * self._rng.standard_normal()))
+        dist = min(self._max, max(0.0, dist + self._noise * self._standard_normal()))
         self.volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
             max(1e-4, dist * SONAR_VOLTS_PER_M), SONAR_VOLTS_PER_M)
 
