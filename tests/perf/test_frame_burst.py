@@ -106,6 +106,29 @@ def test_mid_flight_faults_switch_paths_and_the_flight_stays_bit_identical():
     assert fast.hal.i2c.nacks > 20                             # the NACK window was flown
 
 
+@pytest.mark.parametrize("spins_per_frame", [1, 3])
+def test_other_pass_counts_and_a_reboot_mid_flight_stay_bit_identical(spins_per_frame):
+    """A reboot builds a new firmware on the same HAL and puts the plant back at home: the burst
+    binds to the new firmware and reloads the chips' state."""
+    rows = []
+    for burst in (True, False):
+        sim = Simulation(load_vehicle(), seed=5, scenario=load_scenario(HOVER_STEPS),
+                         spins_per_frame=spins_per_frame)
+        if not burst:
+            sim.burst = None
+        states = []
+        for k in range(520):
+            if k == 420:
+                sim.reboot()
+            sim.step_frame()
+            states.append(_frame_state(sim))
+        rows.append(states)
+        if burst:
+            assert sim.reboots == 1 and sim.burst.frames_burst > 480
+    _assert_same_flight(*rows)
+    assert max(-np.frombuffer(r[0])[L.X_PD] for r in rows[0][:420]) > 0.3    # it flew before the reboot
+
+
 def test_a_nan_plant_raises_at_the_same_pass_on_both_paths():
     outcomes = []
     for burst in (True, False):
@@ -124,25 +147,27 @@ def test_a_nan_plant_raises_at_the_same_pass_on_both_paths():
     assert outcomes[0] == outcomes[1]
 
 
-def _chip_pair(kind: int, setup):
-    make = (lambda r: Adxl345Chip(r, 0.05)) if kind == BK.KIND_ADXL345 else (lambda r: Itg3200Chip(r, 0.003))
+def _chip_pair(kind: int, setup, sigma: float):
+    make = (lambda r: Adxl345Chip(r, sigma)) if kind == BK.KIND_ADXL345 else (lambda r: Itg3200Chip(r, sigma))
     a, b = make(np.random.default_rng(4)), make(np.random.default_rng(4))
     for reg, val in setup:
         assert a.write_registers(reg, bytes([val])) and b.write_registers(reg, bytes([val]))
     return a, b
 
 
-@pytest.mark.parametrize("kind, setup", [
-    (BK.KIND_ADXL345, [(REG_POWER_CTL, 0x08), (REG_DATA_FORMAT, 0x0B), (REG_BW_RATE, 0x0C)]),
-    (BK.KIND_ADXL345, [(REG_POWER_CTL, 0x08), (REG_DATA_FORMAT, 0x0D), (REG_OFSX, 0xF3)]),  # justified
-    (BK.KIND_ADXL345, []),                                                                  # standby
-    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x1B), (REG_SMPLRT_DIV, 0x03)]),
-    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x03)]),                                               # wrong FS
-    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x18), (REG_PWR_MGM, 0x40)]),                          # asleep
+@pytest.mark.parametrize("kind, setup, sigma", [
+    (BK.KIND_ADXL345, [(REG_POWER_CTL, 0x08), (REG_DATA_FORMAT, 0x0B), (REG_BW_RATE, 0x0C)], 0.05),
+    (BK.KIND_ADXL345, [(REG_POWER_CTL, 0x08), (REG_DATA_FORMAT, 0x0D), (REG_OFSX, 0xF3)], 0.05),  # justified
+    (BK.KIND_ADXL345, [(REG_POWER_CTL, 0x08)], 0.0),                                            # no noise
+    (BK.KIND_ADXL345, [], 0.05),                                                                # standby
+    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x1B), (REG_SMPLRT_DIV, 0x03)], 0.003),
+    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x1B)], 0.0),                                              # no noise
+    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x03)], 0.003),                                            # wrong FS
+    (BK.KIND_ITG3200, [(REG_DLPF_FS, 0x18), (REG_PWR_MGM, 0x40)], 0.003),                       # asleep
 ])
-def test_compiled_chip_sample_writes_the_bytes_of_the_chips_sample(kind, setup):
+def test_compiled_chip_sample_writes_the_bytes_of_the_chips_sample(kind, setup, sigma):
     """Irregular steps (the low-pass α recomputed), saturating inputs, every chip mode."""
-    fast, ref = _chip_pair(kind, setup)
+    fast, ref = _chip_pair(kind, setup, sigma)
     c = 0 if kind == BK.KIND_ADXL345 else 1
     data, status, bit = (REG_DATAX0, REG_INT_SOURCE, 0x80) if c == 0 else (REG_GYRO_XOUT_H, REG_INT_STATUS, 0x01)
     fb = FrameBurst(1)
@@ -155,8 +180,7 @@ def test_compiled_chip_sample_writes_the_bytes_of_the_chips_sample(kind, setup):
     t = 0
     for k in range(3000):
         t += int(rng.integers(200, 3000))
-        scale = 40.0 if c == 0 else 40.0
-        u = [float(v) for v in rng.standard_normal(3) * (scale if k % 97 == 0 else 5.0)]
+        u = [float(v) for v in rng.standard_normal(3) * (40.0 if k % 97 == 0 else 5.0)]   # saturates too
         if k % 13 == 0:                          # exact halves of a count: floor(x + 0.5) at ties
             u[0] = (round(u[0] * 10) + 0.5) / 10
         ref.sample(u[0], u[1], u[2], t)
