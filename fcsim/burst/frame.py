@@ -49,12 +49,12 @@ class FrameBurst:
     def __init__(self, spins_per_frame: int) -> None:
         self.passes = int(spins_per_frame)
         self._ist = np.zeros((3, BK.I_LEN), dtype=np.int64)
-        self._fst = np.zeros((3, BK.F_LEN))
+        self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
         self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
-        self._mag_in = np.zeros((self.passes, 3))
         self._noise_lists: list = [None, None]
-        self._noise_arrays = [np.zeros(3), np.zeros(3)]
+        self._noise_arrays = [np.zeros(0), np.zeros(0)]
+        self._noise = np.zeros(0)          # both blocks end to end (the kernel's argument)
         #: per chip, what the arrays were last synchronised with: (the chip's register-write
         #: count, the low-pass time object written back); None: reload from the chip
         self._synced: list = [None, None]
@@ -122,7 +122,8 @@ class FrameBurst:
         pl, fw, hal, faults = sim.plant, sim.firmware, sim.hal, sim.faults
         board = hal.board
         accel, gyro, mag = board.accel, board.gyro, board.mag
-        hal.sync_nacks()
+        if faults.nack_epoch != hal._nack_epoch:
+            hal.sync_nacks()
         end_us = start_us + self._offsets[-1]
         if end_us > pl.time_us and faults.plant_epoch != pl._fault_epoch:
             pl._apply_faults(faults)         # as the frame's first plant advance does
@@ -134,10 +135,9 @@ class FrameBurst:
             self._load_chip(0, accel, BK.KIND_ADXL345)
         if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us:
             self._load_chip(1, gyro, BK.KIND_ITG3200)
-        na, ng = self._noise_arrays
-        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, na, ng, self._out, self._mag_in)
+        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out)
         ia, ig, ctl_l = self._ist.tolist()
-        fa, fg, _ = self._fst.tolist()
+        fa, fg = self._fst[:2].tolist()
         pl.time_us = ctl_l[BK.C_PLANT_US]
         pl._delay_head = ctl_l[BK.C_HEAD]
         self._store_chip(0, accel, ia, fa)
@@ -147,7 +147,7 @@ class FrameBurst:
         aregs, gregs = accel._regs, gyro._regs
         due = mag._due_us
         mag_live = due is not None and not mag._locked and due <= end_us
-        mag_in = self._mag_in.tolist() if mag_live else None
+        mag_in = self._fst[BK.MAG_ROW:].tolist() if mag_live else None
         update, advance, spin, steps = faults.update, sim.clock.advance, fw.spin, self._steps
         t = start_us
         o = 0
@@ -200,14 +200,17 @@ class FrameBurst:
             sigma, k = chip.noise_rad_s, LSB_PER_RAD_S
             lo, hi, shift, off = -32768, 32767, 0, (0.0, 0.0, 0.0)
             enabled, fs_ok = not regs[REG_PWR_MGM] & SLEEP_BIT, chip._fs_ok
-        self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
-                        g._i, len(g._buf), bool(enabled), bool(fs_ok), f.cutoff_hz is not None, shift,
-                        lo, hi, kind)
-        self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
-                                        off[0], off[1], off[2])
         if self._noise_lists[c] is not g._buf:
             self._noise_lists[c] = g._buf
-            self._noise_arrays[c] = np.array(g._buf) if g._buf else np.zeros(3)
+            self._noise_arrays[c] = np.array(g._buf, dtype=np.float64)
+            self._noise = np.concatenate(self._noise_arrays)
+        gyro_base = len(self._noise_arrays[0])
+        self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
+                        g._i, 0 if c == 0 else gyro_base, bool(enabled), bool(fs_ok),
+                        f.cutoff_hz is not None, shift, lo, hi, kind)
+        self._ist[1, BK.I_NOISE_BASE] = gyro_base      # (a new accel block moves the gyro's)
+        self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
+                                        off[0], off[1], off[2])
         self._synced[c] = (chip.writes, t0)
 
     def _store_chip(self, c: int, chip, i: list, y: list) -> None:

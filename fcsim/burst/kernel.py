@@ -24,9 +24,12 @@ Layouts (written by ``FrameBurst``):
   chip that stopped (out: 0 accel, 1 gyro).
 * ``ist`` rows 0, 1 int64 (:data:`I_LEN`), ``fst`` rows 0, 1 float64 (:data:`F_LEN`): the accel's
   and the gyro's low-pass, timing, scale and noise-cursor state (slots below).
-* ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs.
+* ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs;
+  rows 3 … 3 + passes − 1 (out, from :data:`MAG_ROW`): the magnetometer's input per pass (chip axes).
+* ``noise`` float64: the accel's noise block, then the gyro's (each chip's block starts at its
+  ``I_NOISE_BASE``; its cursor ``I_NOISE_I`` counts from there as ``GaussianBlock._i`` does).
 * ``out`` uint8 (passes × 14): accel flag + 6 bytes (DATAX0..DATAZ1, little-endian), gyro flag
-  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian); ``mag_in`` float64 (passes × 3).
+  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian).
 """
 from __future__ import annotations
 
@@ -42,10 +45,11 @@ C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C
 C_LEN = 9
 STOP_NONE, STOP_NAN, STOP_INF = 0, 1, 2
 # per-chip int64 slots
-(I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_LEN,
+(I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_BASE,
  I_ENABLED, I_FS_OK, I_CUTOFF_SET, I_SHIFT, I_LO, I_HI, I_KIND) = range(15)
 I_LEN = 15
 CTL_ROW = MOUNT_ROW = 2
+MAG_ROW = 3
 # per-chip float64 slots
 F_CUTOFF_HZ, F_Y0, F_Y1, F_Y2, F_ALPHA, F_SIGMA, F_K, F_OFF0, F_OFF1, F_OFF2 = range(10)
 F_LEN = 18                    # 10 used by a chip, 18 by the mount row
@@ -94,6 +98,7 @@ def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
     if sigma > 0.0:
         i = ist[c, I_NOISE_I]                # FrameBurst made sure the block lasts the frame
         ist[c, I_NOISE_I] = i + 3
+        i += ist[c, I_NOISE_BASE]
         n0, n1, n2 = noise[i], noise[i + 1], noise[i + 2]
     else:
         n0 = n1 = n2 = 0.0
@@ -128,7 +133,7 @@ def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
 
 
 @jit
-def frame_burst(b, delay, ist, fst, noise_a, noise_g, out, mag_in):
+def frame_burst(b, delay, ist, fst, noise, out):
     """Every pass of one frame on the simulated side (see the module's docstring)."""
     ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]
     plant_us, dt_us, start, frame_us, passes = ctl[C_PLANT_US], ctl[C_DT_US], ctl[C_START_US], \
@@ -155,11 +160,11 @@ def frame_burst(b, delay, ist, fst, noise_a, noise_g, out, mag_in):
                 else:
                     u2 = val
             if c == 0:
-                stop = _chip_sample(ist, fst, 0, noise_a, u0, u1, u2, target, out, k, 0)
+                stop = _chip_sample(ist, fst, 0, noise, u0, u1, u2, target, out, k, 0)
             elif c == 1:
-                stop = _chip_sample(ist, fst, 1, noise_g, u0, u1, u2, target, out, k, 7)
+                stop = _chip_sample(ist, fst, 1, noise, u0, u1, u2, target, out, k, 7)
             else:
-                mag_in[k, 0], mag_in[k, 1], mag_in[k, 2] = u0, u1, u2
+                fst[MAG_ROW + k, 0], fst[MAG_ROW + k, 1], fst[MAG_ROW + k, 2] = u0, u1, u2
                 stop = STOP_NONE
             if stop != STOP_NONE:
                 ctl[C_STOP], ctl[C_STOP_CHIP] = stop, c

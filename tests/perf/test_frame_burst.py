@@ -174,7 +174,7 @@ def test_compiled_chip_sample_writes_the_bytes_of_the_chips_sample(kind, setup, 
     fast._noise._buf = np.random.default_rng(99).standard_normal(3 * 4000).tolist()
     ref._noise._buf = list(fast._noise._buf)
     fb._load_chip(c, fast, kind)
-    noise = fb._noise_arrays[c]
+    noise = fb._noise
     out = np.zeros((1, BK.OUT_COLS), dtype=np.uint8)
     rng = np.random.default_rng(9)
     t = 0
