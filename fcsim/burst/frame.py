@@ -145,9 +145,7 @@ class FrameBurst:
         done, stop = ctl_l[BK.C_DONE], ctl_l[BK.C_STOP]
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
-        due = mag._due_us
-        mag_live = due is not None and not mag._locked and due <= end_us
-        mag_in = self._fst[BK.MAG_ROW:].tolist() if mag_live else None
+        writes = accel.writes, gyro.writes
         update, advance, spin, steps = faults.update, sim.clock.advance, fw.spin, self._steps
         t = start_us
         o = 0
@@ -164,15 +162,17 @@ class FrameBurst:
             if raw[o + 7]:
                 gregs[_G0:_G0 + 6] = raw[o + 8:o + 14]
                 gregs[REG_INT_STATUS] |= RAW_DATA_RDY_BIT
-            if mag_live:
-                u = mag_in[k]
+            due = mag._due_us                # a conversion lands: the chip measures this pass's view
+            if due is not None and t >= due:
+                u = self._fst[BK.MAG_ROW + k, :3].tolist()
                 mag.sample(u[0], u[1], u[2], t)
             spin()
             o += _COLS
         mag._t_us = end_us
-        if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch or faults.imu_active:
-            raise RuntimeError("frame burst: the fault state changed inside a frame "
-                               "(a parameter set during a main-loop pass?)")
+        if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch or faults.imu_active \
+                or writes != (accel.writes, gyro.writes):
+            raise RuntimeError("frame burst: the fault state or an IMU chip's configuration changed "
+                               "inside a frame (a parameter set or a register write during a pass?)")
         self.frames_burst += 1
         return True
 
