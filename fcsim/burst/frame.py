@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from fcsim.plant import vehicle as V
 from fcsim.burst import kernel as BK
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
