@@ -55,7 +55,8 @@ class FrameBurst:
         self._noise_arrays = [np.zeros(0), np.zeros(0)]
         self._noise = np.zeros(0)          # both blocks end to end (the kernel's argument)
         #: per chip, what the arrays were last synchronised with: (the chip's register-write
-        #: count, the low-pass time object written back); None: reload from the chip
+        #: count, the low-pass time object written back, the noise sigma); None: reload.  A
+        #: register write or a per-pass frame (which sets a new time object) means a reload
         self._synced: list = [None, None]
         self._bound = None
         self._checks: tuple = ()
@@ -130,9 +131,11 @@ class FrameBurst:
         ctl = self._ctl
         ctl[BK.C_PLANT_US], ctl[BK.C_START_US], ctl[BK.C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
-        if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us:
+        if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
+                or sa[2] != accel.noise_m_s2:
             self._load_chip(0, accel, BK.KIND_ADXL345)
-        if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us:
+        if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us \
+                or sg[2] != gyro.noise_rad_s:
             self._load_chip(1, gyro, BK.KIND_ITG3200)
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out)
         ia, ig, ctl_l = self._ist.tolist()
@@ -210,7 +213,7 @@ class FrameBurst:
         self._ist[1, BK.I_NOISE_BASE] = gyro_base      # (a new accel block moves the gyro's)
         self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
                                         off[0], off[1], off[2])
-        self._synced[c] = (chip.writes, t0)
+        self._synced[c] = (chip.writes, t0, sigma)
 
     def _store_chip(self, c: int, chip, i: list, y: list) -> None:
         """The kernel's state back into the chip object (which stays the truth)."""
@@ -222,4 +225,4 @@ class FrameBurst:
         f._y0, f._y1, f._y2, f._alpha = y[BK.F_Y0], y[BK.F_Y1], y[BK.F_Y2], y[BK.F_ALPHA]
         chip._next_sample_us = i[BK.I_NEXT_US] if i[BK.I_NEXT_SET] else None
         chip._noise._i = i[BK.I_NOISE_I]
-        self._synced[c] = (chip.writes, t)
+        self._synced[c] = (chip.writes, t, y[BK.F_SIGMA])
