@@ -14,10 +14,11 @@ bytes laid into the chips' register files (data-ready bit set as ``sample`` sets
 through its drivers and the chips' ``read_registers``.  The magnetometer measures itself from
 the pass's view the burst hands back (its conversion and data lock follow the bus).
 
-The chip objects stay the truth: their low-pass, timing and noise-cursor state is copied into
-the burst's arrays at the frame's start and back at its end, so the per-pass path can take
-over on any frame (it does whenever the burst does not apply).  Flights are bit-identical
-on both paths (tests/perf/test_frame_burst.py).
+The chip objects stay the truth: their low-pass, timing and noise-cursor state is written back
+from the burst's arrays at every burst frame's end, and read into them again only when the
+chip changed since (a register write, a per-pass frame, a new noise sigma), so the per-pass
+path can take over on any frame (it does whenever the burst does not apply).  Flights are
+bit-identical on both paths (tests/perf/test_frame_burst.py).
 """
 from __future__ import annotations
 

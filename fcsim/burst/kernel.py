@@ -19,9 +19,9 @@ infinite value to be quantised stops the burst at that pass (Python's ``floor`` 
 
 Layouts (written by ``FrameBurst``):
 
-* ``ist`` row 2 (the control row) int64: plant time µs, plant step µs, frame start µs, frame µs, passes, delay-ring
-  head (in/out), passes completed (out), stop reason (out: 0 none, 1 NaN, 2 infinite), the
-  chip that stopped (out: 0 accel, 1 gyro).
+* ``ist`` row 2 (:data:`CTL_ROW`) int64: plant time µs (in/out), plant step µs, frame start µs,
+  frame µs, passes, delay-ring head (in/out), passes completed (out), stop reason (out: 0 none,
+  1 NaN, 2 infinite), the chip that stopped (out: 0 accel, 1 gyro).
 * ``ist`` rows 0, 1 int64 (:data:`I_LEN`), ``fst`` rows 0, 1 float64 (:data:`F_LEN`): the accel's
   and the gyro's low-pass, timing, scale and noise-cursor state (slots below).
 * ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs;
