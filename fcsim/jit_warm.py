@@ -20,7 +20,8 @@ from pathlib import Path
 
 #: the modules whose numba kernels ``warm`` compiles (and, beside them, the firmware's laws:
 #: ``fcsim.firmware_jit.LAWS``, compiled through the firmware's hook, not module attributes)
-KERNEL_MODULES = ("fcsim.plant.kernel", "fcsim.plant.vehicle", "fcsim.plant.batch")
+KERNEL_MODULES = ("fcsim.plant.kernel", "fcsim.plant.vehicle", "fcsim.plant.batch",
+                  "fcsim.burst.kernel")
 #: niceness of the background compile (it shares the CPU with the running simulation)
 BACKGROUND_NICE = 10
 #: a lock file without a readable pid older than this is stale (its writer died mid-write)

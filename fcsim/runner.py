@@ -5,6 +5,10 @@ One frame of the firmware (10 ms at AeroQuad's 100 Hz) is split into
 that instant and the IMU chips are shown its truth, then the firmware
 oversamples (``spin``).  At the frame boundary the slow devices update, the
 firmware runs its task table (``tick``) and its PWM outputs go to the plant.
+Whenever it applies, the frame burst (:mod:`fcsim.burst.frame`) computes the
+simulated side of all the frame's passes in one compiled call, and the firmware's
+passes read its results as they would the per-pass loop's, bit for bit; the
+per-pass loop is the reference and runs on every other frame.
 Nothing here reads the wall clock: real-time pacing is an optional
 ``WallPacer``, and the same seed gives an identical recording.
 
@@ -24,6 +28,8 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from fcsim.burst.frame import FrameBurst
+from fcsim.burst.frame import compiled as frame_burst_compiled
 from fcsim.clock import SimClock
 from fcsim.config import VehicleConfig
 from fcsim.fault_params import SIM_PARAM_NAMES, SIM_PARAMS
@@ -128,6 +134,9 @@ class Simulation:
         #: (sim time s, impact speed m/s) of the crash, None while intact
         self.crash: tuple[float, float] | None = None
         self.reboots = 0
+        #: the frame burst (fcsim/burst/frame.py): the sim side of a frame's passes in
+        #: one compiled call whenever it applies; None: always the per-pass loop
+        self.burst = FrameBurst(self.spins_per_frame) if frame_burst_compiled() else None
         self.hal.update_slow()
         self.hal.update_sensors()
         self.firmware.boot()
@@ -150,17 +159,12 @@ class Simulation:
         pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
         self._apply_scenario()
         start = clock.now_us()
-        for k in range(1, self.spins_per_frame + 1):
-            target = start + self.frame_us * k // self.spins_per_frame
-            n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
-            self.faults.update(clock.now_us())
-            for hook in self.physics_hooks:
-                hook(self)
-            if n > 0:
-                pl.advance(n)
-            clock.advance(target - clock.now_us())
-            hal.update_sensors()
-            fw.spin()
+        self.faults.update(start)                # the first pass's, before either path
+        burst = self.burst
+        if burst is None or not burst.run(self, start):   # the same passes, the sim side in one call
+            self._passes(start)
+            if burst is not None:
+                burst.frames_per_pass += 1
         hal.update_slow()
         fw.tick()
         if fw.reboot_requested:
@@ -183,6 +187,24 @@ class Simulation:
         elif not math.isfinite(pl.x.sum()):
             self.outcome = SimOutcome.NAN
         return self.outcome
+
+    def _passes(self, start: int) -> None:
+        """The frame's main-loop passes one by one (the reference path; the first pass's fault
+        update is done): advance the plant to the pass's instant, show the chips its truth,
+        let the firmware oversample."""
+        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        for k in range(1, self.spins_per_frame + 1):
+            target = start + self.frame_us * k // self.spins_per_frame
+            n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
+            if k > 1:
+                self.faults.update(clock.now_us())
+            for hook in self.physics_hooks:
+                hook(self)
+            if n > 0:
+                pl.advance(n)
+            clock.advance(target - clock.now_us())
+            hal.update_sensors()
+            fw.spin()
 
     def reboot(self) -> None:
         """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: a new firmware on the same HAL and parameters,
