@@ -39,7 +39,7 @@ from gcs_bridge import identity, wire_pack
 from gcs_bridge.codec import ParamEncoding, encode_text
 from gcs_bridge.command_protocol import CommandProtocol
 from gcs_bridge.framing import DatagramReceiver, RxCounters, StreamReceiver
-from gcs_bridge.heartbeat import build_heartbeat, heartbeat_key
+from gcs_bridge.heartbeat import heartbeat_of_state
 from gcs_bridge.link_protocol import LinkProtocol
 from gcs_bridge.log_protocol import LogProtocol
 from gcs_bridge.mission_protocol import MissionProtocol
@@ -519,68 +519,81 @@ class MavlinkBridge:
         (sent together at the end of the tick)."""
         out = self._out = self._out_buf          # _in_tick, written out: this runs every tick
         try:
-            self._telemetry_tick()
+            api = self._api
+            try:
+                # an arm/mode change is looked for every STATUS_CHECK_EVERY ticks (the extra
+                # heartbeat within 50 ms of the change) in heartbeat_state(), which skips the
+                # sensor and pre-arm checks of the full status
+                # (a state-changing message sets the counter to -1: checked on the next tick)
+                tick = self._status_tick + 1
+                if tick == STATUS_CHECK_EVERY or tick == 0:
+                    self._status_tick = 0
+                    self._check_heartbeat(api)
+                else:
+                    self._status_tick = tick
+                home = api.home()
+                if home is not self._home_seen:    # a GpsFix is immutable: same object, same key
+                    self._home_changed(home)
+                texts = api.drain_status_text()
+                if texts:
+                    for s in texts:
+                        self.statustext(s.severity, s.text)
+            except Exception:
+                self._errors += 1
+            now = api.now_us()
+            if now >= self.streams.next_due_us:  # the idle tick (no stream due): one compare
+                self._send_due(now)
+            report, stream = self._jobs
+            try:
+                report()
+            except Exception:
+                self._errors += 1
+            try:
+                stream()
+            except Exception:
+                self._errors += 1
+            if self._tlog is not None:
+                self._tlog.flush()
         finally:
             if out:
                 self._flush()
             self._out = None
 
-    def _telemetry_tick(self) -> None:
-        api = self._api
+    def _check_heartbeat(self, api: VehicleApi) -> None:
+        hb = api.heartbeat_state()
+        key = (hb[0], hb[1], int(hb[2]))
+        if key != self._hb_key:
+            self._hb_key = key
+            self.send(heartbeat_of_state(self.ctx.mav, hb))
+
+    def _home_changed(self, home) -> None:
+        self._home_seen = home
+        hk = None if home is None else (home.latitude_deg, home.longitude_deg,
+                                        home.altitude_msl_m)
+        if hk != self._home_key:
+            self._home_key = hk
+            m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
+            if m is not None:
+                self.send(m)
+
+    def _send_due(self, now: int) -> None:
+        """Build and send the streams due at ``now`` (the vehicle's status built at most once)."""
+        due = self.streams.due(now)
+        if not due:
+            return
+        ctx = self.ctx
+        ctx.memo_status(True)
         try:
-            # an arm/mode change is looked for every STATUS_CHECK_EVERY ticks (the extra
-            # heartbeat within 50 ms of the change) in heartbeat_state(), which skips the
-            # sensor and pre-arm checks of the full status built only when a change is seen
-            tick = self._status_tick + 1
-            self._status_tick = tick = 0 if tick == STATUS_CHECK_EVERY else tick
-            if tick == 0:
-                armed, mode, state = api.heartbeat_state()
-                if (armed, mode, int(state)) != self._hb_key:
-                    st = api.status()
-                    self._hb_key = heartbeat_key(st)
-                    self.send(build_heartbeat(self._mav, st))
-            home = api.home()
-            if home is not self._home_seen:        # a GpsFix is immutable: same object, same key
-                self._home_seen = home
-                hk = None if home is None else (home.latitude_deg, home.longitude_deg,
-                                                home.altitude_msl_m)
-                if hk != self._home_key:
-                    self._home_key = hk
-                    m = self.streams.builder(mavlink.MAVLINK_MSG_ID_HOME_POSITION)(self.ctx)
-                    if m is not None:
-                        self.send(m)
-            texts = api.drain_status_text()
-            if texts:
-                for s in texts:
-                    self.statustext(s.severity, s.text)
-        except Exception:
-            self._errors += 1
-        due = self.streams.due(api.now_us())
-        if due:
-            ctx = self.ctx
-            ctx.memo_status(True)
-            try:
-                for sd in due:
-                    try:
-                        m = sd.builder(ctx)
-                    except Exception:
-                        self._errors += 1
-                        continue
-                    if m is not None:
-                        self.send(m)
-            finally:
-                ctx.memo_status(False)
-        report, stream = self._jobs
-        try:
-            report()
-        except Exception:
-            self._errors += 1
-        try:
-            stream()
-        except Exception:
-            self._errors += 1
-        if self._tlog is not None:
-            self._tlog.flush()
+            for sd in due:
+                try:
+                    m = sd.builder(ctx)
+                except Exception:
+                    self._errors += 1
+                    continue
+                if m is not None:
+                    self.send(m)
+        finally:
+            ctx.memo_status(False)
 
     def heartbeat_task(self) -> None:
         """1 Hz HEARTBEAT on its own task row."""
@@ -588,9 +601,11 @@ class MavlinkBridge:
 
     def _heartbeat_tick(self) -> None:
         try:
-            st = self._api.status()
-            self.send(build_heartbeat(self._mav, st))
-            self._hb_key = heartbeat_key(st)
+            # what a heartbeat says is heartbeat_state(): no full status (sensor and pre-arm
+            # checks) for it; the same bytes as build_heartbeat(status())
+            hb = self._api.heartbeat_state()
+            self.send(heartbeat_of_state(self.ctx.mav, hb))
+            self._hb_key = (hb[0], hb[1], int(hb[2]))
         except Exception:
             self._errors += 1
 

@@ -15,7 +15,7 @@ from types import MappingProxyType
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from firmware_model.messages import FlightMode, VehicleStatus
+from firmware_model.messages import FlightMode, SystemState, VehicleStatus
 
 #: MAV_AUTOPILOT the vehicle reports (its custom modes are PX4's)
 AUTOPILOT = mavlink.MAV_AUTOPILOT_PX4
@@ -41,8 +41,12 @@ MODE_FLAGS = MappingProxyType({
 
 def base_mode(status: VehicleStatus) -> int:
     """MAV_MODE_FLAG bits for ``status``."""
-    bits = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAGS.get(status.mode, 0)
-    if status.armed:
+    return _base_mode(status.armed, status.mode)
+
+
+def _base_mode(armed: bool, mode: FlightMode) -> int:
+    bits = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAGS.get(mode, 0)
+    if armed:
         bits |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     return bits
 
@@ -54,6 +58,13 @@ def heartbeat_key(status: VehicleStatus) -> tuple[bool, FlightMode, int]:
 
 def build_heartbeat(mav: mavlink.MAVLink, status: VehicleStatus) -> mavlink.MAVLink_message:
     """The vehicle's HEARTBEAT for ``status``."""
-    return mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, AUTOPILOT,
-                                base_mode(status), status.mode.custom_mode,
-                                int(status.system_state))
+    return heartbeat_of_state(mav, (status.armed, status.mode, status.system_state))
+
+
+def heartbeat_of_state(mav: mavlink.MAVLink, state: tuple[bool, FlightMode, SystemState]):
+    """The vehicle's HEARTBEAT for ``VehicleApi.heartbeat_state()``'s ``(armed, mode,
+    system_state)``: the same message as :func:`build_heartbeat` of the status they come from,
+    without building the status (its sensor and pre-arm checks)."""
+    armed, mode, system_state = state
+    return mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, AUTOPILOT, _base_mode(armed, mode),
+                                mode.custom_mode, int(system_state))

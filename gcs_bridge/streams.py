@@ -69,9 +69,12 @@ def _interval_us(rate_hz: float) -> int:
 
 
 class StreamScheduler:
-    """Per-message intervals (µs) and due times, all integers."""
+    """Per-message intervals (µs) and due times, all integers.
 
-    __slots__ = ("_defs", "_index", "_default", "_interval", "_next", "_next_any", "_fixed")
+    ``next_due_us`` (read it, never write it) is the soonest due time of any stream: a caller
+    whose clock is before it knows that :meth:`due` would return nothing."""
+
+    __slots__ = ("_defs", "_index", "_default", "_interval", "_next", "next_due_us", "_fixed")
 
     def __init__(self, streams: tuple[StreamDef, ...] = STREAMS, start_us: int = 0,
                  fixed: frozenset[int] = frozenset({0})) -> None:
@@ -84,7 +87,7 @@ class StreamScheduler:
         self._interval = list(self._default)
         self._next = [start_us] * len(streams)
         self._fixed = fixed       # ids whose rate is owned elsewhere (HEARTBEAT task)
-        self._next_any = start_us
+        self.next_due_us = start_us
 
     def builder(self, msg_id: int) -> Builder | None:
         """The builder of message ``msg_id`` (``None`` if no stream sends it)."""
@@ -107,7 +110,7 @@ class StreamScheduler:
             return False
         self._interval[i] = self._default[i] if interval_us == 0 else interval_us
         self._next[i] = now_us
-        self._next_any = min(self._next_any, now_us)
+        self.next_due_us = min(self.next_due_us, now_us)
         return True
 
     def set_group_rate(self, group: int, rate_hz: int, start: bool, now_us: int) -> int:
@@ -133,7 +136,7 @@ class StreamScheduler:
                 self._interval[i] = new
                 self._next[i] = now_us
                 changed += 1
-        self._next_any = min(self._next_any, now_us)
+        self.next_due_us = min(self.next_due_us, now_us)
         return changed
 
     def due(self, now_us: int) -> Sequence[StreamDef]:
@@ -142,7 +145,7 @@ class StreamScheduler:
         Nothing is built or allocated between two due times: the idle tick is one
         comparison and returns the same empty tuple.
         """
-        if now_us < self._next_any:
+        if now_us < self.next_due_us:
             return _NOTHING_DUE
         out: list[StreamDef] = []
         nxt, ivl = self._next, self._interval
@@ -160,5 +163,5 @@ class StreamScheduler:
                 nxt[i] = t
             if t < soonest:
                 soonest = t
-        self._next_any = soonest
+        self.next_due_us = soonest
         return out

@@ -121,9 +121,12 @@ class Frame:
 
 
 def _encoder_for(cls) -> Callable[..., Frame]:
-    """``<name>_encode`` with the signature of ``cls.__init__`` (its defaults too), returning a
-    :class:`Frame` of the arguments."""
-    params = list(inspect.signature(cls.__init__).parameters.values())[1:]
+    """``<name>_encode`` with the signature of ``MAVLink.<name>_encode`` (its defaults too:
+    HEARTBEAT's ``mavlink_version=3`` is the encode method's, not the class's), returning a
+    :class:`Frame` of the arguments (the generated encode passes them to ``cls`` in this
+    order)."""
+    encode = getattr(mavlink.MAVLink, f"{cls.msgname.lower()}_encode", None)
+    params = list(inspect.signature(encode or cls.__init__).parameters.values())[1:]
     scope: dict = {"Frame": Frame, "cls": cls}
     sig = []
     for i, p in enumerate(params):
@@ -139,6 +142,9 @@ def _encoder_for(cls) -> Callable[..., Frame]:
     return scope["encode"]
 
 
+#: message class -> its ``<name>_encode`` (shared by every encoder: a new bridge, e.g. after a
+#: reboot or the next run of a batch, compiles none again)
+_ENCODERS: dict[type, Callable[..., Frame]] = {}
 _CLASS_BY_ENCODE = {f"{cls.msgname.lower()}_encode": cls for cls in mavlink.mavlink_map.values()}
 
 
@@ -153,7 +159,9 @@ class FrameEncoder:
         cls = _CLASS_BY_ENCODE.get(name)
         if cls is None:
             return getattr(self._mav, name)
-        fn = _encoder_for(cls)
+        fn = _ENCODERS.get(cls)
+        if fn is None:                   # built once per process: a Frame holds no encoder state
+            fn = _ENCODERS[cls] = _encoder_for(cls)
         setattr(self, name, fn)          # later look-ups find it in the instance
         return fn
 

@@ -48,3 +48,27 @@ def test_heartbeat_from_gcs_reaches_api(rig):
     rig.send(rig.gcs.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, 0, 0, 0, 0))  # not a GCS
     rig.step(1)
     assert rig.vehicle.names().count("gcs_heartbeat") == 1
+
+
+def test_heartbeat_of_state_is_the_heartbeat_of_the_status_it_comes_from():
+    """The bridge builds its heartbeats from heartbeat_state() (no full status): byte for byte
+    the message build_heartbeat makes of the status, with either encoder."""
+    import gcs_bridge  # noqa: F401
+    from gcs_bridge import wire_pack
+    from gcs_bridge.heartbeat import build_heartbeat, heartbeat_of_state
+    from fake_vehicle import FakeVehicle
+
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = wire_pack.FrameEncoder(mav)
+    v = FakeVehicle()
+    seen = set()
+    for armed in (False, True):
+        for mode in FlightMode:
+            for state in (SystemState.STANDBY, SystemState.ACTIVE, SystemState.CRITICAL):
+                v.set_status(armed=armed, mode=mode, system_state=state)
+                want = build_heartbeat(mav, v.status()).pack(mav)
+                for e in (mav, enc):
+                    got = wire_pack.pack(heartbeat_of_state(e, v.heartbeat_state()), mav)
+                    assert got == want, (armed, mode, state)
+                seen.add(want)
+    assert len(seen) > 20          # the states give different heartbeats

@@ -109,3 +109,30 @@ def test_a_frame_takes_the_encode_defaults_and_answers_fields_like_the_message()
     signing.attach(mav)
     signed = wire_pack.pack(enc.attitude_encode(1, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0), mav)
     assert signed[2] & 0x01 and len(signed) == 10 + signed[1] + 2 + 13
+
+
+def test_every_encode_default_of_the_mavlink_object_is_the_frame_encoders():
+    """HEARTBEAT's ``mavlink_version`` defaults to 3 in ``MAVLink.heartbeat_encode`` but has no
+    default in the message class: the Frame encoder takes the encode method's signature."""
+    import inspect
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = wire_pack.FrameEncoder(mav)
+    hb = enc.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 1, 7 << 16, 3)
+    assert wire_pack.pack(hb, mav) == mav.heartbeat_encode(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 1, 7 << 16, 3).pack(mav)
+    assert hb.mavlink_version == 3
+    for cls in mavlink.mavlink_map.values():
+        name = f"{cls.msgname.lower()}_encode"
+        want = {p.name: p.default for p in inspect.signature(getattr(mav, name)).parameters.values()}
+        got = {p.name: p.default for p in inspect.signature(getattr(enc, name)).parameters.values()}
+        assert got == want, name
+
+
+def test_encoders_are_built_once_per_process_and_shared_by_every_encoder():
+    a = wire_pack.FrameEncoder(mavlink.MAVLink(None, srcSystem=1, srcComponent=1))
+    b = wire_pack.FrameEncoder(mavlink.MAVLink(None, srcSystem=2, srcComponent=1))
+    assert a.attitude_encode is b.attitude_encode      # no compile for a second bridge
+    mav_b = b._mav
+    frame = b.attitude_encode(5, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0)
+    assert wire_pack.pack(frame, mav_b) == mav_b.attitude_encode(
+        5, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0).pack(mav_b)
