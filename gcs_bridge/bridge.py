@@ -50,7 +50,7 @@ from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
 from gcs_bridge.transport import Transport
-from gcs_bridge.wire_pack import pack as _pack_frame
+from gcs_bridge.wire_pack import Frame, pack as _pack_frame
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_REPEAT_US = 1_000_000
@@ -318,7 +318,7 @@ class MavlinkBridge:
             self._out_len += len(buf)
         if self._tlog is not None:
             self._tlog.write(self._api.now_us(), buf)
-        t = msg.get_type()
+        t = msg.cls.msgname if type(msg) is Frame else msg.get_type()   # Frame: no call
         self._tx[t] = self._tx.get(t, 0) + 1
 
     def _transmit(self, data: bytes) -> None:
@@ -582,7 +582,7 @@ class MavlinkBridge:
         if not due:
             return
         ctx = self.ctx
-        ctx.memo_status(True)
+        ctx.memo_status(True, now)
         try:
             for sd in due:
                 try:

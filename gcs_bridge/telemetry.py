@@ -4,7 +4,8 @@ source has nothing to say, e.g. no GPS fix for GLOBAL_POSITION_INT).
 Each builder is ``fn(ctx: TelemetryContext) -> MAVLink_message | None`` and
 is referenced from the streams table (:mod:`gcs_bridge.streams`), which is
 also what REQUEST_MESSAGE looks up.  Units follow common.xml: mm, cm/s,
-cdeg, degE7, mG, mrad/s, mgauss, mV, cA.  All times from ``api.now_us()``.
+cdeg, degE7, mG, mrad/s, mgauss, mV, cA.  All times from ``api.now_us()`` (through
+:meth:`TelemetryContext.now_us`).
 One-shot identity messages (AUTOPILOT_VERSION, PROTOCOL_VERSION) live in
 :mod:`gcs_bridge.identity`.
 """
@@ -56,7 +57,7 @@ class TelemetryContext:
     constants."""
 
     __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us", "_status",
-                 "_memo")
+                 "_memo", "_now", "_gps", "_att", "_alt")
 
     def __init__(self, api: VehicleApi, mav: "mavlink.MAVLink | FrameEncoder", *, sysid: int,
                  compid: int,
@@ -67,8 +68,7 @@ class TelemetryContext:
         self.compid = compid
         self.capabilities = capabilities
         self.epoch_us = epoch_us
-        self._status = None
-        self._memo = False
+        self.memo_status(False)
 
     def status(self):
         """``api.status()``, built once per telemetry tick while the bridge runs its due
@@ -81,10 +81,50 @@ class TelemetryContext:
                 self._status = st
         return st
 
-    def memo_status(self, on: bool) -> None:
-        """Start (True) or end (False) the tick during which :meth:`status` is kept."""
+    def now_us(self) -> int:
+        """``api.now_us()``: the tick's time during a tick (the clock stands still in a task)."""
+        n = self._now
+        return self.api.now_us() if n is None else n
+
+    def gps(self):
+        """``api.gps()``, read once per tick during a tick (LOCAL_POSITION_NED, GLOBAL_POSITION_INT,
+        GPS_RAW_INT and VFR_HUD of one tick read the same fix)."""
+        g = self._gps
+        if g is _UNREAD:
+            g = self.api.gps()
+            if self._memo:
+                self._gps = g
+        return g
+
+    def attitude(self):
+        """``api.attitude()``, read once per tick during a tick."""
+        a = self._att
+        if a is _UNREAD:
+            a = self.api.attitude()
+            if self._memo:
+                self._att = a
+        return a
+
+    def altitude(self):
+        """``api.altitude()``, read once per tick during a tick."""
+        a = self._alt
+        if a is _UNREAD:
+            a = self.api.altitude()
+            if self._memo:
+                self._alt = a
+        return a
+
+    def memo_status(self, on: bool, now_us: int | None = None) -> None:
+        """Start (True, with the tick's ``now_us``) or end (False) the tick during which
+        :meth:`status`, :meth:`gps`, :meth:`attitude` and :meth:`altitude` are kept (builders only
+        read: nothing the vehicle publishes changes between two builders of one tick)."""
         self._memo = on
         self._status = None
+        self._now = now_us if on else None
+        self._gps = self._att = self._alt = _UNREAD
+
+
+_UNREAD = object()      # a memo slot not read yet this tick (None is a value: no fix)
 
 
 def _clamp(v: float, lo: int, hi: int) -> int:
@@ -158,18 +198,18 @@ def extended_sys_state(ctx: TelemetryContext):
 
 def attitude(ctx: TelemetryContext):
     """ATTITUDE: roll, pitch, yaw and body rates from the estimator."""
-    a = ctx.api.attitude()
+    a = ctx.attitude()
     r, p, y = a.euler_rad
     wr, wp, wy = a.rates_rad_s
-    return ctx.mav.attitude_encode(time_boot_ms(ctx.api.now_us()), r, p, y, wr, wp, wy)
+    return ctx.mav.attitude_encode(time_boot_ms(ctx.now_us()), r, p, y, wr, wp, wy)
 
 
 def attitude_quaternion(ctx: TelemetryContext):
     """ATTITUDE_QUATERNION: the estimator's attitude as a quaternion, with body rates."""
-    a = ctx.api.attitude()
+    a = ctx.attitude()
     w, x, y, z = a.q_ned_frd
     wr, wp, wy = a.rates_rad_s
-    return ctx.mav.attitude_quaternion_encode(time_boot_ms(ctx.api.now_us()), w, x, y, z,
+    return ctx.mav.attitude_quaternion_encode(time_boot_ms(ctx.now_us()), w, x, y, z,
                                               wr, wp, wy)
 
 
@@ -191,7 +231,7 @@ def attitude_target(ctx: TelemetryContext):
     if thrust is None:
         mask |= mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
         thrust = 0.0
-    return ctx.mav.attitude_target_encode(time_boot_ms(ctx.api.now_us()), mask, list(q),
+    return ctx.mav.attitude_target_encode(time_boot_ms(ctx.now_us()), mask, list(q),
                                           rates[0], rates[1], rates[2], thrust)
 
 
@@ -205,7 +245,7 @@ def highres_imu(ctx: TelemetryContext):
     mag = ctx.api.mag()
     mx, my, mz = mag.field_gauss if mag is not None else (0.0, 0.0, 0.0)
     fields = 0x3F | (0x1C0 if mag is not None else 0)   # HIGHRES_IMU_UPDATED_* acc, gyro, mag
-    return ctx.mav.highres_imu_encode(ctx.api.now_us(), ax, ay, az, gx, gy, gz, mx, my, mz,
+    return ctx.mav.highres_imu_encode(ctx.now_us(), ax, ay, az, gx, gy, gz, mx, my, mz,
                                       0.0, 0.0, 0.0, 0.0, fields)
 
 
@@ -218,7 +258,7 @@ def raw_imu(ctx: TelemetryContext):
     mag = ctx.api.mag()
     m = mag.raw if mag is not None else (0, 0, 0)
     c = _i16
-    return ctx.mav.raw_imu_encode(ctx.api.now_us(), c(a[0]), c(a[1]), c(a[2]),
+    return ctx.mav.raw_imu_encode(ctx.now_us(), c(a[0]), c(a[1]), c(a[2]),
                                   c(g[0]), c(g[1]), c(g[2]), c(m[0]), c(m[1]), c(m[2]))
 
 
@@ -233,7 +273,7 @@ def scaled_imu(ctx: TelemetryContext):
     gx, gy, gz = imu.gyro_rad_s
     mag = ctx.api.mag()
     mx, my, mz = mag.field_gauss if mag is not None else (0.0, 0.0, 0.0)
-    return ctx.mav.scaled_imu_encode(time_boot_ms(ctx.api.now_us()), c(ax * mg), c(ay * mg),
+    return ctx.mav.scaled_imu_encode(time_boot_ms(ctx.now_us()), c(ax * mg), c(ay * mg),
                                      c(az * mg), c(gx * 1e3), c(gy * 1e3), c(gz * 1e3),
                                      c(mx * 1e3), c(my * 1e3), c(mz * 1e3))
 
@@ -247,7 +287,7 @@ def ned_offset_m(fix: GpsFix, home: GpsFix) -> tuple[float, float]:
 
 
 def _height_m(ctx: TelemetryContext, fix: GpsFix, home: GpsFix | None) -> float:
-    alt = ctx.api.altitude()
+    alt = ctx.altitude()
     if alt.valid:
         return alt.height_m
     return fix.altitude_msl_m - home.altitude_msl_m if home is not None else 0.0
@@ -255,23 +295,23 @@ def _height_m(ctx: TelemetryContext, fix: GpsFix, home: GpsFix | None) -> float:
 
 def local_position_ned(ctx: TelemetryContext):
     """LOCAL_POSITION_NED: position and velocity about home (None without a 2-D fix or a home)."""
-    fix, home = ctx.api.gps(), ctx.api.home()
+    fix, home = ctx.gps(), ctx.api.home()
     if fix is None or home is None or fix.fix_type < 2:
         return None
     n, e = ned_offset_m(fix, home)
     vn, ve, vd = fix.velocity_ned_m_s
-    return ctx.mav.local_position_ned_encode(time_boot_ms(ctx.api.now_us()), n, e,
+    return ctx.mav.local_position_ned_encode(time_boot_ms(ctx.now_us()), n, e,
                                              -_height_m(ctx, fix, home), vn, ve, vd)
 
 
 def _heading_cdeg(ctx: TelemetryContext) -> int:
-    yaw = ctx.api.attitude().euler_rad[2]
+    yaw = ctx.attitude().euler_rad[2]
     return int(round(math.degrees(yaw) * 100.0)) % 36000
 
 
 def global_position_int(ctx: TelemetryContext):
     """GLOBAL_POSITION_INT: latitude, longitude, altitudes, velocity, heading (None without a fix)."""
-    fix = ctx.api.gps()
+    fix = ctx.gps()
     if fix is None or fix.fix_type < 2:
         return None
     home = ctx.api.home()
@@ -281,7 +321,7 @@ def global_position_int(ctx: TelemetryContext):
     # height to this altitude (QGC's take-off, go-to) gets no GPS vertical noise in it
     amsl = home.altitude_msl_m + height if home is not None else fix.altitude_msl_m
     return ctx.mav.global_position_int_encode(
-        time_boot_ms(ctx.api.now_us()), int(round(fix.latitude_deg * 1e7)),
+        time_boot_ms(ctx.now_us()), int(round(fix.latitude_deg * 1e7)),
         int(round(fix.longitude_deg * 1e7)), int(round(amsl * 1000.0)),
         int(round(height * 1000.0)), _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0),
         _heading_cdeg(ctx))
@@ -289,7 +329,7 @@ def global_position_int(ctx: TelemetryContext):
 
 def gps_raw_int(ctx: TelemetryContext):
     """GPS_RAW_INT: the GPS module's last fix as received (None before the first)."""
-    fix = ctx.api.gps()
+    fix = ctx.gps()
     if fix is None:
         return None
     vn, ve, _ = fix.velocity_ned_m_s
@@ -298,7 +338,7 @@ def gps_raw_int(ctx: TelemetryContext):
         else UINT16_MAX
     # eph/epv are HDOP/VDOP ×100 on the wire; we only know accuracies, so send "unknown"
     return ctx.mav.gps_raw_int_encode(
-        ctx.api.now_us(), int(fix.fix_type), int(round(fix.latitude_deg * 1e7)),
+        ctx.now_us(), int(fix.fix_type), int(round(fix.latitude_deg * 1e7)),
         int(round(fix.longitude_deg * 1e7)), int(round(fix.altitude_msl_m * 1000.0)),
         UINT16_MAX, UINT16_MAX, _clamp(speed * 100.0, 0, UINT16_MAX - 1), cog,
         _clamp(fix.satellites, 0, 254), 0, _clamp(fix.eph_m * 1000.0, 0, 2**32 - 1),
@@ -313,18 +353,18 @@ def home_position(ctx: TelemetryContext):
     return ctx.mav.home_position_encode(
         int(round(h.latitude_deg * 1e7)), int(round(h.longitude_deg * 1e7)),
         int(round(h.altitude_msl_m * 1000.0)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
-        0.0, 0.0, 0.0, ctx.api.now_us())
+        0.0, 0.0, 0.0, ctx.now_us())
 
 
 def vfr_hud(ctx: TelemetryContext):
     """VFR_HUD: speeds, heading, throttle, altitude and climb rate."""
     api = ctx.api
-    fix = api.gps()
+    fix = ctx.gps()
     speed = math.hypot(*fix.velocity_ned_m_s[:2]) if fix is not None else 0.0
     servos = api.servo_outputs_us()
     throttle = (_clamp((sum(servos) / len(servos) - 1000.0) / 10.0, 0, 100)
                 if servos else 0)
-    alt = api.altitude()
+    alt = ctx.altitude()
     alt_m = fix.altitude_msl_m if fix is not None else (alt.height_m if alt.valid else 0.0)
     return ctx.mav.vfr_hud_encode(speed, speed, _heading_cdeg(ctx) // 100, throttle, alt_m,
                                   alt.climb_m_s if alt.valid else 0.0)
@@ -334,7 +374,7 @@ def servo_output_raw(ctx: TelemetryContext):
     """SERVO_OUTPUT_RAW: the ESC pulses of the motors, µs."""
     out = [_clamp(v, 0, UINT16_MAX) for v in ctx.api.servo_outputs_us()[:16]]
     out += [0] * (16 - len(out))          # unused outputs: 0 (what clamping a 0 gives)
-    return ctx.mav.servo_output_raw_encode(ctx.api.now_us() & UINT32_MASK, 0, *out)
+    return ctx.mav.servo_output_raw_encode(ctx.now_us() & UINT32_MASK, 0, *out)
 
 
 def rc_channels(ctx: TelemetryContext):
@@ -342,12 +382,12 @@ def rc_channels(ctx: TelemetryContext):
     ch = list(ctx.api.rc_channels_us()[:RC_CHANNELS_MAX])
     n = len(ch)
     ch = [_clamp(v, 0, UINT16_MAX - 1) for v in ch] + [UINT16_MAX] * (RC_CHANNELS_MAX - n)
-    return ctx.mav.rc_channels_encode(time_boot_ms(ctx.api.now_us()), n, *ch, 255)
+    return ctx.mav.rc_channels_encode(time_boot_ms(ctx.now_us()), n, *ch, 255)
 
 
 def system_time(ctx: TelemetryContext):
     """SYSTEM_TIME: Unix time (the link's epoch plus sim time, 0 without an epoch) and time since boot."""
-    now = ctx.api.now_us()
+    now = ctx.now_us()
     unix_us = ctx.epoch_us + now if ctx.epoch_us else 0   # 0 = "no time" per common.xml
     return ctx.mav.system_time_encode(unix_us, time_boot_ms(now))
 

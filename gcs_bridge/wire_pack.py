@@ -29,7 +29,7 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from gcs_bridge.framing import MAGIC_V2, _crc16
+from gcs_bridge.framing import MAGIC_V2, _crc16, _mcrf4xx
 
 #: header after the magic byte: len, incompat flags, compat flags, seq, sysid, compid, msgid (3 B)
 _HEADER = struct.Struct("<BBBBBBHB")
@@ -190,7 +190,8 @@ def pack(msg, mav: mavlink.MAVLink) -> bytes:
         body = payload.rstrip(b"\0") or payload[:1]   # MAVLink 2 truncation keeps one byte
         frame = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
                              lo, hi) + body
-        return _MAGIC + frame + _CRC.pack(_crc16(frame + extra))
+        crc = _mcrf4xx(frame + extra, 0xFFFF) if _mcrf4xx is not None else _crc16(frame + extra)
+        return _MAGIC + frame + _CRC.pack(crc)
     else:
         cls = type(msg)
         mid = cls.id
