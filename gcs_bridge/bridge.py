@@ -259,6 +259,7 @@ class MavlinkBridge:
                                         inject_failure=inject_failure)
         self.params = ParamProtocol(api.params, self._mav, send, say, sysid=sysid,
                                     compid=compid, persist=persist, encoding=param_encoding)
+        self._param_queue = self.params.queue
         self.mission = MissionProtocol(api, self.ctx, send, say)
         self.setpoints = SetpointProtocol(api, sysid=sysid, compid=compid)
         self.link = LinkProtocol(api, self._mav, self.streams, send, sysid=sysid, compid=compid)
@@ -611,7 +612,7 @@ class MavlinkBridge:
 
     def param_stream_task(self) -> None:
         """50 Hz: the next PARAM_VALUEs of a running PARAM_REQUEST_LIST."""
-        if self.params.pending:              # nothing to stream (the usual tick): no batch
+        if self._param_queue:                # nothing to stream (the usual tick): no batch
             self._in_tick(self._param_stream_tick)
 
     def _param_stream_tick(self) -> None:

@@ -50,7 +50,10 @@ class ParamProtocol:
         self._persist = persist
         self._encoding = encoding
         self._per_tick = per_tick
-        self._queue: deque[int] = deque()
+        #: parameter indices still to be sent (one deque for the protocol's life: the bridge's
+        #: 50 Hz task tests it without a call; read it, never change it)
+        self.queue: deque[int] = deque()
+        self._queue = self.queue
 
     @property
     def pending(self) -> int:
@@ -78,7 +81,9 @@ class ParamProtocol:
     def handle_request_list(self, msg) -> None:
         """PARAM_REQUEST_LIST: queue every parameter; ``stream_task`` sends them."""
         if self._for_us(msg):
-            self._queue = deque(range(self._params.count))
+            q = self._queue                  # a new request restarts the list
+            q.clear()
+            q.extend(range(self._params.count))
 
     def handle_request_read(self, msg) -> None:
         """PARAM_REQUEST_READ: answer PARAM_VALUE for the index, or for the name when the index
