@@ -127,6 +127,19 @@ def test_command_request_message_qgc_extras_unsupported(rig):
         assert _ack(rig, got, 512).result == mavlink.MAV_RESULT_UNSUPPORTED
 
 
+def test_command_request_message_heartbeat_answers_a_heartbeat(rig):
+    """REQUEST_MESSAGE for HEARTBEAT (id 0): the builder encodes through the bridge's Frame
+    encoder, whose heartbeat_encode takes MAVLink's default mavlink_version = 3."""
+    rig.step(2)                     # past the start-up heartbeat
+    rig.clear()
+    got = rig.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 0)
+    assert _ack(rig, got, 512).result == mavlink.MAV_RESULT_ACCEPTED
+    hbs = rig.of("HEARTBEAT", got)
+    assert len(hbs) == 1
+    assert hbs[0].mavlink_version == 3 and hbs[0].autopilot == mavlink.MAV_AUTOPILOT_PX4
+    assert rig.bridge.stats().handler_errors == 0
+
+
 def test_command_request_home_without_home_is_temporarily_rejected(rig):
     rig.vehicle.home_value = None
     got = rig.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 242)
