@@ -57,7 +57,7 @@ class TelemetryContext:
     constants."""
 
     __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us", "_status",
-                 "_memo", "_now", "_gps", "_att", "_alt")
+                 "_memo", "_now", "_gps")
 
     def __init__(self, api: VehicleApi, mav: "mavlink.MAVLink | FrameEncoder", *, sysid: int,
                  compid: int,
@@ -96,32 +96,15 @@ class TelemetryContext:
                 self._gps = g
         return g
 
-    def attitude(self):
-        """``api.attitude()``, read once per tick during a tick."""
-        a = self._att
-        if a is _UNREAD:
-            a = self.api.attitude()
-            if self._memo:
-                self._att = a
-        return a
-
-    def altitude(self):
-        """``api.altitude()``, read once per tick during a tick."""
-        a = self._alt
-        if a is _UNREAD:
-            a = self.api.altitude()
-            if self._memo:
-                self._alt = a
-        return a
-
     def memo_status(self, on: bool, now_us: int | None = None) -> None:
         """Start (True, with the tick's ``now_us``) or end (False) the tick during which
-        :meth:`status`, :meth:`gps`, :meth:`attitude` and :meth:`altitude` are kept (builders only
-        read: nothing the vehicle publishes changes between two builders of one tick)."""
+        :meth:`status`, :meth:`gps` and :meth:`now_us` are kept (builders only read: nothing the
+        vehicle publishes changes between two builders of one tick). The attitude and altitude are
+        read directly: their getters are one call, a memo would cost as much."""
         self._memo = on
         self._status = None
         self._now = now_us if on else None
-        self._gps = self._att = self._alt = _UNREAD
+        self._gps = _UNREAD
 
 
 _UNREAD = object()      # a memo slot not read yet this tick (None is a value: no fix)
@@ -198,7 +181,7 @@ def extended_sys_state(ctx: TelemetryContext):
 
 def attitude(ctx: TelemetryContext):
     """ATTITUDE: roll, pitch, yaw and body rates from the estimator."""
-    a = ctx.attitude()
+    a = ctx.api.attitude()
     r, p, y = a.euler_rad
     wr, wp, wy = a.rates_rad_s
     return ctx.mav.attitude_encode(time_boot_ms(ctx.now_us()), r, p, y, wr, wp, wy)
@@ -206,7 +189,7 @@ def attitude(ctx: TelemetryContext):
 
 def attitude_quaternion(ctx: TelemetryContext):
     """ATTITUDE_QUATERNION: the estimator's attitude as a quaternion, with body rates."""
-    a = ctx.attitude()
+    a = ctx.api.attitude()
     w, x, y, z = a.q_ned_frd
     wr, wp, wy = a.rates_rad_s
     return ctx.mav.attitude_quaternion_encode(time_boot_ms(ctx.now_us()), w, x, y, z,
@@ -287,7 +270,7 @@ def ned_offset_m(fix: GpsFix, home: GpsFix) -> tuple[float, float]:
 
 
 def _height_m(ctx: TelemetryContext, fix: GpsFix, home: GpsFix | None) -> float:
-    alt = ctx.altitude()
+    alt = ctx.api.altitude()
     if alt.valid:
         return alt.height_m
     return fix.altitude_msl_m - home.altitude_msl_m if home is not None else 0.0
@@ -305,7 +288,7 @@ def local_position_ned(ctx: TelemetryContext):
 
 
 def _heading_cdeg(ctx: TelemetryContext) -> int:
-    yaw = ctx.attitude().euler_rad[2]
+    yaw = ctx.api.attitude().euler_rad[2]
     return int(round(math.degrees(yaw) * 100.0)) % 36000
 
 
@@ -364,7 +347,7 @@ def vfr_hud(ctx: TelemetryContext):
     servos = api.servo_outputs_us()
     throttle = (_clamp((sum(servos) / len(servos) - 1000.0) / 10.0, 0, 100)
                 if servos else 0)
-    alt = ctx.altitude()
+    alt = ctx.api.altitude()
     alt_m = fix.altitude_msl_m if fix is not None else (alt.height_m if alt.valid else 0.0)
     return ctx.mav.vfr_hud_encode(speed, speed, _heading_cdeg(ctx) // 100, throttle, alt_m,
                                   alt.climb_m_s if alt.valid else 0.0)

@@ -1,5 +1,5 @@
 """The telemetry tick reads the vehicle once per value: the builders of one tick share the
-status, the GPS fix, the attitude, the altitude and the time; outside a tick every read is fresh."""
+status, the GPS fix and the time; outside a tick every read is fresh."""
 from __future__ import annotations
 
 import gcs_bridge  # noqa: F401  (sets MAVLINK20 before any mavutil import)
@@ -69,7 +69,7 @@ def test_one_tick_reads_each_value_once_and_builds_the_same_bytes():
     memo = _frames(ctx, mav)
     ctx.memo_status(False)
     assert memo == fresh
-    assert v.reads == {"gps": 1, "attitude": 1, "altitude": 1, "status": 1}, v.reads
+    assert v.reads["gps"] == 1 and v.reads["status"] == 1 and "now_us" not in v.reads, v.reads
     # after the tick the values are read again: a new fix is seen
     v.gps_value = None
     assert ctx.gps() is None and ctx.now_us() == 1_234_567
