@@ -267,6 +267,25 @@ class SimFaults:
             self._params.set("SIM_GCS_FAIL_S", 0.0)   # the outage is over; a GCS sees it end
 
     @property
+    def registry(self) -> ParamRegistry:
+        """The parameter registry the fault state reads."""
+        return self._params
+
+    def quiet_version(self) -> int | None:
+        """The registry version at which :meth:`update` does nothing but note its time (no
+        turbulence, no gust to clear, no link outage to end); None when it has work to do.
+        While the registry stays at that version a caller may skip :meth:`update` and
+        :meth:`note_update` the last skipped instant instead (the frame burst does)."""
+        if not self._h or self._link_until_us is not None or self._turb[0] > 0.0 \
+                or self._gust.gust_ned_m_s != _ZERO3:
+            return None
+        return self._version
+
+    def note_update(self, now_us: int) -> None:
+        """What :meth:`update` at ``now_us`` does while :meth:`quiet_version` holds."""
+        self._last_update_us = now_us
+
+    @property
     def turbulent(self) -> bool:
         """True while :meth:`update` moves :attr:`plant_epoch` on every call: SIM_WIND_TURB is
         set, or a gust is left to be cleared (the runner's frame burst stands aside then)."""

@@ -31,6 +31,7 @@ from fcsim.sensors.hmc5883l import Hmc5883lChip
 from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
                                    REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
+from firmware_model.firmware import Firmware
 
 _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
@@ -89,6 +90,10 @@ class FrameBurst:
         ctl[BK.C_DT_US], ctl[BK.C_FRAME_US], ctl[BK.C_PASSES] = pl.dt_us, frame_us, passes
         self._load_mounts(board)
         self._draws = 3 * passes
+        # Firmware.spin is the IMU module's spin: called directly (one call less per pass)
+        # unless a subclass or an instance attribute replaced it
+        fw = sim.firmware
+        self._spin_is_imu = type(fw).spin is Firmware.spin and "spin" not in vars(fw)
 
     def applies(self, sim) -> bool:
         """Whether this frame may run on the burst (asked after the frame's first fault update)."""
@@ -149,18 +154,27 @@ class FrameBurst:
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
-        update, advance, spin, steps = faults.update, sim.clock.advance, fw.spin, self._steps
+        update, advance, steps = faults.update, sim.clock.advance, self._steps
+        spin = fw.imu.spin if self._spin_is_imu else fw.spin
+        # the fault update of each later pass, skipped while it would only note its time
+        quiet, registry, noted = faults.quiet_version(), faults.registry, None
         t = start_us
         o = 0
         for k in range(done if stop == BK.STOP_NONE else done + 1):
-            if k:
-                update(t)                    # at the previous pass's instant, as the loop does
+            if k:                            # at the previous pass's instant, as the loop does
+                if quiet is not None and registry.version == quiet:
+                    noted = t
+                else:
+                    update(t)
+                    quiet = noted = None     # (for the rest of the frame: it may have work now)
             advance(steps[k])
             t += steps[k]
             if raw[o]:
                 aregs[_A0:_A0 + 6] = raw[o + 1:o + 7]
                 aregs[REG_INT_SOURCE] |= DATA_READY_BIT
             if k == done:                    # the pass where a sample could not be quantised
+                if noted is not None:
+                    faults.note_update(noted)
                 self._stop(stop)
             if raw[o + 7]:
                 gregs[_G0:_G0 + 6] = raw[o + 8:o + 14]
@@ -171,6 +185,8 @@ class FrameBurst:
                 mag.sample(u[0], u[1], u[2], t)
             spin()
             o += _COLS
+        if noted is not None:
+            faults.note_update(noted)
         mag._t_us = end_us
         if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch or faults.imu_active \
                 or writes != (accel.writes, gyro.writes):

@@ -85,8 +85,9 @@ class OversampledAxes(I2cDeviceDriver):
         if data is None or len(data) != 6:
             self._record(False)
             return False
-        self.consecutive_failures = 0
-        self.healthy = True
+        if not self.healthy:            # (healthy implies no failure counted: see _record)
+            self.consecutive_failures = 0
+            self.healthy = True
         r = self._unpack(data)
         p0, p1, p2 = self._pair
         s = self._sum

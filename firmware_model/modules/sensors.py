@@ -109,28 +109,35 @@ class ImuModule:
 
     def spin(self) -> None:
         """One pass of the main loop: one burst per chip (or a calibration sample)."""
-        now = self._hal.clock.now_us()
-        if self.gyro_cal is not None:
-            raw = self.gyro.read_raw()
-            if raw is not None:
-                if self.gyro_cal.feed(raw, now):
-                    self.gyro.zero = self.gyro_cal.result
-                    self.gyro_cal = None
-                    self._gyro_zero_known = True
-        else:
+        if self.gyro_cal is None:
             self.gyro.measure()
-        if self.accel_cal is not None:
-            raw = self.accel.read_raw()
-            if raw is not None:
-                if self.accel_cal.feed(raw, now):
-                    bx, by, bz = self.accel_cal.result.bias_m_s2
-                    for name, v in (("ACC_BIAS_X", bx), ("ACC_BIAS_Y", by), ("ACC_BIAS_Z", bz)):
-                        self._params.set(name, v)
-                    self._load_bias()
-                    self._filter.reset()
-                    self.accel_cal = None
         else:
+            self._gyro_cal_sample()
+        if self.accel_cal is None:
             self.accel.measure()
+        else:
+            self._accel_cal_sample()
+
+    def _gyro_cal_sample(self) -> None:
+        """A gyro calibration sample (the zero is known once it completes)."""
+        raw = self.gyro.read_raw()
+        if raw is not None:
+            if self.gyro_cal.feed(raw, self._hal.clock.now_us()):
+                self.gyro.zero = self.gyro_cal.result
+                self.gyro_cal = None
+                self._gyro_zero_known = True
+
+    def _accel_cal_sample(self) -> None:
+        """An accelerometer calibration sample (the bias stored once it completes)."""
+        raw = self.accel.read_raw()
+        if raw is not None:
+            if self.accel_cal.feed(raw, self._hal.clock.now_us()):
+                bx, by, bz = self.accel_cal.result.bias_m_s2
+                for name, v in (("ACC_BIAS_X", bx), ("ACC_BIAS_Y", by), ("ACC_BIAS_Z", bz)):
+                    self._params.set(name, v)
+                self._load_bias()
+                self._filter.reset()
+                self.accel_cal = None
 
     def run_frame(self) -> None:
         """100 Hz: evaluate the sums, filter, publish (not while the gyro is uncalibrated)."""
