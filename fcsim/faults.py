@@ -276,14 +276,17 @@ class SimFaults:
         turbulence, no gust to clear, no link outage to end); None when it has work to do.
         While the registry stays at that version a caller may skip :meth:`update` and
         :meth:`note_update` the last skipped instant instead (the frame burst does)."""
-        if not self._h or self._link_until_us is not None or self._turb[0] > 0.0 \
+        if not self._h:                   # no SIM_ parameters: update never does anything
+            return self._params.version
+        if self._link_until_us is not None or self._turb[0] > 0.0 \
                 or self._gust.gust_ned_m_s != _ZERO3:
             return None
         return self._version
 
     def note_update(self, now_us: int) -> None:
         """What :meth:`update` at ``now_us`` does while :meth:`quiet_version` holds."""
-        self._last_update_us = now_us
+        if self._h:
+            self._last_update_us = now_us
 
     @property
     def turbulent(self) -> bool:

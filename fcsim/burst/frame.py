@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from fcsim.burst import kernel as BK
+from fcsim.clock import SimClock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
@@ -73,15 +74,18 @@ class FrameBurst:
         board or firmware object changes: a reboot builds a new firmware)."""
         pl, hal = sim.plant, sim.hal
         board = hal.board
-        self._bound = (pl, hal, board, sim.firmware)
+        self._bound = (pl, hal, board, sim.firmware, sim.clock)
         self._synced = [None, None]
         self._structural = self._compiled and type(board) is SparkfunImuBoard and not pl.thesis and \
             type(board.accel) is Adxl345Chip and type(board.gyro) is Itg3200Chip and \
             type(board.mag) is Hmc5883lChip
         # instance attributes that would shadow a method (a reference view, a truth hook)
-        self._shadows = tuple((vars(obj), name) for obj, names in (
+        # (per object: its live attribute names and the method names they must not hold)
+        self._shadows = tuple((vars(obj).keys(), frozenset(names)) for obj, names in (
             (pl, _PLANT_METHODS), (hal, ("update_sensors",)), (board, ("update",)),
-            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)) for name in names)
+            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)))
+        # the clock is a SimClock: the passes store its instant directly (forward only)
+        self._structural = self._structural and type(sim.clock) is SimClock
         frame_us, passes = sim.frame_us, self.passes
         offsets = [frame_us * k // passes for k in range(passes + 1)]
         self._offsets = offsets[1:]
@@ -101,15 +105,15 @@ class FrameBurst:
         board = hal.board
         bound = self._bound
         if bound is None or bound[0] is not sim.plant or bound[1] is not hal or bound[2] is not board \
-                or bound[3] is not sim.firmware:
+                or bound[3] is not sim.firmware or bound[4] is not sim.clock:
             self._bind(sim)
         if not self._structural:
             return False
         faults = sim.faults
         if sim.physics_hooks or faults.imu_active or faults.turbulent or board._reference:
             return False
-        for d, name in self._shadows:
-            if name in d:
+        for keys, names in self._shadows:
+            if not keys.isdisjoint(names):
                 return False
         # a noise-block refill inside the frame falls on the per-pass path
         draws, accel, gyro = self._draws, board.accel, board.gyro
@@ -154,7 +158,7 @@ class FrameBurst:
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
-        update, advance, steps = faults.update, sim.clock.advance, self._steps
+        update, clock, steps = faults.update, sim.clock, self._steps
         spin = fw.imu.spin if self._spin_is_imu else fw.spin
         # the fault update of each later pass, skipped while it would only note its time
         quiet, registry, noted = faults.quiet_version(), faults.registry, None
@@ -167,8 +171,8 @@ class FrameBurst:
                 else:
                     update(t)
                     quiet = noted = None     # (for the rest of the frame: it may have work now)
-            advance(steps[k])
             t += steps[k]
+            clock._now_us = t                # SimClock.advance(steps[k]) (steps are >= 0)
             if raw[o]:
                 aregs[_A0:_A0 + 6] = raw[o + 1:o + 7]
                 aregs[REG_INT_SOURCE] |= DATA_READY_BIT

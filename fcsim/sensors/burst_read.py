@@ -8,7 +8,8 @@ INT_SOURCE.DATA_READY when DATAX0..DATAZ1 are read, the ITG-3200 clears
 INT_STATUS.RAW_DATA_RDY when INT_STATUS is read) is worked out once per burst by the chip's
 :meth:`BurstReadChip._burst_clears`.  ``cached_reads = False`` is the readable reference path
 (every read through the register file); the two give the same bytes
-(tests/perf/test_chip_fast_path.py).
+(tests/perf/test_chip_fast_path.py).  :class:`~fcsim.sensors.i2c_bus.SimI2cBus` serves a cached
+burst itself from :meth:`BurstReadChip.burst_slices` (one call less per transaction).
 """
 from __future__ import annotations
 
@@ -41,6 +42,15 @@ class BurstReadChip:
         """Whether a burst over ``addresses`` clears the data-ready flag (chip-specific)."""
         raise NotImplementedError
 
+    def burst_slices(self) -> tuple[dict, bytearray, int, int] | None:
+        """What a bus needs to serve this chip's cached bursts itself, as :meth:`read_registers`
+        does: (the live ``(register, count) → clears`` dict, the register bytes, the status
+        register, its clear mask); None when ``read_registers`` is replaced (a subclass or an
+        instance attribute), so every read goes through it."""
+        if type(self).read_registers is not BurstReadChip.read_registers or "read_registers" in vars(self):
+            return None
+        return self._fast, self._regs, self.STATUS_REG, self.STATUS_CLEAR_MASK
+
     def read_registers(self, register: int, count: int) -> bytes | None:
         """Burst read of ``count`` bytes from ``register``; ``None`` = NACK (unreadable)."""
         key = (register, count)
@@ -57,7 +67,7 @@ class BurstReadChip:
         clears = self._clears.get(key)
         if clears is None:  # bursts repeat every loop pass: work it out once per burst
             clears = self._clears[key] = self._burst_clears(self._file.addresses(register, count))
-        if self.cached_reads and self._file.contiguous(register, count):
+        if self.cached_reads and count > 0 and self._file.contiguous(register, count):
             self._fast[key] = clears
         if clears:
             self._file.regs[self.STATUS_REG] &= self.STATUS_CLEAR_MASK

@@ -41,6 +41,10 @@ class DeviceStats:
     nacks: int = 0
 
 
+#: the cached bursts of a device that has none (every read goes through read_registers)
+_NO_SLICES: Mapping[tuple[int, int], bool] = {}
+
+
 class SimI2cBus:
     """The simulated I2C master (``Wire``) with attachable devices.
 
@@ -55,8 +59,10 @@ class SimI2cBus:
         self._devices: dict[int, I2cDevice] = {}
         self._forced_nack: set[int] = set()
         self._stats: dict[int, DeviceStats] = {}
-        #: address → (the device's read_registers, its stats) for present, un-NACKed devices;
-        #: rebuilt on attach / detach / set_nack, so a read is one lookup instead of three
+        #: address → (the device's read_registers, its stats, and the chip's cached bursts:
+        #: :meth:`BurstReadChip.burst_slices`, an empty dict for other devices) for present,
+        #: un-NACKed devices; rebuilt on attach / detach / set_nack, so a read is one lookup
+        #: instead of three and a cached burst is served without a call into the chip
         self._readers: dict[int, tuple[Callable[[int, int], bytes | None], DeviceStats]] = {}
         self.transactions = 0
         self.nacks = 0
@@ -78,8 +84,14 @@ class SimI2cBus:
         self._rebuild_readers()
 
     def _rebuild_readers(self) -> None:
-        self._readers = {a: (d.read_registers, self.stats(a)) for a, d in self._devices.items()
-                         if a not in self._forced_nack}
+        readers = {}
+        for a, d in self._devices.items():
+            if a not in self._forced_nack:
+                probe = getattr(d, "burst_slices", None)
+                sl = probe() if probe is not None else None
+                fast, regs, status, mask = sl if sl is not None else (_NO_SLICES, None, 0, 0xFF)
+                readers[a] = (d.read_registers, self.stats(a), fast, regs, status, mask)
+        self._readers = readers
 
     def device(self, address: int) -> I2cDevice | None:
         """The device attached at ``address``, if any."""
@@ -113,8 +125,16 @@ class SimI2cBus:
         """Burst-read ``count`` bytes from ``register``; ``None`` on NACK."""
         self.transactions += 1
         hit = self._readers.get(address)
-        if hit is not None and 0 <= register <= 0xFF and count > 0:    # present, not NACK-forced
-            read, st = hit
+        if hit is not None:                                  # present, not NACK-forced
+            read, st, fast, regs, status, mask = hit
+            clears = fast.get((register, count))
+            if clears is not None:      # a burst the chip serves as one slice (read before: valid)
+                st.transactions += 1
+                out = bytes(regs[register:register + count])
+                if clears:
+                    regs[status] &= mask
+                return out
+        if hit is not None and 0 <= register <= 0xFF and count > 0:
             st.transactions += 1
             out = read(register, count)
             if out is None:
