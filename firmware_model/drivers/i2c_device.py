@@ -82,13 +82,14 @@ class OversampledAxes(I2cDeviceDriver):
     def measure(self) -> bool:
         """Add one burst to the oversampling sums (runs on every main-loop pass)."""
         data = self.bus.read(self.address, self._reg, 6)
-        if data is None or len(data) != 6:
+        try:
+            r = self._unpack(data)          # a NACK (None) or a short burst raises
+        except (TypeError, struct.error):
             self._record(False)
             return False
         if not self.healthy:            # (healthy implies no failure counted: see _record)
             self.consecutive_failures = 0
             self.healthy = True
-        r = self._unpack(data)
         p0, p1, p2 = self._pair
         s = self._sum
         s[0] += r[p0]
