@@ -92,9 +92,7 @@ class OversampledAxes(I2cDeviceDriver):
             self.healthy = True
         p0, p1, p2 = self._pair
         s = self._sum
-        s[0] += r[p0]
-        s[1] += r[p1]
-        s[2] += r[p2]
+        s[0], s[1], s[2] = s[0] + r[p0], s[1] + r[p1], s[2] + r[p2]
         self._count += 1
         return True
 
