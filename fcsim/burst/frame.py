@@ -35,6 +35,12 @@ from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_ST
 from firmware_model.firmware import Firmware
 
 _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
+#: the kernel's row and column indices the per-frame code uses (module constants: no lookup)
+_C_DONE, _C_HEAD, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
+    BK.C_DONE, BK.C_HEAD, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP, BK.STOP_NONE)
+_F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
+_I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
+    BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
@@ -139,7 +145,7 @@ class FrameBurst:
             pl._apply_faults(faults)         # as the frame's first plant advance does
         plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
         ctl = self._ctl
-        ctl[BK.C_PLANT_US], ctl[BK.C_START_US], ctl[BK.C_HEAD] = pl.time_us, start_us, pl._delay_head
+        ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
         if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
                 or sa[2] != accel.noise_m_s2:
@@ -150,11 +156,11 @@ class FrameBurst:
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out)
         ia, ig, ctl_l = self._ist.tolist()
         fa, fg = self._fst[:2].tolist()
-        pl.time_us = ctl_l[BK.C_PLANT_US]
-        pl._delay_head = ctl_l[BK.C_HEAD]
+        pl.time_us = ctl_l[_C_PLANT_US]
+        pl._delay_head = ctl_l[_C_HEAD]
         self._store_chip(0, accel, ia, fa)
         self._store_chip(1, gyro, ig, fg)
-        done, stop = ctl_l[BK.C_DONE], ctl_l[BK.C_STOP]
+        done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
@@ -164,7 +170,7 @@ class FrameBurst:
         quiet, registry, noted = faults.quiet_version(), faults.registry, None
         t = start_us
         o = 0
-        for k in range(done if stop == BK.STOP_NONE else done + 1):
+        for k in range(done if stop == _STOP_NONE else done + 1):
             if k:                            # at the previous pass's instant, as the loop does
                 if quiet is not None and registry.version == quiet:
                     noted = t
@@ -239,11 +245,11 @@ class FrameBurst:
     def _store_chip(self, c: int, chip, i: list, y: list) -> None:
         """The kernel's state back into the chip object (which stays the truth)."""
         f = chip._lpf
-        if i[BK.I_LPF_T_SET]:                # (not on a frame stopped before the chip's first pass)
-            f._t_us = i[BK.I_LPF_T_US]
+        if i[_I_LPF_T_SET]:                  # (not on a frame stopped before the chip's first pass)
+            f._t_us = i[_I_LPF_T_US]
         t = f._t_us
-        f._dt_us = i[BK.I_LPF_DT_US]
-        f._y0, f._y1, f._y2, f._alpha = y[BK.F_Y0], y[BK.F_Y1], y[BK.F_Y2], y[BK.F_ALPHA]
-        chip._next_sample_us = i[BK.I_NEXT_US] if i[BK.I_NEXT_SET] else None
-        chip._noise._i = i[BK.I_NOISE_I]
-        self._synced[c] = (chip.writes, t, y[BK.F_SIGMA])
+        f._dt_us = i[_I_LPF_DT_US]
+        f._y0, f._y1, f._y2, f._alpha = y[_F_Y0], y[_F_Y1], y[_F_Y2], y[_F_ALPHA]
+        chip._next_sample_us = i[_I_NEXT_US] if i[_I_NEXT_SET] else None
+        chip._noise._i = i[_I_NOISE_I]
+        self._synced[c] = (chip.writes, t, y[_F_SIGMA])
