@@ -8,10 +8,12 @@ hook, no IMU fault filtering the truth, no turbulence stepping the wind per pass
 chip paths and the compiled plant) the simulated half of every pass is known at the frame's
 start.  :func:`fcsim.burst.kernel.frame_burst` computes it in one call: the plant
 advanced pass by pass and, per pass, the accelerometer's and the gyro's new-sample flag and
-data-register bytes.  Then, per pass, as before: the fault state's update, the clock, the
+data-register bytes.  Then, per pass, as before: the fault state's update (skipped, its
+instant noted, while ``SimFaults.quiet_version`` says it has nothing else to do), the clock, the
 bytes laid into the chips' register files (data-ready bit set as ``sample`` sets it) and
-``fw.spin()`` -- the firmware reads the bus between passes exactly as on the per-pass path,
-through its drivers and the chips' ``read_registers``.  The magnetometer measures itself from
+``fw.spin()`` (the IMU module's spin, called directly) -- the firmware reads the bus between
+passes exactly as on the per-pass path, through its drivers, ``SimI2cBus.read`` and the chips'
+register bytes (tests/perf/test_spin_paths.py).  The magnetometer measures itself from
 the pass's view the burst hands back (its conversion and data lock follow the bus).
 
 The chip objects stay the truth: their low-pass, timing and noise-cursor state is written back
