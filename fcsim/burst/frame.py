@@ -8,10 +8,12 @@ hook, no IMU fault filtering the truth, no turbulence stepping the wind per pass
 chip paths and the compiled plant) the simulated half of every pass is known at the frame's
 start.  :func:`fcsim.burst.kernel.frame_burst` computes it in one call: the plant
 advanced pass by pass and, per pass, the accelerometer's and the gyro's new-sample flag and
-data-register bytes.  Then, per pass, as before: the fault state's update, the clock, the
+data-register bytes.  Then, per pass, as before: the fault state's update (skipped, its
+instant noted, while ``SimFaults.quiet_version`` says it has nothing else to do), the clock, the
 bytes laid into the chips' register files (data-ready bit set as ``sample`` sets it) and
-``fw.spin()`` -- the firmware reads the bus between passes exactly as on the per-pass path,
-through its drivers and the chips' ``read_registers``.  The magnetometer measures itself from
+``fw.spin()`` (the IMU module's spin, called directly) -- the firmware reads the bus between
+passes exactly as on the per-pass path, through its drivers, ``SimI2cBus.read`` and the chips'
+register bytes (tests/perf/test_spin_paths.py).  The magnetometer measures itself from
 the pass's view the burst hands back (its conversion and data lock follow the bus).
 
 The chip objects stay the truth: their low-pass, timing and noise-cursor state is written back
@@ -25,14 +27,22 @@ from __future__ import annotations
 import numpy as np
 
 from fcsim.burst import kernel as BK
+from fcsim.clock import SimClock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
 from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
                                    REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
+from firmware_model.firmware import Firmware
 
 _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
+#: the kernel's row and column indices the per-frame code uses (module constants: no lookup)
+_C_DONE, _C_HEAD, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
+    BK.C_DONE, BK.C_HEAD, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP, BK.STOP_NONE)
+_F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
+_I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
+    BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
@@ -72,15 +82,18 @@ class FrameBurst:
         board or firmware object changes: a reboot builds a new firmware)."""
         pl, hal = sim.plant, sim.hal
         board = hal.board
-        self._bound = (pl, hal, board, sim.firmware)
+        self._bound = (pl, hal, board, sim.firmware, sim.clock)
         self._synced = [None, None]
         self._structural = self._compiled and type(board) is SparkfunImuBoard and not pl.thesis and \
             type(board.accel) is Adxl345Chip and type(board.gyro) is Itg3200Chip and \
             type(board.mag) is Hmc5883lChip
         # instance attributes that would shadow a method (a reference view, a truth hook)
-        self._shadows = tuple((vars(obj), name) for obj, names in (
+        # (per object: its live attribute names and the method names they must not hold)
+        self._shadows = tuple((vars(obj).keys(), frozenset(names)) for obj, names in (
             (pl, _PLANT_METHODS), (hal, ("update_sensors",)), (board, ("update",)),
-            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)) for name in names)
+            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)))
+        # the clock is a SimClock: the passes store its instant directly (forward only)
+        self._structural = self._structural and type(sim.clock) is SimClock
         frame_us, passes = sim.frame_us, self.passes
         offsets = [frame_us * k // passes for k in range(passes + 1)]
         self._offsets = offsets[1:]
@@ -89,6 +102,10 @@ class FrameBurst:
         ctl[BK.C_DT_US], ctl[BK.C_FRAME_US], ctl[BK.C_PASSES] = pl.dt_us, frame_us, passes
         self._load_mounts(board)
         self._draws = 3 * passes
+        # Firmware.spin is the IMU module's spin: called directly (one call less per pass)
+        # unless a subclass or an instance attribute replaced it
+        fw = sim.firmware
+        self._spin_is_imu = type(fw).spin is Firmware.spin and "spin" not in vars(fw)
 
     def applies(self, sim) -> bool:
         """Whether this frame may run on the burst (asked after the frame's first fault update)."""
@@ -96,15 +113,15 @@ class FrameBurst:
         board = hal.board
         bound = self._bound
         if bound is None or bound[0] is not sim.plant or bound[1] is not hal or bound[2] is not board \
-                or bound[3] is not sim.firmware:
+                or bound[3] is not sim.firmware or bound[4] is not sim.clock:
             self._bind(sim)
         if not self._structural:
             return False
         faults = sim.faults
         if sim.physics_hooks or faults.imu_active or faults.turbulent or board._reference:
             return False
-        for d, name in self._shadows:
-            if name in d:
+        for keys, names in self._shadows:
+            if not keys.isdisjoint(names):
                 return False
         # a noise-block refill inside the frame falls on the per-pass path
         draws, accel, gyro = self._draws, board.accel, board.gyro
@@ -130,7 +147,7 @@ class FrameBurst:
             pl._apply_faults(faults)         # as the frame's first plant advance does
         plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
         ctl = self._ctl
-        ctl[BK.C_PLANT_US], ctl[BK.C_START_US], ctl[BK.C_HEAD] = pl.time_us, start_us, pl._delay_head
+        ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
         if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
                 or sa[2] != accel.noise_m_s2:
@@ -141,26 +158,35 @@ class FrameBurst:
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out)
         ia, ig, ctl_l = self._ist.tolist()
         fa, fg = self._fst[:2].tolist()
-        pl.time_us = ctl_l[BK.C_PLANT_US]
-        pl._delay_head = ctl_l[BK.C_HEAD]
+        pl.time_us = ctl_l[_C_PLANT_US]
+        pl._delay_head = ctl_l[_C_HEAD]
         self._store_chip(0, accel, ia, fa)
         self._store_chip(1, gyro, ig, fg)
-        done, stop = ctl_l[BK.C_DONE], ctl_l[BK.C_STOP]
+        done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
-        update, advance, spin, steps = faults.update, sim.clock.advance, fw.spin, self._steps
+        update, clock, steps = faults.update, sim.clock, self._steps
+        spin = fw.imu.spin if self._spin_is_imu else fw.spin
+        # the fault update of each later pass, skipped while it would only note its time
+        quiet, registry, noted = faults.quiet_version(), faults.registry, None
         t = start_us
         o = 0
-        for k in range(done if stop == BK.STOP_NONE else done + 1):
-            if k:
-                update(t)                    # at the previous pass's instant, as the loop does
-            advance(steps[k])
+        for k in range(done if stop == _STOP_NONE else done + 1):
+            if k:                            # at the previous pass's instant, as the loop does
+                if quiet is not None and registry.version == quiet:
+                    noted = t
+                else:
+                    update(t)
+                    quiet = noted = None     # (for the rest of the frame: it may have work now)
             t += steps[k]
+            clock._now_us = t                # SimClock.advance(steps[k]) (steps are >= 0)
             if raw[o]:
                 aregs[_A0:_A0 + 6] = raw[o + 1:o + 7]
                 aregs[REG_INT_SOURCE] |= DATA_READY_BIT
             if k == done:                    # the pass where a sample could not be quantised
+                if noted is not None:
+                    faults.note_update(noted)
                 self._stop(stop)
             if raw[o + 7]:
                 gregs[_G0:_G0 + 6] = raw[o + 8:o + 14]
@@ -171,6 +197,8 @@ class FrameBurst:
                 mag.sample(u[0], u[1], u[2], t)
             spin()
             o += _COLS
+        if noted is not None:
+            faults.note_update(noted)
         mag._t_us = end_us
         if faults.plant_epoch != plant_epoch or faults.nack_epoch != nack_epoch or faults.imu_active \
                 or writes != (accel.writes, gyro.writes):
@@ -219,11 +247,11 @@ class FrameBurst:
     def _store_chip(self, c: int, chip, i: list, y: list) -> None:
         """The kernel's state back into the chip object (which stays the truth)."""
         f = chip._lpf
-        if i[BK.I_LPF_T_SET]:                # (not on a frame stopped before the chip's first pass)
-            f._t_us = i[BK.I_LPF_T_US]
+        if i[_I_LPF_T_SET]:                  # (not on a frame stopped before the chip's first pass)
+            f._t_us = i[_I_LPF_T_US]
         t = f._t_us
-        f._dt_us = i[BK.I_LPF_DT_US]
-        f._y0, f._y1, f._y2, f._alpha = y[BK.F_Y0], y[BK.F_Y1], y[BK.F_Y2], y[BK.F_ALPHA]
-        chip._next_sample_us = i[BK.I_NEXT_US] if i[BK.I_NEXT_SET] else None
-        chip._noise._i = i[BK.I_NOISE_I]
-        self._synced[c] = (chip.writes, t, y[BK.F_SIGMA])
+        f._dt_us = i[_I_LPF_DT_US]
+        f._y0, f._y1, f._y2, f._alpha = y[_F_Y0], y[_F_Y1], y[_F_Y2], y[_F_ALPHA]
+        chip._next_sample_us = i[_I_NEXT_US] if i[_I_NEXT_SET] else None
+        chip._noise._i = i[_I_NOISE_I]
+        self._synced[c] = (chip.writes, t, y[_F_SIGMA])
