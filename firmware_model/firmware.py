@@ -21,6 +21,7 @@ from firmware_model.messages import (
     LandedState, MagSample, PositionEstimate, SensorHealth, SystemState, VehicleStatus,
 )
 from firmware_model.modes import Frame, build_modes
+from firmware_model.modes.base import new_frame
 from firmware_model.modules.altitude import AltitudeModule
 from firmware_model.modules.battery import BatteryModule, descent_ceiling_us
 from firmware_model.modules.commander import AUTO_MODES, PILOT_MODES, SEV_NOTICE, SEV_WARNING, Commander
@@ -103,6 +104,7 @@ class Firmware:
             Task("storage", self._storage_task, 1, 500, 80, 2),      # save changed parameters
         ]
         self._frame_dt_s = 1.0 / fast
+        self._ctl_version = -1               # parameter version the control task's settings are from
         self.scheduler = Scheduler(fast, tasks, stopwatch=stopwatch)
         if api is None:
             api = FirmwareApi(self)
@@ -173,7 +175,7 @@ class Firmware:
     def current_frame(self) -> Frame:
         att = self.attitude_topic.latest
         alt = self.altitude_topic.latest
-        return Frame(att, alt.height_m if alt else 0.0, alt.climb_m_s if alt else 0.0,
+        return new_frame(att, alt.height_m if alt else 0.0, alt.climb_m_s if alt else 0.0,
                      att.euler_rad[2] if att else 0.0, self.position_topic.latest, self._frame_dt_s)
 
     def _enter_mode(self, mode: FlightMode, check: bool) -> CommandOutcome:
@@ -239,19 +241,25 @@ class Firmware:
         sp = self.setpoint
         frame = self.current_frame()
         stick = self.modes[c.mode].run(sp, frame)
-        if (c.failsafe == "battery" and int(self.params.get("FS_BAT_ACTION")) == 1 and sp.altitude_m is None
+        p = self.params
+        if p.version != self._ctl_version:   # the task's settings, once per parameter version
+            self._ctl_version = p.version
+            self._ctl_bat_descent = int(p.get("FS_BAT_ACTION")) == 1
+            self._ctl_hdg_fusion = p.get("HDG_FUSION")
+        if (c.failsafe == "battery" and self._ctl_bat_descent and sp.altitude_m is None
                 and not self.modes[c.mode].throttle_is_held()):
             sp.throttle_us = min(sp.throttle_us, self._battery_ceiling_us(sp.throttle_us))
         if sp.altitude_m is None:
             stick = min(stick, sp.throttle_us)
-        self.control.hover_us = self.hover.hover_us
-        self.control.heading_override_rad = (self.heading_fusion.heading_rad
-                                             if self.params.get("HDG_FUSION") else None)
-        self.control.run(c.armed, sp, frame.att, frame.height_m, frame.climb_m_s, stick_us=stick)
-        if c.armed and self.control.in_flight and sp.altitude_m is not None and frame.att is not None:
-            roll, pitch, _ = frame.att.euler_rad
-            self.hover.learn(self.control.throttle_us, frame.climb_m_s, max(abs(roll), abs(pitch)),
-                             self._frame_dt_s)
+        control, hover = self.control, self.hover
+        control.hover_us = hover.hover_us
+        control.heading_override_rad = self.heading_fusion.heading_rad if self._ctl_hdg_fusion else None
+        att = frame.att
+        control.run(c.armed, sp, att, frame.height_m, frame.climb_m_s, stick_us=stick)
+        if c.armed and control.in_flight and sp.altitude_m is not None and att is not None:
+            roll, pitch, _ = att.euler_rad
+            hover.learn(control.throttle_us, frame.climb_m_s, max(abs(roll), abs(pitch)),
+                        self._frame_dt_s)
 
     def _battery_ceiling_us(self, throttle_us: int) -> int:
         """The auto-descent throttle ceiling (FS_BAT_ACTION 1).

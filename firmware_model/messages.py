@@ -8,7 +8,7 @@ into NED.  Angles in radians unless the name says ``_deg``.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -245,3 +245,32 @@ class MissionItem:
     z: float = 0.0
     autocontinue: int = 1
     mission_type: int = 0
+
+
+# -- fast construction for the every-frame messages ------------------------------------------
+def positional_builder(cls):
+    """A function ``build(*fields)`` equal to ``cls(*fields)`` for a frozen, slotted dataclass,
+    about twice as fast: it fills the slots through their descriptors instead of the frozen
+    ``__init__``'s ``object.__setattr__`` per field.  Only for classes without ``__post_init__``
+    or defaults that matter (all fields are passed); the result is an ordinary instance (same
+    type, equality, repr, immutability), so every reader is unchanged."""
+    names = tuple(f.name for f in fields(cls))
+    if getattr(cls, "__post_init__", None) is not None:
+        raise TypeError(f"positional_builder: {cls.__name__} has __post_init__")
+    args = ", ".join(names)
+    body = "; ".join(f"_s{i}(o, {n})" for i, n in enumerate(names))
+    src = f"def build({args}):\n    o = _new(_cls); {body}\n    return o\n"
+    env = {"_new": object.__new__, "_cls": cls}
+    env.update({f"_s{i}": getattr(cls, n).__set__ for i, n in enumerate(names)})
+    exec(src, env)  # noqa: S102 - generated from the class's own slot names, as dataclasses does
+    build = env["build"]
+    build.__name__ = build.__qualname__ = f"build_{cls.__name__}"
+    build.__doc__ = f"``{cls.__name__}(*fields)``, positional, fast."
+    return build
+
+
+new_imu_sample = positional_builder(ImuSample)
+new_mag_sample = positional_builder(MagSample)
+new_attitude_estimate = positional_builder(AttitudeEstimate)
+new_altitude_estimate = positional_builder(AltitudeEstimate)
+new_position_estimate = positional_builder(PositionEstimate)

@@ -29,6 +29,8 @@ GAIN_LSB_PER_GAUSS = 1090.0  # CONFIG_B 0x20 on the 5883L (1300 on the 5843)
 REG_INDEX = (0, 2, 1)
 SIGN = (-1, 1, -1)
 _BE3 = struct.Struct(">hhh")
+_S0, _S1, _S2 = SIGN          # unpacked for measure()
+_I0, _I1, _I2 = REG_INDEX
 
 
 class Hmc5883l(I2cDeviceDriver):
@@ -69,7 +71,7 @@ class Hmc5883l(I2cDeviceDriver):
         if ok:
             r = _BE3.unpack(data)
             self.overflow = -4096 in r
-            raw = tuple(SIGN[i] * r[REG_INDEX[i]] for i in range(3))
+            raw = (_S0 * r[_I0], _S1 * r[_I1], _S2 * r[_I2])
             self.raw_body = raw
             b = self.bias_counts
             self.mag_counts = (raw[0] + b[0], raw[1] + b[1], raw[2] + b[2])

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from firmware_model.messages import AttitudeEstimate, CommandOutcome, FlightMode, PositionEstimate
+from firmware_model.messages import (AttitudeEstimate, CommandOutcome, FlightMode, PositionEstimate,
+                                     positional_builder)
 from firmware_model.modules.flight_control import Setpoint
 from firmware_model.parts import FirmwareParts
 
@@ -32,6 +33,10 @@ class Frame:
     def position_ne(self) -> tuple[float, float] | None:
         p = self.position
         return (p.north_m, p.east_m) if p is not None and p.valid else None
+
+
+#: ``Frame(*fields)``, positional and fast (the control task builds one every frame)
+new_frame = positional_builder(Frame)
 
 
 class Mode:

@@ -17,7 +17,7 @@ import math
 
 from firmware_model.bus import Topic
 from firmware_model.hal import PIN_RANGEFINDER, Hal
-from firmware_model.messages import AltitudeEstimate, AttitudeEstimate, ImuSample
+from firmware_model.messages import AltitudeEstimate, AttitudeEstimate, ImuSample, new_altitude_estimate
 
 #: MaxSonar LV analog output: Vcc/512 per inch, on a 3.3 V board
 VOLTS_PER_M = (3.3 / 512.0) / 0.0254
@@ -144,6 +144,6 @@ class AltitudeModule:
         elif fix is not None and now - self._gps_seen_us < 500_000:
             valid, source = True, "gps"
         height, climb = kf.x0, kf.x1
-        self._out.publish(AltitudeEstimate(now, height, climb, source,
-                                           bool(valid) and (self.present or source == "gps")
-                                           and math.isfinite(height)))
+        self._out.publish(new_altitude_estimate(now, height, climb, source,
+                                                bool(valid) and (self.present or source == "gps")
+                                                and math.isfinite(height)))

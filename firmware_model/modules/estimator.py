@@ -16,7 +16,7 @@ from firmware_model.lib.dcm import DcmEstimator, DcmGains, heading_vector
 from firmware_model.lib.dcm_law import DcmLaw, dcm_step
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.lib.mahony import ArgEstimator, MargEstimator
-from firmware_model.messages import AttitudeEstimate, ImuSample, MagSample
+from firmware_model.messages import AttitudeEstimate, ImuSample, MagSample, new_attitude_estimate
 from firmware_model.params import ParamRegistry
 
 DT_MIN_S, DT_MAX_S = 0.0002, 0.05
@@ -101,4 +101,4 @@ class EstimatorModule:
 
     def _publish(self, s: ImuSample) -> None:
         f = self._filter
-        self._out.publish(AttitudeEstimate(s.timestamp_us, f.q_ned_frd, f.euler_rad, s.gyro_rad_s))
+        self._out.publish(new_attitude_estimate(s.timestamp_us, f.q_ned_frd, f.euler_rad, s.gyro_rad_s))

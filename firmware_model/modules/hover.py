@@ -23,9 +23,24 @@ class HoverThrottle:
         self._params = params
         self._param_seen = float(params.get("ALT_HOVER_US"))
         self.value_us = self._param_seen
+        self._version = -1               # parameter version _sync last looked at
+        self._consts_version = -1        # ... and _consts
+
+    def _consts(self) -> None:
+        """The other parameters, read once per parameter version (every set bumps it)."""
+        params = self._params
+        self._consts_version = params.version
+        g = params.get
+        self._learn = g("ALT_HOVER_LEARN")
+        self._curve = int(g("THR_STICK_CURVE"))
+        self._top_us = float(g("THR_MAX"))
 
     def _sync(self) -> None:
-        p = float(self._params.get("ALT_HOVER_US"))
+        params = self._params
+        if params.version == self._version:      # no parameter set since the last look
+            return
+        self._version = params.version
+        p = float(params.get("ALT_HOVER_US"))
         if p != self._param_seen:            # set by the user (or loaded): adopt it
             self._param_seen = p
             self.value_us = p
@@ -38,7 +53,9 @@ class HoverThrottle:
     def learn(self, throttle_us: float, climb_m_s: float, tilt_rad: float, dt_s: float) -> None:
         """One frame of hovering under the altitude controller."""
         self._sync()
-        if not self._params.get("ALT_HOVER_LEARN"):
+        if self._params.version != self._consts_version:
+            self._consts()
+        if not self._learn:
             return
         if abs(climb_m_s) > LEARN_MAX_CLIMB_M_S or tilt_rad > LEARN_MAX_TILT_RAD:
             return
@@ -55,12 +72,14 @@ class HoverThrottle:
 
     def stick_throttle_us(self, stick_us: int, receiver) -> int:
         """The collective for a throttle stick: linear, or centre = hover (piecewise linear)."""
-        curve = int(self._params.get("THR_STICK_CURVE"))
+        if self._params.version != self._consts_version:
+            self._consts()
+        curve = self._curve
         centred = curve == 1 or (curve == 0 and receiver.joystick_throttle)
         if not centred:
             return stick_us
         hover = self.hover_us
         if stick_us <= 1500:
             return int(round(1000 + (stick_us - 1000) * (hover - 1000) / 500.0))
-        top = float(self._params.get("THR_MAX"))
+        top = self._top_us
         return int(round(hover + (stick_us - 1500) * (top - hover) / 500.0))

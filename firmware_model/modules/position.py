@@ -14,7 +14,7 @@ import math
 
 from firmware_model.bus import Topic
 from firmware_model.hal import Hal
-from firmware_model.messages import AttitudeEstimate, GpsFix, ImuSample, PositionEstimate
+from firmware_model.messages import AttitudeEstimate, GpsFix, ImuSample, PositionEstimate, new_position_estimate
 
 EARTH_RADIUS_M = 6_371_000.0
 K_POS = 0.05          # position correction per fix (GPS noise 0.3 m: a 4 s time constant)
@@ -82,4 +82,4 @@ class PositionModule:
             self.ve += K_VEL * (fix.velocity_ned_m_s[1] - self.ve)
         valid = fix is not None and fix.fix_type >= 3 and now - self._fix_us <= FIX_STALE_US \
             and math.isfinite(self.n + self.e)
-        self._out.publish(PositionEstimate(now, self.n, self.e, self.vn, self.ve, valid))
+        self._out.publish(new_position_estimate(now, self.n, self.e, self.vn, self.ve, valid))

@@ -23,7 +23,7 @@ from firmware_model.hal import Hal
 from firmware_model.lib import imu_law as IL
 from firmware_model.lib.filters import ACCEL_Z_SEED_M_S2, AccelFilter
 from firmware_model.lib.law_compiler import compiled
-from firmware_model.messages import ImuSample, MagSample
+from firmware_model.messages import ImuSample, MagSample, new_imu_sample, new_mag_sample
 from firmware_model.params import ParamRegistry
 
 #: consecutive failed transactions after which a device counts as dead
@@ -186,7 +186,7 @@ class ImuModule:
         gyro_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
         o = IL.ACCEL_RAW
         accel_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
-        self._topic.publish(ImuSample(self._hal.clock.now_us(), gyro, accel, filtered, gyro_raw, accel_raw))
+        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, filtered, gyro_raw, accel_raw))
 
 
 class MagModule:
@@ -198,6 +198,7 @@ class MagModule:
         self._topic = topic
         self.mag = Hmc5883l(hal.i2c)
         self.present = False
+        self._bias_version = -1
 
     def boot(self) -> None:
         self.present = self.mag.initialize()
@@ -206,8 +207,9 @@ class MagModule:
         return self.mag.detected and self.mag.consecutive_failures < DEAD_AFTER_FAILURES
 
     def run(self) -> None:
-        p = self._params
-        self.mag.bias_counts = (p.get("MAG_BIAS_X"), p.get("MAG_BIAS_Y"), p.get("MAG_BIAS_Z"))
-        if self.mag.measure():
-            self._topic.publish(MagSample(self._hal.clock.now_us(), self.mag.field_gauss,
-                                          self.mag.raw_body))
+        p, mag = self._params, self.mag
+        if p.version != self._bias_version:      # the bias, once per parameter version
+            self._bias_version = p.version
+            mag.bias_counts = (p.get("MAG_BIAS_X"), p.get("MAG_BIAS_Y"), p.get("MAG_BIAS_Z"))
+        if mag.measure():
+            self._topic.publish(new_mag_sample(self._hal.clock.now_us(), mag.field_gauss, mag.raw_body))
