@@ -27,6 +27,7 @@ from firmware_model.modules.altitude_aq import AUX1_ENGAGE_BELOW_US, AeroQuadAlt
 from firmware_model.modules.flight_control import Setpoint, stick_setpoint
 
 ALT_STICK_DEADBAND_US = 90
+_THROTTLE, _ATTITUDE = Channel.THROTTLE, FlightMode.ATTITUDE    # bound once (enum attributes are slow)
 #: the modes that fly on AeroQuad's one altitude hold (POSITION and AUTO_MISSION with AQ_NAV 1)
 AQ_HOLD_MODES = (FlightMode.ALT_HOLD, FlightMode.POSITION, FlightMode.AUTO_MISSION)
 
@@ -56,10 +57,20 @@ class AltHoldMode(Mode):
         super().__init__(fw)
         self.aq = AeroQuadAltitudeHold()
         self._aq_last_us: int | None = None
+        self._version = -1
+
+    def _settings(self) -> None:
+        """The every-frame settings, read once per parameter version (every set bumps it)."""
+        p = self.fw.params
+        self._version = p.version
+        self._aeroquad = int(p.get("ALT_HOLD_TYPE")) == 1
+        self._max_tilt_rad = math.radians(p.get("ATT_MAX_DEG"))
 
     @property
     def aeroquad(self) -> bool:
-        return int(self.params.get("ALT_HOLD_TYPE")) == 1
+        if self.fw.params.version != self._version:
+            self._settings()
+        return self._aeroquad
 
     def refusal(self) -> str | None:
         if self.aeroquad:   # AeroQuad engages whatever the sensors say (stick passes through)
@@ -87,12 +98,15 @@ class AltHoldMode(Mode):
             self._aq_last_us = None
 
     def run(self, sp: Setpoint, frame: Frame) -> int:
-        if self.aeroquad:
+        fw = self.fw
+        if fw.params.version != self._version:
+            self._settings()
+        if self._aeroquad:
             return self._run_aeroquad(sp, frame)
-        cmds = self.fw.receiver.commands_us
-        stick = cmds[Channel.THROTTLE]
-        stick_setpoint(sp, cmds, FlightMode.ATTITUDE, math.radians(self.params.get("ATT_MAX_DEG")))
-        hold_altitude(self.fw, sp, stick, frame)
+        cmds = fw.receiver.commands_us
+        stick = cmds[_THROTTLE]
+        stick_setpoint(sp, cmds, _ATTITUDE, self._max_tilt_rad)
+        hold_altitude(fw, sp, stick, frame)
         return stick
 
     def _run_aeroquad(self, sp: Setpoint, frame: Frame) -> int:

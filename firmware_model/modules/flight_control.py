@@ -19,6 +19,14 @@ import numpy as np
 from firmware_model.hal import Hal
 from firmware_model.lib import control_law as CL
 from firmware_model.lib import quat
+from firmware_model.lib.control_law import (  # the law's buffer offsets, bound once for _run_law
+    ALT_SP as _ALT_SP, BASE as _BASE, CLIMB as _CLIMB, CLIMB_SP as _CLIMB_SP, CMD as _CMD,
+    GYRO as _GYRO, HDG as _HDG, HDG_MODE as _HDG_MODE, HEIGHT as _HEIGHT, HOLD as _HOLD,
+    HOLD_SET as _HOLD_SET, IN_FLIGHT as _IN_FLIGHT, NOW as _NOW, OUT as _OUT, PITCH as _PITCH,
+    RATES as _RATES, RATE_MODE as _RATE_MODE, ROLL as _ROLL, SP_A as _SP_A, SP_B as _SP_B,
+    STICK as _STICK, STICK_SET as _STICK_SET, THROTTLE as _THROTTLE, THR_MODE as _THR_MODE,
+    YAW_RATE as _YAW_RATE, YAW_SP as _YAW_SP, YAW_SP_SET as _YAW_SP_SET, YAW_STICK as _YAW_STICK,
+)
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.lib.mixer import QUAD_X, MotorLimits, motor_outputs
 from firmware_model.lib.pid import PidGains, PidState, update_pid, zero_integral
@@ -207,52 +215,52 @@ class FlightControl:
         if timed_capture:
             throttle = self._throttle(sp, height_m, climb_m_s, now)
             yaw_rate += self._heading_hold(sp, hdg, throttle, now)
-            m[CL.THR_MODE], m[CL.THROTTLE], m[CL.HDG_MODE] = 0.0, throttle, 0.0
+            m[_THR_MODE], m[_THROTTLE], m[_HDG_MODE] = 0.0, throttle, 0.0
         else:
             if sp.altitude_m is None:
                 self.altitude_target_m = None
-                m[CL.THR_MODE], m[CL.THROTTLE] = 0.0, min(int(sp.throttle_us), self._thr_max)
+                m[_THR_MODE], m[_THROTTLE] = 0.0, min(int(sp.throttle_us), self._thr_max)
             else:
                 self.altitude_target_m = sp.altitude_m
-                m[CL.THR_MODE], m[CL.ALT_SP], m[CL.CLIMB_SP] = 1.0, sp.altitude_m, sp.climb_m_s
-                m[CL.HEIGHT], m[CL.CLIMB] = height_m, climb_m_s
-                m[CL.BASE] = self.hover_us if self.hover_us is not None else self._alt_hover_us
+                m[_THR_MODE], m[_ALT_SP], m[_CLIMB_SP] = 1.0, sp.altitude_m, sp.climb_m_s
+                m[_HEIGHT], m[_CLIMB] = height_m, climb_m_s
+                m[_BASE] = self.hover_us if self.hover_us is not None else self._alt_hover_us
             if self._hdg_hold:
-                m[CL.HDG_MODE], m[CL.HDG], m[CL.YAW_STICK] = 1.0, hdg, sp.yaw_rate_rad_s
+                m[_HDG_MODE], m[_HDG], m[_YAW_STICK] = 1.0, hdg, sp.yaw_rate_rad_s
                 target, held = sp.yaw_rad, self.hold_heading_rad
                 if target is None:
-                    m[CL.YAW_SP_SET] = 0.0
+                    m[_YAW_SP_SET] = 0.0
                 else:
-                    m[CL.YAW_SP_SET], m[CL.YAW_SP] = 1.0, target
+                    m[_YAW_SP_SET], m[_YAW_SP] = 1.0, target
                 if held is None:
-                    m[CL.HOLD_SET] = 0.0
+                    m[_HOLD_SET] = 0.0
                 else:
-                    m[CL.HOLD_SET], m[CL.HOLD] = 1.0, held
+                    m[_HOLD_SET], m[_HOLD] = 1.0, held
             else:
-                m[CL.HDG_MODE] = 0.0
-        m[CL.NOW] = now
-        m[CL.IN_FLIGHT] = self.in_flight
+                m[_HDG_MODE] = 0.0
+        m[_NOW] = now
+        m[_IN_FLIGHT] = self.in_flight
         if rates is None:
-            m[CL.RATES], m[CL.SP_A], m[CL.SP_B] = 0.0, sp.roll_rad, sp.pitch_rad
+            m[_RATES], m[_SP_A], m[_SP_B] = 0.0, sp.roll_rad, sp.pitch_rad
         else:
-            m[CL.RATES], m[CL.SP_A], m[CL.SP_B] = 1.0, rates[0], rates[1]
-        m[CL.ROLL], m[CL.PITCH] = roll, pitch
-        g = CL.GYRO
+            m[_RATES], m[_SP_A], m[_SP_B] = 1.0, rates[0], rates[1]
+        m[_ROLL], m[_PITCH] = roll, pitch
+        g = _GYRO
         m[g], m[g + 1], m[g + 2] = att.rates_rad_s
-        m[CL.YAW_RATE] = yaw_rate
+        m[_YAW_RATE] = yaw_rate
         if stick_us is None:
-            m[CL.STICK_SET] = 0.0
+            m[_STICK_SET] = 0.0
         else:
-            m[CL.STICK_SET], m[CL.STICK] = 1.0, stick_us
-        m[CL.RATE_MODE] = sp.rate_mode
+            m[_STICK_SET], m[_STICK] = 1.0, stick_us
+        m[_RATE_MODE] = sp.rate_mode
         self._law(self._b)
         if not timed_capture and self._hdg_hold:
-            self.hold_heading_rad = m[CL.HOLD] if m[CL.HOLD_SET] != 0.0 else None
-        self.in_flight = m[CL.IN_FLIGHT] != 0.0
-        c = CL.CMD
+            self.hold_heading_rad = m[_HOLD] if m[_HOLD_SET] != 0.0 else None
+        self.in_flight = m[_IN_FLIGHT] != 0.0
+        c = _CMD
         self.axis_cmd = (m[c], m[c + 1], m[c + 2])
-        self.throttle_us = int(m[CL.THROTTLE])
-        o = CL.OUT
+        self.throttle_us = int(m[_THROTTLE])
+        o = _OUT
         self.motors_us = [int(m[o]), int(m[o + 1]), int(m[o + 2]), int(m[o + 3])]
         self._hal.pwm.write_us(self.motors_us)
         return self.motors_us
@@ -304,16 +312,21 @@ class FlightControl:
         return math.radians(self._pid("heading", 0.0, -err_deg, now))
 
 
+# enum members bound once (an enum class attribute costs ~0.25 us, a module global ~0.02 us)
+_CH_ROLL, _CH_PITCH, _CH_YAW, _CH_THROTTLE = Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE
+_RATE = FlightMode.RATE
+
+
 def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: float) -> None:
     """Fill ``sp`` from the receiver commands (AeroQuad stick scaling, ``Receiver.h``)."""
-    roll_us = commands_us[Channel.ROLL]
-    pitch_us = commands_us[Channel.PITCH]
-    sp.yaw_rate_rad_s = stick_to_rate_rad_s(commands_us[Channel.YAW])
+    roll_us = commands_us[_CH_ROLL]
+    pitch_us = commands_us[_CH_PITCH]
+    sp.yaw_rate_rad_s = stick_to_rate_rad_s(commands_us[_CH_YAW])
     sp.yaw_rad = None
-    sp.throttle_us = commands_us[Channel.THROTTLE]
+    sp.throttle_us = commands_us[_CH_THROTTLE]
     sp.altitude_m = None
     sp.climb_m_s = 0.0
-    if mode is FlightMode.RATE:
+    if mode is _RATE:
         # stick > 1500 on pitch is nose down (AeroQuad); FRD pitch rate is nose up
         sp.rates_rad_s = (stick_to_rate_rad_s(roll_us), -stick_to_rate_rad_s(pitch_us), sp.yaw_rate_rad_s)
         sp.rate_mode = True
