@@ -38,6 +38,9 @@ _ROLL, _PITCH, _YAW, _THROTTLE, _MODE, _AUX1, _AUX2, _AUX3 = (int(c) for c in (
     Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE, Channel.MODE, Channel.AUX1,
     Channel.AUX2, Channel.AUX3))
 
+#: flight modes run_sticks compares every 50 Hz frame, bound once (enum attributes are slow)
+_FM_ATTITUDE, _FM_RATE, _FM_ALT_HOLD, _FM_AUTO_MISSION, _FM_POSITION = (
+    FlightMode.ATTITUDE, FlightMode.RATE, FlightMode.ALT_HOLD, FlightMode.AUTO_MISSION, FlightMode.POSITION)
 
 class Commander:
     """Owns ``armed``, the flight mode and the failsafe state.
@@ -192,23 +195,23 @@ class Commander:
         self._cal_gesture = cal
         if not rc_present:
             return
-        switch_mode = FlightMode.ATTITUDE if commands_us[_MODE] > 1500 else FlightMode.RATE
+        switch_mode = _FM_ATTITUDE if commands_us[_MODE] > 1500 else _FM_RATE
         if int(self._params.get("ALT_HOLD_TYPE")) == 1:
             # AeroQuad isPositionHoldEnabledByUser: AUX1 below 1750, in rate or attitude mode
             if commands_us[_AUX1] < 1750:
-                switch_mode = FlightMode.ALT_HOLD
-        elif switch_mode is FlightMode.ATTITUDE and commands_us[_AUX1] > 1500:
-            switch_mode = FlightMode.ALT_HOLD
+                switch_mode = _FM_ALT_HOLD
+        elif switch_mode is _FM_ATTITUDE and commands_us[_AUX1] > 1500:
+            switch_mode = _FM_ALT_HOLD
         if int(self._params.get("AQ_NAV")) == 1:
             # AeroQuad processGpsNavigationStateFromReceiverCommand: AUX2 < 1750 flies the
             # mission (then home), else AUX1 < 1250 holds the position (both on the altitude hold)
             if commands_us[_AUX2] < 1750:
-                switch_mode = FlightMode.AUTO_MISSION
+                switch_mode = _FM_AUTO_MISSION
             elif commands_us[_AUX1] < 1250:
-                switch_mode = FlightMode.POSITION
+                switch_mode = _FM_POSITION
         if (self._params.get("ALT_AUTOLAND") and commands_us[_AUX3] < 1750
-                and switch_mode in (FlightMode.RATE, FlightMode.ATTITUDE)):
-            switch_mode = FlightMode.ALT_HOLD       # AeroQuad AUX3 auto-land runs on the altitude hold
+                and switch_mode in (_FM_RATE, _FM_ATTITUDE)):
+            switch_mode = _FM_ALT_HOLD       # AeroQuad AUX3 auto-land runs on the altitude hold
         if switch_mode is not self._last_switch_mode:
             first = self._last_switch_mode is None
             self._last_switch_mode = switch_mode

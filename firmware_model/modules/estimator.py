@@ -66,10 +66,11 @@ class EstimatorModule:
             self._use_mag = bool(p.get("EST_USE_MAG"))
             if self.kind == DCM:
                 self._filter.gains = self._gains()
-        if not self._imu.updated_since(self._last_imu_seq):
+        imu = self._imu
+        if imu.seq == self._last_imu_seq:       # Topic.updated_since, inlined
             return
-        self._last_imu_seq = self._imu.seq
-        s = self._imu.latest
+        self._last_imu_seq = imu.seq
+        s = imu.latest
         mag = self._mag.latest if self._use_mag else None
         if mag is not None and s.timestamp_us - mag.timestamp_us > MAG_FRESH_US:
             mag = None                       # compass dead or stalled: heading from the gyro
@@ -87,13 +88,14 @@ class EstimatorModule:
             return
         dt = min(max((s.timestamp_us - self._last_us) * 1e-6, DT_MIN_S), DT_MAX_S)
         self._last_us = s.timestamp_us
-        if self.kind == DCM:
+        kind = self.kind
+        if kind == DCM:
             hdg = None
             if mag is not None:
                 roll, pitch, _ = f.euler_rad
                 hdg = heading_vector(mag.field_gauss, roll, pitch)
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
-        elif self.kind == MARG:
+        elif kind == MARG:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, mag.field_gauss if mag else None)
         else:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt)

@@ -22,6 +22,12 @@ import numpy as np
 from firmware_model.hal import Hal
 from firmware_model.lib import imu_law as IL
 from firmware_model.lib.filters import ACCEL_Z_SEED_M_S2, AccelFilter
+from firmware_model.lib.imu_law import (  # the law's buffer offsets, bound once for _run_law
+    ACCEL as _IL_ACCEL, ACCEL_RAW as _IL_ACCEL_RAW, A_INT as _IL_A_INT, A_N as _IL_A_N,
+    A_SUM as _IL_A_SUM, BIAS as _IL_BIAS, FILTERED as _IL_FILTERED, GYRO as _IL_GYRO,
+    GYRO_RAW as _IL_GYRO_RAW, G_INT as _IL_G_INT, G_N as _IL_G_N, G_SUM as _IL_G_SUM,
+    SCALE as _IL_SCALE, ZERO as _IL_ZERO,
+)
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import ImuSample, MagSample, new_imu_sample, new_mag_sample
 from firmware_model.params import ParamRegistry
@@ -160,33 +166,34 @@ class ImuModule:
         if consts != self._consts:
             self._consts = consts
             z, k, bias = consts
-            m[IL.ZERO], m[IL.ZERO + 1], m[IL.ZERO + 2] = z
-            m[IL.SCALE], m[IL.SCALE + 1], m[IL.SCALE + 2] = k
-            m[IL.BIAS], m[IL.BIAS + 1], m[IL.BIAS + 2] = bias
+            m[_IL_ZERO], m[_IL_ZERO + 1], m[_IL_ZERO + 2] = z
+            m[_IL_SCALE], m[_IL_SCALE + 1], m[_IL_SCALE + 2] = k
+            m[_IL_BIAS], m[_IL_BIAS + 1], m[_IL_BIAS + 2] = bias
         s = g._sum
-        m[IL.G_SUM], m[IL.G_SUM + 1], m[IL.G_SUM + 2] = s
+        m[_IL_G_SUM], m[_IL_G_SUM + 1], m[_IL_G_SUM + 2] = s
         s[0] = s[1] = s[2] = 0
-        m[IL.G_N] = g._count
+        m[_IL_G_N] = g._count
         g._count = 0
         s = a._sum
-        m[IL.A_SUM], m[IL.A_SUM + 1], m[IL.A_SUM + 2] = s
+        m[_IL_A_SUM], m[_IL_A_SUM + 1], m[_IL_A_SUM + 2] = s
         s[0] = s[1] = s[2] = 0
-        m[IL.A_N] = a._count
+        m[_IL_A_N] = a._count
         a._count = 0
-        m[IL.G_INT] = g.integer_mean
-        m[IL.A_INT] = a.integer_mean
+        m[_IL_G_INT] = g.integer_mean
+        m[_IL_A_INT] = a.integer_mean
         self._law(self._b)
-        o = IL.GYRO
+        o = _IL_GYRO
         g.rate_rad_s = gyro = (m[o], m[o + 1], m[o + 2])
-        o = IL.ACCEL
+        o = _IL_ACCEL
         a.accel_m_s2 = accel = (m[o], m[o + 1], m[o + 2])
-        o = IL.FILTERED
+        o = _IL_FILTERED
         filtered = (m[o], m[o + 1], m[o + 2])
-        o = IL.GYRO_RAW
+        o = _IL_GYRO_RAW
         gyro_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
-        o = IL.ACCEL_RAW
+        o = _IL_ACCEL_RAW
         accel_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
-        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, filtered, gyro_raw, accel_raw))
+        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, filtered, gyro_raw,
+                                           accel_raw))
 
 
 class MagModule:
