@@ -95,7 +95,7 @@ class Scheduler:
     """
 
     __slots__ = ("loop_rate_hz", "frame", "_tasks", "_divisors", "_stats", "_slots",
-                 "_stopwatch")
+                 "_period", "_stopwatch")
 
     def __init__(self, loop_rate_hz: int, tasks: Iterable[Task],
                  stopwatch: Callable[[], int] | None = None) -> None:
@@ -160,6 +160,7 @@ class Scheduler:
             tuple((t.fn, self._stats[t.name], t.budget_us)
                   for t, d in zip(ordered, divisors) if k % d == t.phase)
             for k in range(period))
+        self._period = period
 
     @property
     def tasks(self) -> tuple[Task, ...]:
@@ -172,8 +173,9 @@ class Scheduler:
 
     def tick(self) -> None:
         """Advance one frame and run the tasks due in it, in priority order."""
-        self.frame += 1
-        due = self._slots[self.frame % len(self._slots)]
+        frame = self.frame + 1
+        self.frame = frame
+        due = self._slots[frame % self._period]
         sw = self._stopwatch
         if sw is None:
             for fn, st, _ in due:

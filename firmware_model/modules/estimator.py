@@ -99,7 +99,8 @@ class EstimatorModule:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, mag.field_gauss if mag else None)
         else:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt)
-        self._publish(s)
+        # _publish, inlined (every frame)
+        self._out.publish(new_attitude_estimate(s.timestamp_us, f.q_ned_frd, f.euler_rad, s.gyro_rad_s))
 
     def _publish(self, s: ImuSample) -> None:
         f = self._filter

@@ -126,6 +126,8 @@ class FlightControl:
         self._hdg_capture_ms = g("HDG_CAPTURE_MS")
         self._pid_stale_dt = g("PID_STALE_DT")
         self._yaw_dir = int(g("MOT_YAW_DIR"))
+        #: AeroQuad's timed heading capture is configured (it runs when there is no heading target)
+        self._timed_capture_cfg = self._hdg_hold and self._hdg_capture_ms > 0
         if self._law is not None:
             m = self._m
             for k, name in enumerate(CL.PID_NAMES):
@@ -211,7 +213,7 @@ class FlightControl:
         rates = sp.rates_rad_s
         yaw_rate = sp.yaw_rate_rad_s if rates is None else rates[2]
         m = self._m
-        timed_capture = self._hdg_hold and self._hdg_capture_ms > 0 and sp.yaw_rad is None
+        timed_capture = self._timed_capture_cfg and sp.yaw_rad is None
         if timed_capture:
             throttle = self._throttle(sp, height_m, climb_m_s, now)
             yaw_rate += self._heading_hold(sp, hdg, throttle, now)
