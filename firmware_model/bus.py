@@ -24,20 +24,17 @@ class Topic(Generic[T]):
 
     Attributes
     ----------
-    latest : message or None
-        The last published message, ``None`` before the first (a plain slot, read by
-        every task every frame; only :meth:`publish` writes it).
     seq : int
         Number of publishes so far (0 = never published).
     timestamp_us : int or None
         Timestamp of the last publish (``None`` before the first).
     """
 
-    __slots__ = ("name", "latest", "seq", "timestamp_us")
+    __slots__ = ("name", "_latest", "seq", "timestamp_us")
 
     def __init__(self, name: str) -> None:
         self.name = name
-        self.latest: T | None = None
+        self._latest: T | None = None
         self.seq = 0
         self.timestamp_us: int | None = None
 
@@ -53,9 +50,14 @@ class Topic(Generic[T]):
             except AttributeError:
                 raise TypeError(f"Topic {self.name!r}: {type(msg).__name__} has no "
                                 f"timestamp_us; pass timestamp_us=") from None
-        self.latest = msg
+        self._latest = msg
         self.timestamp_us = timestamp_us
         self.seq += 1
+
+    @property
+    def latest(self) -> T | None:
+        """The last published message, or ``None`` if none yet."""
+        return self._latest
 
     def updated_since(self, seq: int) -> bool:
         """``True`` if something was published after the reader saw ``seq``."""
