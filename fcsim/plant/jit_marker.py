@@ -2,8 +2,9 @@
 
 ``python -m fcsim.jit_warm`` (and the test suite's warm-up) writes the marker once every
 kernel it compiled has its index file in the cache.  The marker holds the key the cached
-machine code depends on: the hash of the plant's sources (the same one ``jit.py`` stamps
-the cache with), numba's version, the Python build and the machine.  ``cache_is_warm()``
+machine code depends on: the hash of the plant's and the frame burst's sources (the same
+one ``jit.py`` stamps the cache with; the burst's code embeds the plant's kernels), the hash
+of the firmware laws' sources (``firmware_model/lib``), numba's version, the Python build and the machine.  ``cache_is_warm()``
 compares that key with the running install, reading files only: it does not import numba
 (≈ 0.25 s), so ``fcsim sitl`` can decide before the plant is imported whether this start
 loads compiled kernels or runs the Python reference kernel while the cache is filled in
@@ -61,7 +62,7 @@ def cache_key(package_dir: Path = PACKAGE_DIR) -> dict | None:
 def cache_is_warm(package_dir: Path = PACKAGE_DIR, where: Path | None = None) -> bool:
     """True when the warm marker in ``where`` (default :func:`marker_dir`) matches this install.
 
-    Cheap: it reads the marker and hashes the plant's sources; numba is not imported."""
+    Cheap: it reads the marker and hashes the kernels' sources; numba is not imported."""
     key = cache_key(package_dir)
     if key is None:
         return False
