@@ -84,16 +84,15 @@ class FrameBurst:
         board = hal.board
         self._bound = (pl, hal, board, sim.firmware, sim.clock)
         self._synced = [None, None]
+        # the clock is a SimClock: the passes store its instant directly (forward only)
         self._structural = self._compiled and type(board) is SparkfunImuBoard and not pl.thesis and \
             type(board.accel) is Adxl345Chip and type(board.gyro) is Itg3200Chip and \
-            type(board.mag) is Hmc5883lChip
+            type(board.mag) is Hmc5883lChip and type(sim.clock) is SimClock
         # instance attributes that would shadow a method (a reference view, a truth hook)
         # (per object: its live attribute names and the method names they must not hold)
         self._shadows = tuple((vars(obj).keys(), frozenset(names)) for obj, names in (
             (pl, _PLANT_METHODS), (hal, ("update_sensors",)), (board, ("update",)),
             (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)))
-        # the clock is a SimClock: the passes store its instant directly (forward only)
-        self._structural = self._structural and type(sim.clock) is SimClock
         frame_us, passes = sim.frame_us, self.passes
         offsets = [frame_us * k // passes for k in range(passes + 1)]
         self._offsets = offsets[1:]
