@@ -50,7 +50,7 @@ from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
 from gcs_bridge.transport import Transport
-from gcs_bridge.wire_pack import Frame, pack as _pack_frame
+from gcs_bridge.wire_pack import _CRC, _HEADER, _MAGIC, Frame, crc_x25, pack as _pack_frame
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_REPEAT_US = 1_000_000
@@ -252,6 +252,14 @@ class MavlinkBridge:
                                     compid=compid,
                                     capabilities=identity.capabilities(param_encoding),
                                     epoch_us=epoch_us)
+        # the telemetry tick's builders encode payload bytes into this context (_send_due)
+        self._payload_ctx = TelemetryContext(api, wire_pack.PayloadEncoder(self._mav),
+                                             sysid=sysid, compid=compid,
+                                             capabilities=self.ctx.capabilities,
+                                             epoch_us=epoch_us)
+        self._wire: dict[int, tuple[str, int, int, bytes]] = {}   # msg id -> wire_pack.wire_spec
+        #: True: the readable paths (every message a Frame through send, every check each tick)
+        self.reference = False
         self.streams = StreamScheduler(STREAMS, api.now_us())
         send, say = self.send, self.statustext
         self.commands = CommandProtocol(api, self.ctx, self.streams, send, say,
@@ -578,10 +586,58 @@ class MavlinkBridge:
                 self.send(m)
 
     def _send_due(self, now: int) -> None:
-        """Build and send the streams due at ``now`` (the vehicle's status built at most once)."""
+        """Build and send the streams due at ``now`` (the vehicle's status built at most once).
+
+        Inside the telemetry tick with signing off (the usual case) the builders encode into
+        payload bytes (``_payload_ctx``, gcs_bridge/wire_pack.py's PayloadEncoder) and each
+        is framed here from the streams table's message id: no message object, no Frame, no
+        call per message besides its builder; the same bytes, sequence numbers, tlog records
+        and counters as :meth:`send` of each builder's message (``reference = True`` runs
+        that path; tests/perf/test_bridge_paths.py compares them)."""
         due = self.streams.due(now)
         if not due:
             return
+        if self.reference or self._out is None or self.signing.state.sign_outgoing:
+            self._send_due_messages(due, now)
+            return
+        ctx = self._payload_ctx
+        ctx.memo_status(True, now)
+        mav, out, tx, tlog, specs = self._mav, self._out, self._tx, self._tlog, self._wire
+        src, comp = mav.srcSystem, mav.srcComponent
+        head, crc_of, crc_pack, magic = _HEADER.pack, crc_x25, _CRC.pack, _MAGIC
+        try:
+            for sd in due:
+                try:
+                    p = sd.builder(ctx)
+                except Exception:
+                    self._errors += 1
+                    continue
+                if p is None:
+                    continue
+                if type(p) is not bytes:          # a message class of our own: pymavlink packs
+                    self.send(p)
+                    continue
+                spec = specs.get(sd.msg_id)
+                if spec is None:
+                    spec = specs[sd.msg_id] = wire_pack.wire_spec(sd.msg_id)
+                name, lo, hi, extra = spec
+                body = p.rstrip(b"\0") or p[:1]  # MAVLink 2 truncation keeps one byte
+                seq = mav.seq
+                frame = head(len(body), 0, 0, seq, src, comp, lo, hi) + body
+                buf = magic + frame + crc_pack(crc_of(frame + extra, 0xFFFF))
+                mav.seq = (seq + 1) % 256
+                if out and self._out_len + len(buf) > MAX_DATAGRAM_BYTES:
+                    self._flush()
+                out.append(buf)
+                self._out_len += len(buf)
+                if tlog is not None:
+                    tlog.write(now, buf)
+                tx[name] = tx.get(name, 0) + 1
+        finally:
+            ctx.memo_status(False)
+
+    def _send_due_messages(self, due, now: int) -> None:
+        """The readable path of :meth:`_send_due`: each builder's message through :meth:`send`."""
         ctx = self.ctx
         ctx.memo_status(True, now)
         try:

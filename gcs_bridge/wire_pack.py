@@ -166,6 +166,95 @@ class FrameEncoder:
         return fn
 
 
+def _payload_encoder_for(cls) -> Callable[..., bytes]:
+    """``<name>_encode`` with the signature (and defaults) of ``MAVLink.<name>_encode`` that
+    returns the message's whole payload: the class's ``struct`` over the arguments in its
+    ``ordered_fieldnames`` order, numeric arrays spread, ``char`` arrays raw, as
+    :func:`_args_payload_source` serialises a :class:`Frame`'s arguments (same expression per
+    field, from the parameter at the same position)."""
+    encode = getattr(mavlink.MAVLink, f"{cls.msgname.lower()}_encode", None)
+    params = list(inspect.signature(encode or cls.__init__).parameters.values())[1:]
+    if len(params) != len(cls.fieldnames):
+        raise TypeError(f"wire_pack: {cls.msgname}: encode takes {len(params)} arguments, "
+                        f"the message has {len(cls.fieldnames)} fields")
+    scope: dict = {"pack": cls.unpacker.pack}
+    sig = []
+    for i, p in enumerate(params):
+        if p.default is inspect.Parameter.empty:
+            sig.append(p.name)
+        else:
+            scope[f"_d{i}"] = p.default
+            sig.append(f"{p.name}=_d{i}")
+    name_at = {name: params[i].name for i, name in enumerate(cls.fieldnames)}
+    types = dict(zip(cls.fieldnames, cls.fieldtypes))
+    args = []
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths):
+        if n and types[name] != "char":
+            args.extend(f"{name_at[name]}[{k}]" for k in range(n))
+        else:
+            args.append(name_at[name])
+    src = f"def encode({', '.join(sig)}):\n    return pack({', '.join(args)})\n"
+    exec(compile(src, f"<wire_pack payload encode {cls.msgname}>", "exec"), scope)
+    return scope["encode"]
+
+
+#: message class -> its payload ``<name>_encode`` (shared by every PayloadEncoder)
+_PAYLOAD_ENCODERS: dict[type, Callable[..., bytes]] = {}
+
+
+class PayloadEncoder:
+    """The ``<name>_encode`` methods of a ``MAVLink`` object returning the message's payload
+    bytes (before MAVLink 2 truncation) instead of a message: what the bridge's telemetry tick
+    frames itself (:func:`frame_payload`) when it knows which message a builder encodes (the
+    streams table's id). Anything else is the wrapped object's."""
+
+    def __init__(self, mav: mavlink.MAVLink) -> None:
+        self._mav = mav
+
+    def __getattr__(self, name: str):
+        cls = _CLASS_BY_ENCODE.get(name)
+        if cls is None:
+            return getattr(self._mav, name)
+        fn = _PAYLOAD_ENCODERS.get(cls)
+        if fn is None:
+            fn = _PAYLOAD_ENCODERS[cls] = _payload_encoder_for(cls)
+        setattr(self, name, fn)          # later look-ups find it in the instance
+        return fn
+
+
+#: message id -> (name, msgid low 16 bits, msgid high 8 bits, CRC_EXTRA as a byte)
+_WIRE_SPEC: dict[int, tuple[str, int, int, bytes]] = {}
+
+
+def wire_spec(msg_id: int) -> tuple[str, int, int, bytes] | None:
+    """``(name, id low 16 bits, id high 8 bits, CRC_EXTRA byte)`` of a dialect message (None
+    outside the dialect): what :func:`frame_payload` needs besides the payload."""
+    spec = _WIRE_SPEC.get(msg_id)
+    if spec is None:
+        cls = mavlink.mavlink_map.get(msg_id)
+        if cls is None:
+            return None
+        spec = _WIRE_SPEC[msg_id] = (cls.msgname, msg_id & 0xFFFF, msg_id >> 16,
+                                     _EXTRA[cls.crc_extra])
+    return spec
+
+
+#: the X.25 checksum (CRC-16/MCRF4XX) of ``data`` from ``crc``: fastcrc's C function when
+#: pymavlink has it, else pymavlink's Python one (which always starts at 0xFFFF)
+crc_x25: Callable[[bytes, int], int] = (_mcrf4xx if _mcrf4xx is not None
+                                        else lambda data, _crc: _crc16(data))
+
+
+def frame_payload(payload: bytes, lo: int, hi: int, extra: bytes, seq: int, sysid: int,
+                  compid: int) -> bytes:
+    """The unsigned MAVLink 2 frame of a message's whole ``payload`` (what :func:`pack` builds
+    from the same payload): truncated, header, X.25 CRC over header, body and CRC_EXTRA. The
+    bridge's telemetry tick runs these lines inline."""
+    body = payload.rstrip(b"\0") or payload[:1]
+    frame = _HEADER.pack(len(body), 0, 0, seq, sysid, compid, lo, hi) + body
+    return _MAGIC + frame + _CRC.pack(crc_x25(frame + extra, 0xFFFF))
+
+
 def _payload_for(msg_id: int) -> Payload | None:
     cls = mavlink.mavlink_map.get(msg_id)
     if cls is None:

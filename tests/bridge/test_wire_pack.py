@@ -136,3 +136,31 @@ def test_encoders_are_built_once_per_process_and_shared_by_every_encoder():
     frame = b.attitude_encode(5, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0)
     assert wire_pack.pack(frame, mav_b) == mav_b.attitude_encode(
         5, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0).pack(mav_b)
+
+
+@pytest.mark.parametrize("zero_tail", [False, True])
+def test_every_dialect_message_encoded_as_a_payload_and_framed_is_pymavlinks_frame(zero_tail):
+    """The bridge's telemetry tick: ``PayloadEncoder`` serialises, ``frame_payload`` frames (with
+    the message's ``wire_spec``); the bytes are pymavlink's, encode defaults included."""
+    import inspect
+    rng = random.Random(18)
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc = wire_pack.PayloadEncoder(mav)
+    for cls in sorted(mavlink.mavlink_map.values(), key=lambda c: c.id):
+        name = f"{cls.msgname.lower()}_encode"
+        want = {p.name: p.default for p in inspect.signature(getattr(mav, name)).parameters.values()}
+        got = {p.name: p.default for p in inspect.signature(getattr(enc, name)).parameters.values()}
+        assert got == want, name
+        msg_name, lo, hi, extra = wire_pack.wire_spec(cls.id)
+        assert msg_name == cls.msgname
+        for rep in range(3):
+            mav.seq = rng.randrange(256)
+            mav.srcSystem, mav.srcComponent = rng.randint(1, 255), rng.randint(1, 255)
+            args = _args(cls, rng, zero_tail)
+            payload = getattr(enc, name)(*args)
+            assert type(payload) is bytes
+            frame = wire_pack.frame_payload(payload, lo, hi, extra, mav.seq, mav.srcSystem,
+                                            mav.srcComponent)
+            assert frame == getattr(mav, name)(*args).pack(mav), cls.msgname
+    assert wire_pack.wire_spec(300) is None          # outside the dialect: nothing to frame
+    assert enc.seq is mav.seq                          # the rest is the MAVLink object's

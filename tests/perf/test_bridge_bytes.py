@@ -24,8 +24,6 @@ from fcsim.scenario import load_scenario
 from fcsim.sitl_app import SitlApp, SitlOptions
 from gcs_bridge.bridge import MAX_DATAGRAM_BYTES
 from gcs_bridge.framing import datagram_frames
-from gcs_bridge.bridge import MAX_DATAGRAM_BYTES
-from gcs_bridge.framing import datagram_frames
 from gcs_bridge.transport import LoopbackTransport
 
 SCENARIO = Path(__file__).resolve().parents[2] / "benchmarks" / "hover_steps.toml"
@@ -64,11 +62,13 @@ def _gcs_script(gcs: mavlink.MAVLink) -> dict[int, list[bytes]]:
     return out
 
 
-def _fly() -> tuple[str, int, int, int]:
-    """(SHA-256 of the sent bytes, frames, bytes, datagrams) of the scripted 10 s flight."""
+def _fly(reference: bool = False) -> tuple[str, int, int, int]:
+    """(SHA-256 of the sent bytes, frames, bytes, datagrams) of the scripted 10 s flight;
+    ``reference``: the bridge's readable paths (``MavlinkBridge.reference``)."""
     vehicle_end, gcs_end = LoopbackTransport.pair()
     app = SitlApp(SitlOptions(vehicle=load_vehicle(), transports=[vehicle_end],
                               scenario=load_scenario(SCENARIO), spins_per_frame=5))
+    app.bridge.reference = reference
     script = _gcs_script(mavlink.MAVLink(None, srcSystem=255, srcComponent=190))
     digest = hashlib.sha256()
     counts = [0, 0, 0, 0]               # sim frames, MAVLink frames, bytes, datagrams
