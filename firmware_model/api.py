@@ -81,6 +81,16 @@ class FirmwareApi:
         q.clear()
         return out
 
+    def outbox(self) -> tuple[int, GpsFix | None, int, int, int]:
+        """``(now_us, home, status texts waiting, mission items reached waiting, mission
+        current)``: :meth:`now_us`, :meth:`home`, how many messages :meth:`drain_status_text`
+        and :meth:`drain_mission_reached` would return, :meth:`mission_current`; in one call
+        that drains nothing, for a telemetry tick that reads nothing else while they stand still."""
+        fw = self._fw
+        nav = fw.navigator
+        return (fw.hal.clock.now_us(), fw.home, len(fw.commander.texts), len(nav._reached_out),
+                nav.current)
+
     # -- commands ----------------------------------------------------------------------
     def arm(self, force: bool = False) -> CommandOutcome:
         return self._fw.commander.arm(force=force, source="gcs")

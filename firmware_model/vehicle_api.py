@@ -52,6 +52,12 @@ class VehicleApi(Protocol):
     def drain_status_text(self) -> list[StatusText]:
         """Messages for the operator (arming refusals, failsafes) since the last call."""
         ...
+    def outbox(self) -> tuple[int, GpsFix | None, int, int, int]:
+        """``(now_us, home, status texts waiting, mission items reached waiting, mission
+        current)`` in one call that drains nothing: what the bridge's telemetry tick looks at
+        to know that nothing but its streams can have changed (then it reads nothing else).
+        Optional: the bridge looks it up once and makes every check each tick without it."""
+        ...
 
     # -- commands (all through the commander) --------------------------------------------
     def arm(self, force: bool = False) -> CommandOutcome: ...

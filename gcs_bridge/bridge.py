@@ -258,7 +258,7 @@ class MavlinkBridge:
                                              capabilities=self.ctx.capabilities,
                                              epoch_us=epoch_us)
         self._wire: dict[int, tuple[str, int, int, bytes]] = {}   # msg id -> wire_pack.wire_spec
-        #: True: the readable paths (every message a Frame through send, every check each tick)
+        self._api_outbox = getattr(api, "outbox", None)    # see telemetry_task
         self.reference = False
         self.streams = StreamScheduler(STREAMS, api.now_us())
         send, say = self.send, self.statustext
@@ -304,6 +304,18 @@ class MavlinkBridge:
         p.robust_parsing = True
         self.signing.attach(p)       # one shared signing state: keys, replay timestamps
         return p
+
+    @property
+    def reference(self) -> bool:
+        """True: the readable paths (every message a Frame through :meth:`send`, every check
+        of the telemetry tick made each tick); False (the default): the fast ones, which send
+        the same bytes (tests/bridge/test_tick_paths.py, tests/perf/test_bridge_paths.py)."""
+        return self._reference
+
+    @reference.setter
+    def reference(self, on: bool) -> None:
+        self._reference = bool(on)
+        self._outbox = None if on else self._api_outbox
 
     # -- output -------------------------------------------------------------------------
     def send(self, msg) -> None:
@@ -524,8 +536,69 @@ class MavlinkBridge:
             self._status_tick = -1   # a command may arm or switch modes: look at once
 
     def telemetry_task(self) -> None:
-        """Heartbeat on change, home on change, operator text, due streams, mission progress
-        (sent together at the end of the tick)."""
+        """Heartbeat on change, home on change, operator text, due streams, mission progress,
+        log download (sent together at the end of the tick).
+
+        With the vehicle's ``outbox()`` (one call: the time, home, how many texts and reached
+        items wait, the mission index) the tick looks only where something changed: the quiet
+        tick (most of them: no heartbeat check due, no stream due, nothing changed) is that
+        call and a few compares. It sends, drains and reads what :meth:`_telemetry_reference`
+        (every check each tick; without ``outbox`` or with ``reference``) would."""
+        outbox = self._outbox
+        if outbox is None:
+            self._telemetry_reference()
+            return
+        try:
+            now, home, texts, reached, current = outbox()
+        except Exception:
+            self._telemetry_reference()          # which meets (and counts) what raises
+            return
+        tick = self._status_tick + 1
+        check = tick == STATUS_CHECK_EVERY or tick == 0
+        mission, logs = self.mission, self.logs
+        if (not check and now < self.streams.next_due_us and home is self._home_seen
+                and not texts and not reached and current == mission.reported_current
+                and not logs.transferring):
+            self._status_tick = tick             # the quiet tick
+            if self._tlog is not None:
+                self._tlog.flush()               # what rx logged this frame, as every tick
+            return
+        out = self._out = self._out_buf
+        try:
+            try:
+                if check:
+                    self._status_tick = 0
+                    self._check_heartbeat(self._api)
+                else:
+                    self._status_tick = tick
+                if home is not self._home_seen:
+                    self._home_changed(home)
+                if texts:
+                    for s in self._api.drain_status_text():
+                        self.statustext(s.severity, s.text)
+            except Exception:
+                self._errors += 1
+            if now >= self.streams.next_due_us:
+                self._send_due(now)
+            if reached or current != mission.reported_current:
+                try:
+                    mission.report()
+                except Exception:
+                    self._errors += 1
+            if logs.transferring:
+                try:
+                    logs.stream()
+                except Exception:
+                    self._errors += 1
+            if self._tlog is not None:
+                self._tlog.flush()
+        finally:
+            if out:
+                self._flush()
+            self._out = None
+
+    def _telemetry_reference(self) -> None:
+        """The readable telemetry tick: every check, each tick."""
         out = self._out = self._out_buf          # _in_tick, written out: this runs every tick
         try:
             api = self._api
@@ -597,7 +670,7 @@ class MavlinkBridge:
         due = self.streams.due(now)
         if not due:
             return
-        if self.reference or self._out is None or self.signing.state.sign_outgoing:
+        if self._reference or self._out is None or self.signing.state.sign_outgoing:
             self._send_due_messages(due, now)
             return
         ctx = self._payload_ctx

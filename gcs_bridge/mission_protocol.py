@@ -70,7 +70,9 @@ class MissionProtocol:
         self._send = send
         self._say = say
         self._upload: _Upload | None = None
-        self._last_current = -1
+        #: the mission index MISSION_CURRENT last reported (-1: none yet); :meth:`report` has
+        #: nothing to send while the vehicle's index equals it and no item was reached
+        self.reported_current = -1
         #: the vehicle's log of items reached, if it keeps one (looked up once)
         self._drain_reached = getattr(api, "drain_mission_reached", None)
         self.handlers = {
@@ -261,10 +263,10 @@ class MissionProtocol:
             for seq in drain():
                 self._send(self._mav.mission_item_reached_encode(seq))
         cur = self._api.mission_current()
-        last = self._last_current
+        last = self.reported_current
         if cur == last:
             return
-        self._last_current = cur
+        self.reported_current = cur
         if drain is None and last >= 0 and cur > last and self._api.status().mode is FlightMode.AUTO_MISSION:
             for seq in range(last, cur):
                 self._send(self._mav.mission_item_reached_encode(seq))

@@ -120,6 +120,9 @@ class FakeVehicle:
     def attitude_target(self) -> AttitudeTarget | None:
         return self.target if self.status_value.mode is FlightMode.OFFBOARD else None
 
+    def outbox(self):
+        return self.clock.now_us(), self.home_value, len(self.texts), 0, self.current
+
     def drain_status_text(self) -> list[StatusText]:
         out, self.texts = self.texts, []
         return out

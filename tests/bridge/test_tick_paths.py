@@ -13,13 +13,37 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge_rig import Rig
+from fake_vehicle import FakeVehicle
 from firmware_model.messages import AttitudeTarget, FlightMode, StatusText, SystemState
-from gcs_bridge.bridge import MAX_DATAGRAM_BYTES
+from firmware_model.scheduler import Scheduler
+from gcs_bridge.bridge import MAX_DATAGRAM_BYTES, MavlinkBridge
 from gcs_bridge.framing import datagram_frames
 from gcs_bridge.streams import STREAMS
 from gcs_bridge.tlog import TlogWriter
 
 TICKS = 420
+
+
+class ReachingVehicle(FakeVehicle):
+    """A FakeVehicle that logs the mission items it reached (as the firmware does)."""
+
+    def __init__(self, clock=None) -> None:
+        super().__init__(clock)
+        self.reached: list[int] = []
+
+    def drain_mission_reached(self) -> list[int]:
+        out, self.reached = self.reached, []
+        return out
+
+    def outbox(self):
+        return (self.clock.now_us(), self.home_value, len(self.texts), len(self.reached),
+                self.current)
+
+
+class NoOutboxVehicle(FakeVehicle):
+    """A vehicle without ``outbox``: the bridge makes every check each tick."""
+
+    outbox = None
 
 
 def _script(rig: Rig, k: int) -> None:
@@ -49,6 +73,8 @@ def _script(rig: Rig, k: int) -> None:
         v.target = AttitudeTarget(v.now_us(), (0.9, 0.1, 0.0, 0.0), None, 0.6)
     if k == 230:
         v.current = 2
+    if k in (300, 301) and isinstance(v, ReachingVehicle):
+        v.reached.extend((k - 299, k - 298))
     if k == 260:
         rig.bridge.streams.set_interval(300, -1, v.now_us())   # PROTOCOL_VERSION off again
         rig.bridge.streams.set_interval(30, 0, v.now_us())     # ATTITUDE back to its default
@@ -57,9 +83,13 @@ def _script(rig: Rig, k: int) -> None:
 rig_battery = Rig().vehicle.battery_value
 
 
-def _run(reference: bool):
+def _run(reference: bool, vehicle=ReachingVehicle):
     tlog_file = io.BytesIO()
     rig = Rig(tlog=TlogWriter(tlog_file))
+    rig.vehicle = vehicle(rig.clock)
+    rig.bridge = MavlinkBridge(rig.vehicle, [rig.vehicle_end], loop_rate_hz=100,
+                               tlog=rig.bridge._tlog)
+    rig.scheduler = Scheduler(100, rig.bridge.tasks())
     rig.bridge.reference = reference
     sent: list[bytes] = []
     for k in range(TICKS):
@@ -73,9 +103,10 @@ def _run(reference: bool):
     return sent, tlog_file.getvalue(), stats, fast_used
 
 
-def test_fast_tick_sends_the_bytes_of_the_readable_path_tick_by_tick():
-    fast, fast_tlog, fast_stats, used = _run(reference=False)
-    ref, ref_tlog, ref_stats, ref_used = _run(reference=True)
+@pytest.mark.parametrize("vehicle", [ReachingVehicle, NoOutboxVehicle])
+def test_fast_tick_sends_the_bytes_of_the_readable_path_tick_by_tick(vehicle):
+    fast, fast_tlog, fast_stats, used = _run(False, vehicle)
+    ref, ref_tlog, ref_stats, ref_used = _run(True, vehicle)
     assert used and not ref_used                  # the fast path ran, the reference did not
     assert sum(map(len, ref)) > 100_000           # every stream, most ticks
     for k, (a, b) in enumerate(zip(fast, ref)):
@@ -85,6 +116,8 @@ def test_fast_tick_sends_the_bytes_of_the_readable_path_tick_by_tick():
     assert ref_stats.handler_errors > 0           # the raising builders were met (and counted)
     assert ref_stats.tx["PROTOCOL_VERSION"] > 0   # and the message class of our own
     assert ref_stats.tx["STATUSTEXT"] == 54
+    if vehicle is ReachingVehicle:
+        assert ref_stats.tx["MISSION_ITEM_REACHED"] == 4
 
 
 @pytest.mark.parametrize("reference", [False, True])
@@ -124,3 +157,28 @@ def test_a_signed_link_signs_every_streamed_frame(reference):
             assert all(c[a + 2] & 1 for a, _ in spans)      # IFLAG_SIGNED on every frame
     assert frames > 20
     assert not rig.bridge._wire                    # signing: pymavlink packs every frame
+
+
+class CountingVehicle(ReachingVehicle):
+    def __init__(self, clock=None) -> None:
+        super().__init__(clock)
+        self.reads = 0
+
+    def drain_status_text(self):        # only the telemetry tick's checks drain the texts
+        self.reads += 1
+        return super().drain_status_text()
+
+
+def test_a_tick_drains_the_texts_only_when_the_outbox_says_some_wait():
+    rig = Rig()
+    rig.vehicle = CountingVehicle(rig.clock)
+    rig.bridge = MavlinkBridge(rig.vehicle, [rig.vehicle_end], loop_rate_hz=100)
+    rig.scheduler = Scheduler(100, rig.bridge.tasks())
+    rig.step(100)
+    assert rig.vehicle.reads == 0
+    rig.vehicle.texts.append(StatusText(0, 6, "hello"))
+    got = rig.step(1)
+    assert rig.vehicle.reads == 1 and [m.text for m in rig.of("STATUSTEXT", got)] == ["hello"]
+    rig.bridge.reference = True
+    rig.step(100)
+    assert rig.vehicle.reads == 101                    # the readable path: every tick
