@@ -221,6 +221,7 @@ class MavlinkBridge:
         self._mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.signing = signing if signing is not None else MavSigning(epoch_us=epoch_us)
         self.signing.attach(self._mav)
+        self._sign_state = self.signing.state      # pymavlink's MAVLinkSigning (shared)
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
         self._idle_poller = _idle_poller(self._links)
         self._waiting = False                 # a backlog holds datagrams for the next tick
@@ -411,9 +412,20 @@ class MavlinkBridge:
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
         and the mission retry timer (the replies leave at the end of the tick)."""
+        idle = self._idle_poller
+        if (idle is not None and not self._waiting and self._burst is None
+                and self._sign_state.secret_key is None and not self._reference
+                and not idle.poll(0)):
+            # the idle tick of an unsigned link: nothing read, nothing sent, so the signing
+            # timestamp nothing reads need not move (the next tick that reads or signs
+            # brings it to sim time first: the same value, it only ever takes the maximum)
+            try:
+                self.mission.poll()
+            except Exception:
+                self._errors += 1
+            return
         now = self._api.now_us()
         self.signing.tick(now)
-        idle = self._idle_poller
         if (idle is not None and not self._waiting and self._burst is None
                 and not idle.poll(0)):
             # the idle tick: no socket has a datagram, nothing waits, no drop burst to

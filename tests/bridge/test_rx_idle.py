@@ -120,3 +120,45 @@ def test_a_transport_without_fileno_is_read_every_tick():
         assert loop.polls == 10 and udp.polls == 10     # one endpoint must be read: all are
     finally:
         bridge.close()
+
+
+@pytest.mark.udp
+@pytest.mark.parametrize("key", [None, bytes(range(32))])
+def test_the_signing_timestamp_is_the_readable_paths_whenever_it_is_read(key):
+    """An unsigned link's idle tick leaves the signing timestamp behind (nothing reads it); the
+    tick that reads a datagram brings it to sim time first, so SETUP_SIGNING (and every signed
+    frame after it) sees the value the readable path (a tick of the timestamp each tick) has."""
+    from gcs_bridge.signing import MavSigning
+    got = []
+    for reference in (False, True):
+        udp = CountingUdpIn()
+        clock = FakeClock()
+        bridge = MavlinkBridge(FakeVehicle(clock), [udp],
+                               signing=MavSigning(key, epoch_us=1_700_000_000_000_000))
+        bridge.reference = reference
+        sched = Scheduler(100, bridge.tasks())
+        client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            for _ in range(300):
+                clock.advance(10_000)
+                sched.tick()
+            stamps = [bridge.signing.state.timestamp]
+            gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+            setup = gcs.setup_signing_encode(1, 1, bytes(range(1, 33)), 0).pack(gcs)
+            client.sendto(setup, udp.local_address)
+            for _ in range(3):
+                clock.advance(10_000)
+                sched.tick()
+            stamps.append(bridge.signing.state.timestamp)
+            got.append((stamps, bridge.stats().rx.get("SETUP_SIGNING"), udp.polls))
+        finally:
+            client.close()
+            bridge.close()
+    (fast, n_fast, polls_fast), (ref, n_ref, polls_ref) = got
+    assert n_fast == n_ref == 1 and polls_fast == polls_ref == 1   # both read the one datagram
+    assert fast[1] == ref[1]                              # read after the datagram: the same
+    assert ref[0] > 1_700_000_000_000_000 // 10 - 1_420_070_400_000_000 // 10
+    if key is None:
+        assert fast[0] < ref[0]                           # behind while nothing reads it
+    else:
+        assert fast[0] == ref[0]                          # a signed link ticks every tick
