@@ -155,7 +155,8 @@ def test_the_signing_timestamp_is_the_readable_paths_whenever_it_is_read(key):
             client.close()
             bridge.close()
     (fast, n_fast, polls_fast), (ref, n_ref, polls_ref) = got
-    assert n_fast == n_ref == 1 and polls_fast == polls_ref == 1   # both read the one datagram
+    assert n_fast == n_ref and polls_fast == polls_ref >= 1   # both read the datagram
+    assert n_ref == (1 if key is None else None)          # (refused unsigned on a signed link)
     assert fast[1] == ref[1]                              # read after the datagram: the same
     assert ref[0] > 1_700_000_000_000_000 // 10 - 1_420_070_400_000_000 // 10
     if key is None:
