@@ -74,7 +74,8 @@ class StreamScheduler:
     ``next_due_us`` (read it, never write it) is the soonest due time of any stream: a caller
     whose clock is before it knows that :meth:`due` would return nothing."""
 
-    __slots__ = ("_defs", "_index", "_default", "_interval", "_next", "next_due_us", "_fixed")
+    __slots__ = ("_defs", "_index", "_default", "_interval", "_next", "next_due_us", "_fixed",
+                 "_active")
 
     def __init__(self, streams: tuple[StreamDef, ...] = STREAMS, start_us: int = 0,
                  fixed: frozenset[int] = frozenset({0})) -> None:
@@ -88,6 +89,13 @@ class StreamScheduler:
         self._next = [start_us] * len(streams)
         self._fixed = fixed       # ids whose rate is owned elsewhere (HEARTBEAT task)
         self.next_due_us = start_us
+        self._active: tuple[int, ...] = ()
+        self._find_active()
+
+    def _find_active(self) -> None:
+        """The table rows :meth:`due` looks at: streaming (interval > 0), not fixed."""
+        self._active = tuple(i for i, s in enumerate(self._defs)
+                             if self._interval[i] > 0 and s.msg_id not in self._fixed)
 
     def builder(self, msg_id: int) -> Builder | None:
         """The builder of message ``msg_id`` (``None`` if no stream sends it)."""
@@ -111,6 +119,7 @@ class StreamScheduler:
         self._interval[i] = self._default[i] if interval_us == 0 else interval_us
         self._next[i] = now_us
         self.next_due_us = min(self.next_due_us, now_us)
+        self._find_active()
         return True
 
     def set_group_rate(self, group: int, rate_hz: int, start: bool, now_us: int) -> int:
@@ -137,6 +146,7 @@ class StreamScheduler:
                 self._next[i] = now_us
                 changed += 1
         self.next_due_us = min(self.next_due_us, now_us)
+        self._find_active()
         return changed
 
     def due(self, now_us: int) -> Sequence[StreamDef]:
@@ -148,15 +158,13 @@ class StreamScheduler:
         if now_us < self.next_due_us:
             return _NOTHING_DUE
         out: list[StreamDef] = []
-        nxt, ivl = self._next, self._interval
+        nxt, ivl, defs = self._next, self._interval, self._defs
         soonest = now_us + 3_600_000_000
-        for i in range(len(nxt)):
-            iv = ivl[i]
-            if iv <= 0 or self._defs[i].msg_id in self._fixed:
-                continue
+        for i in self._active:                 # streaming rows only, in table order
             t = nxt[i]
             if now_us >= t:
-                out.append(self._defs[i])
+                out.append(defs[i])
+                iv = ivl[i]
                 t += iv
                 if t <= now_us:          # fell behind (a long tick): restart the phase
                     t = now_us + iv

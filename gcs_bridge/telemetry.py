@@ -270,10 +270,13 @@ def ned_offset_m(fix: GpsFix, home: GpsFix) -> tuple[float, float]:
 
 
 def _height_m(ctx: TelemetryContext, fix: GpsFix, home: GpsFix | None) -> float:
+    """The estimated height above home (a Python float: the estimators and the GPS model may
+    hand numpy scalars, whose arithmetic and ``round`` cost several times a float's for the
+    same IEEE result)."""
     alt = ctx.api.altitude()
     if alt.valid:
-        return alt.height_m
-    return fix.altitude_msl_m - home.altitude_msl_m if home is not None else 0.0
+        return float(alt.height_m)
+    return float(fix.altitude_msl_m) - float(home.altitude_msl_m) if home is not None else 0.0
 
 
 def local_position_ned(ctx: TelemetryContext):
@@ -302,7 +305,7 @@ def global_position_int(ctx: TelemetryContext):
     height = _height_m(ctx, fix, home)
     # AMSL = home + the estimated height, as PX4 reports its estimate: a GCS that adds a
     # height to this altitude (QGC's take-off, go-to) gets no GPS vertical noise in it
-    amsl = home.altitude_msl_m + height if home is not None else fix.altitude_msl_m
+    amsl = float(home.altitude_msl_m) + height if home is not None else float(fix.altitude_msl_m)
     return ctx.mav.global_position_int_encode(
         time_boot_ms(ctx.now_us()), int(round(fix.latitude_deg * 1e7)),
         int(round(fix.longitude_deg * 1e7)), int(round(amsl * 1000.0)),
@@ -322,7 +325,7 @@ def gps_raw_int(ctx: TelemetryContext):
     # eph/epv are HDOP/VDOP ×100 on the wire; we only know accuracies, so send "unknown"
     return ctx.mav.gps_raw_int_encode(
         ctx.now_us(), int(fix.fix_type), int(round(fix.latitude_deg * 1e7)),
-        int(round(fix.longitude_deg * 1e7)), int(round(fix.altitude_msl_m * 1000.0)),
+        int(round(fix.longitude_deg * 1e7)), int(round(float(fix.altitude_msl_m) * 1000.0)),
         UINT16_MAX, UINT16_MAX, _clamp(speed * 100.0, 0, UINT16_MAX - 1), cog,
         _clamp(fix.satellites, 0, 254), 0, _clamp(fix.eph_m * 1000.0, 0, 2**32 - 1),
         _clamp(fix.epv_m * 1000.0, 0, 2**32 - 1))
@@ -335,7 +338,7 @@ def home_position(ctx: TelemetryContext):
         return None
     return ctx.mav.home_position_encode(
         int(round(h.latitude_deg * 1e7)), int(round(h.longitude_deg * 1e7)),
-        int(round(h.altitude_msl_m * 1000.0)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+        int(round(float(h.altitude_msl_m) * 1000.0)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
         0.0, 0.0, 0.0, ctx.now_us())
 
 

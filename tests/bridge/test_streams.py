@@ -156,3 +156,48 @@ def test_streams_statustext_same_text_once_per_second(rig):
     rig.step(100)
     got = rig.command(400, 1)
     assert len(rig.of("STATUSTEXT", got)) == 1                  # a second later: reported again
+
+
+def test_due_over_the_streaming_rows_only_is_the_full_table_walk():
+    """``due`` walks the rows that stream (kept when rates change); a walk over the whole table,
+    skipping disabled and fixed rows as the scheduler once did, gives the same rows, times and
+    next due time through random rate changes."""
+    import random
+    from gcs_bridge.streams import STREAMS, StreamScheduler
+
+    def full_walk(s: StreamScheduler, now: int):
+        if now < s.next_due_us:
+            return []
+        out, soonest = [], now + 3_600_000_000
+        for i, sd in enumerate(s._defs):
+            iv = s._interval[i]
+            if iv <= 0 or sd.msg_id in s._fixed:
+                continue
+            t = s._next[i]
+            if now >= t:
+                out.append(sd)
+                t += iv
+                if t <= now:
+                    t = now + iv
+                s._next[i] = t
+            soonest = min(soonest, t)
+        s.next_due_us = soonest
+        return out
+
+    rng = random.Random(6)
+    a, b = StreamScheduler(STREAMS, 0), StreamScheduler(STREAMS, 0)
+    ids = [sd.msg_id for sd in STREAMS] + [9999]
+    now = 0
+    for step in range(3000):
+        now += rng.choice((1_000, 10_000, 10_000, 2_500, 250_000))
+        r = rng.random()
+        if r < 0.03:
+            mid, iv = rng.choice(ids), rng.choice((-1, 0, 5_000, 20_000, 1_000_000))
+            assert a.set_interval(mid, iv, now) == b.set_interval(mid, iv, now)
+        elif r < 0.05:
+            g, hz, start = rng.choice((0, 1, 2, 3, 6, 10, 11, 12)), rng.choice((0, 1, 4, 10)), \
+                rng.random() < 0.7
+            assert a.set_group_rate(g, hz, start, now) == b.set_group_rate(g, hz, start, now)
+        got, want = a.due(now), full_walk(b, now)
+        assert [s.msg_id for s in got] == [s.msg_id for s in want], step
+        assert a.next_due_us == b.next_due_us and a._next == b._next, step
