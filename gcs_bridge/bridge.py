@@ -418,11 +418,10 @@ class MavlinkBridge:
                 and not idle.poll(0)):
             # the idle tick of an unsigned link: nothing read, nothing sent, so the signing
             # timestamp nothing reads need not move (the next tick that reads or signs
-            # brings it to sim time first: the same value, it only ever takes the maximum)
-            try:
-                self.mission.poll()
-            except Exception:
-                self._errors += 1
+            # brings it to sim time first: the same value, it only ever takes the maximum);
+            # the mission upload's retry timer runs only while an upload does
+            if self.mission.upload is not None:
+                self._mission_poll()
             return
         now = self._api.now_us()
         self.signing.tick(now)

@@ -69,7 +69,8 @@ class MissionProtocol:
         self._mav = ctx.mav
         self._send = send
         self._say = say
-        self._upload: _Upload | None = None
+        #: the upload running (None: none); its retry timer is :meth:`poll`
+        self.upload: _Upload | None = None
         #: the mission index MISSION_CURRENT last reported (-1: none yet); :meth:`report` has
         #: nothing to send while the vehicle's index equals it and no item was reached
         self.reported_current = -1
@@ -90,7 +91,7 @@ class MissionProtocol:
     @property
     def uploading(self) -> bool:
         """True while a mission upload is in progress."""
-        return self._upload is not None
+        return self.upload is not None
 
     def _for_us(self, msg) -> bool:
         c = self._ctx
@@ -136,10 +137,10 @@ class MissionProtocol:
 
     def handle_ack(self, msg) -> None:
         """End of a download (nothing to do); an ACK during our upload aborts it."""
-        up = self._upload
+        up = self.upload
         if up is not None and self._for_us(msg) and self._peer(msg) == up.peer \
                 and msg.mission_type == up.mission_type:
-            self._upload = None
+            self.upload = None
 
     # -- upload --------------------------------------------------------------------------
     def handle_count(self, msg) -> None:
@@ -148,7 +149,7 @@ class MissionProtocol:
         if not self._for_us(msg):
             return
         mt, count, p = msg.mission_type, msg.count, self._peer(msg)
-        self._upload = None
+        self.upload = None
         if mt not in (MISSION, FENCE, RALLY):
             self._ack(p, _R.MAV_MISSION_UNSUPPORTED, mt)
         elif count == 0:
@@ -164,7 +165,7 @@ class MissionProtocol:
             self._ack(p, _R.MAV_MISSION_NO_SPACE, mt)
         else:
             up = _Upload(p, mt, count, self._api.now_us())
-            self._upload = up
+            self.upload = up
             self._ask(up)
 
     def _ask(self, up: _Upload) -> None:
@@ -183,7 +184,7 @@ class MissionProtocol:
         self._accept_item(msg, int(round(msg.x * scale)), int(round(msg.y * scale)))
 
     def _accept_item(self, msg, x: int, y: int) -> None:
-        up = self._upload
+        up = self.upload
         if up is None or not self._for_us(msg) or self._peer(msg) != up.peer:
             return
         if msg.seq != up.next_seq:
@@ -191,7 +192,7 @@ class MissionProtocol:
                 self._ask(up)        # skipped one: ask again for the one we need
             return                   # a duplicate of an item we already have
         if msg.command not in FLYABLE:
-            self._upload = None
+            self.upload = None
             self._say(_R.MAV_SEVERITY_WARNING, f"Mission item {msg.seq}: {command_name(msg.command)}"
                       f" ({msg.command}) not supported, upload refused")
             self._ack(up.peer, _R.MAV_MISSION_UNSUPPORTED, up.mission_type)
@@ -205,7 +206,7 @@ class MissionProtocol:
         if up.next_seq < up.count:
             self._ask(up)
             return
-        self._upload = None
+        self.upload = None
         outcome = self._api.set_mission(up.items)
         if outcome.accepted:
             self._ack(up.peer, _R.MAV_MISSION_ACCEPTED, up.mission_type)
@@ -223,7 +224,7 @@ class MissionProtocol:
         if mt in (MISSION, ALL_TYPES):
             self._api.clear_mission()
         if mt in (MISSION, FENCE, RALLY, ALL_TYPES):
-            self._upload = None
+            self.upload = None
             self._ack(p, _R.MAV_MISSION_ACCEPTED, mt)
         else:
             self._ack(p, _R.MAV_MISSION_UNSUPPORTED, mt)
@@ -240,12 +241,12 @@ class MissionProtocol:
 
     def poll(self) -> None:
         """Upload retry timer (sim time); called every rx tick."""
-        up = self._upload
+        up = self.upload
         if up is None or self._api.now_us() - up.asked_us < RETRY_US:
             return
         up.retries += 1
         if up.retries > MAX_RETRIES:
-            self._upload = None
+            self.upload = None
             self._say(_R.MAV_SEVERITY_WARNING, f"Mission upload timed out at item {up.next_seq}")
             self._ack(up.peer, _R.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
             return
