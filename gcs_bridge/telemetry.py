@@ -57,7 +57,7 @@ class TelemetryContext:
     constants."""
 
     __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us", "_status",
-                 "_memo", "_now", "_gps")
+                 "_memo", "_now", "_gps", "_boot_ms")
 
     def __init__(self, api: VehicleApi, mav: "mavlink.MAVLink | FrameEncoder", *, sysid: int,
                  compid: int,
@@ -86,6 +86,12 @@ class TelemetryContext:
         n = self._now
         return self.api.now_us() if n is None else n
 
+    def boot_ms(self) -> int:
+        """``time_boot_ms(now_us())``: computed once per tick during a tick (most streams carry
+        it), fresh otherwise."""
+        b = self._boot_ms
+        return time_boot_ms(self.api.now_us()) if b is None else b
+
     def gps(self):
         """``api.gps()``, read once per tick during a tick (LOCAL_POSITION_NED, GLOBAL_POSITION_INT,
         GPS_RAW_INT and VFR_HUD of one tick read the same fix)."""
@@ -104,6 +110,7 @@ class TelemetryContext:
         self._memo = on
         self._status = None
         self._now = now_us if on else None
+        self._boot_ms = time_boot_ms(now_us) if on and now_us is not None else None
         self._gps = _UNREAD
 
 
@@ -184,7 +191,7 @@ def attitude(ctx: TelemetryContext):
     a = ctx.api.attitude()
     r, p, y = a.euler_rad
     wr, wp, wy = a.rates_rad_s
-    return ctx.mav.attitude_encode(time_boot_ms(ctx.now_us()), r, p, y, wr, wp, wy)
+    return ctx.mav.attitude_encode(ctx.boot_ms(), r, p, y, wr, wp, wy)
 
 
 def attitude_quaternion(ctx: TelemetryContext):
@@ -192,7 +199,7 @@ def attitude_quaternion(ctx: TelemetryContext):
     a = ctx.api.attitude()
     w, x, y, z = a.q_ned_frd
     wr, wp, wy = a.rates_rad_s
-    return ctx.mav.attitude_quaternion_encode(time_boot_ms(ctx.now_us()), w, x, y, z,
+    return ctx.mav.attitude_quaternion_encode(ctx.boot_ms(), w, x, y, z,
                                               wr, wp, wy)
 
 
@@ -214,7 +221,7 @@ def attitude_target(ctx: TelemetryContext):
     if thrust is None:
         mask |= mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
         thrust = 0.0
-    return ctx.mav.attitude_target_encode(time_boot_ms(ctx.now_us()), mask, list(q),
+    return ctx.mav.attitude_target_encode(ctx.boot_ms(), mask, list(q),
                                           rates[0], rates[1], rates[2], thrust)
 
 
@@ -256,7 +263,7 @@ def scaled_imu(ctx: TelemetryContext):
     gx, gy, gz = imu.gyro_rad_s
     mag = ctx.api.mag()
     mx, my, mz = mag.field_gauss if mag is not None else (0.0, 0.0, 0.0)
-    return ctx.mav.scaled_imu_encode(time_boot_ms(ctx.now_us()), c(ax * mg), c(ay * mg),
+    return ctx.mav.scaled_imu_encode(ctx.boot_ms(), c(ax * mg), c(ay * mg),
                                      c(az * mg), c(gx * 1e3), c(gy * 1e3), c(gz * 1e3),
                                      c(mx * 1e3), c(my * 1e3), c(mz * 1e3))
 
@@ -286,7 +293,7 @@ def local_position_ned(ctx: TelemetryContext):
         return None
     n, e = ned_offset_m(fix, home)
     vn, ve, vd = fix.velocity_ned_m_s
-    return ctx.mav.local_position_ned_encode(time_boot_ms(ctx.now_us()), n, e,
+    return ctx.mav.local_position_ned_encode(ctx.boot_ms(), n, e,
                                              -_height_m(ctx, fix, home), vn, ve, vd)
 
 
@@ -307,7 +314,7 @@ def global_position_int(ctx: TelemetryContext):
     # height to this altitude (QGC's take-off, go-to) gets no GPS vertical noise in it
     amsl = float(home.altitude_msl_m) + height if home is not None else float(fix.altitude_msl_m)
     return ctx.mav.global_position_int_encode(
-        time_boot_ms(ctx.now_us()), int(round(fix.latitude_deg * 1e7)),
+        ctx.boot_ms(), int(round(fix.latitude_deg * 1e7)),
         int(round(fix.longitude_deg * 1e7)), int(round(amsl * 1000.0)),
         int(round(height * 1000.0)), _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0),
         _heading_cdeg(ctx))
@@ -368,7 +375,7 @@ def rc_channels(ctx: TelemetryContext):
     ch = list(ctx.api.rc_channels_us()[:RC_CHANNELS_MAX])
     n = len(ch)
     ch = [_clamp(v, 0, UINT16_MAX - 1) for v in ch] + [UINT16_MAX] * (RC_CHANNELS_MAX - n)
-    return ctx.mav.rc_channels_encode(time_boot_ms(ctx.now_us()), n, *ch, 255)
+    return ctx.mav.rc_channels_encode(ctx.boot_ms(), n, *ch, 255)
 
 
 def system_time(ctx: TelemetryContext):
