@@ -182,3 +182,29 @@ def test_a_tick_drains_the_texts_only_when_the_outbox_says_some_wait():
     rig.bridge.reference = True
     rig.step(100)
     assert rig.vehicle.reads == 101                    # the readable path: every tick
+
+
+def test_every_streams_row_encodes_the_message_of_its_id():
+    """The fast tick frames a builder's payload with its row's message id: every builder of the
+    table, through the payload encoder and framed so, is its message through the Frame path."""
+    from gcs_bridge import telemetry as tm
+    from gcs_bridge import wire_pack
+    v = ReachingVehicle()
+    v.set_status(mode=FlightMode.OFFBOARD)
+    v.target = AttitudeTarget(0, (1.0, 0.0, 0.0, 0.0), (0.1, 0.2, 0.3), 0.5)
+    mav = mavlink.MAVLink(None, srcSystem=7, srcComponent=1)
+    frames = tm.TelemetryContext(v, wire_pack.FrameEncoder(mav), sysid=7, compid=1,
+                                 capabilities=0)
+    payloads = tm.TelemetryContext(v, wire_pack.PayloadEncoder(mav), sysid=7, compid=1,
+                                   capabilities=0)
+    framed = 0
+    for sd in STREAMS:
+        m, p = sd.builder(frames), sd.builder(payloads)
+        assert m is not None, sd.name
+        if type(p) is not bytes:                   # a message class of our own
+            assert sd.name == "PROTOCOL_VERSION"
+            continue
+        _, lo, hi, extra = wire_pack.wire_spec(sd.msg_id)
+        assert wire_pack.frame_payload(p, lo, hi, extra, mav.seq, 7, 1) == wire_pack.pack(m, mav)
+        framed += 1
+    assert framed == len(STREAMS) - 1
