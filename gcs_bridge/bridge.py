@@ -571,8 +571,9 @@ class MavlinkBridge:
                 and not texts and not reached and current == mission.reported_current
                 and not logs.transferring):
             self._status_tick = tick             # the quiet tick
-            if self._tlog is not None:
-                self._tlog.flush()               # what rx logged this frame, as every tick
+            tlog = self._tlog
+            if tlog is not None and tlog.pending:
+                tlog.flush()                     # what rx logged this frame, as every tick
             return
         out = self._out = self._out_buf
         try:
@@ -689,6 +690,7 @@ class MavlinkBridge:
         mav, out, tx, tlog, specs = self._mav, self._out, self._tx, self._tlog, self._wire
         src, comp = mav.srcSystem, mav.srcComponent
         head, crc_of, crc_pack, magic = _HEADER.pack, crc_x25, _CRC.pack, _MAGIC
+        logged: list[bytes] | None = [] if tlog is not None else None   # this tick's records
         try:
             for sd in due:
                 try:
@@ -699,6 +701,9 @@ class MavlinkBridge:
                 if p is None:
                     continue
                 if type(p) is not bytes:          # a message class of our own: pymavlink packs
+                    if logged:
+                        tlog.write_many(now, logged)      # the records keep their order
+                        logged.clear()
                     self.send(p)
                     continue
                 spec = specs.get(sd.msg_id)
@@ -714,11 +719,13 @@ class MavlinkBridge:
                     self._flush()
                 out.append(buf)
                 self._out_len += len(buf)
-                if tlog is not None:
-                    tlog.write(now, buf)
+                if logged is not None:
+                    logged.append(buf)
                 tx[name] = tx.get(name, 0) + 1
         finally:
             ctx.memo_status(False)
+            if logged:
+                tlog.write_many(now, logged)
 
     def _send_due_messages(self, due, now: int) -> None:
         """The readable path of :meth:`_send_due`: each builder's message through :meth:`send`."""

@@ -25,6 +25,8 @@ _STAMP = struct.Struct(">Q")
 class TlogWriter:
     """Append-only tlog writer.
 
+    ``pending`` (read it, never write it) counts the records written since the last flush.
+
     Parameters
     ----------
     path : str or os.PathLike or binary file
@@ -35,7 +37,7 @@ class TlogWriter:
         Records between forced flushes, in addition to :meth:`flush`.
     """
 
-    __slots__ = ("_file", "_owns", "_epoch_us", "_flush_every", "_pending", "records", "path")
+    __slots__ = ("_file", "_owns", "_epoch_us", "_flush_every", "pending", "records", "path")
 
     def __init__(self, path: "str | os.PathLike[str] | BinaryIO", *, epoch_us: int = 0,
                  flush_every: int = 256) -> None:
@@ -52,7 +54,7 @@ class TlogWriter:
             self._owns, self.path = True, os.fspath(path)
         self._epoch_us = epoch_us
         self._flush_every = max(1, int(flush_every))
-        self._pending = 0
+        self.pending = 0
         self.records = 0
 
     def write(self, now_us: int, packet: bytes) -> None:
@@ -63,21 +65,35 @@ class TlogWriter:
         f.write(_STAMP.pack(self._epoch_us + now_us))
         f.write(packet)
         self.records += 1
-        self._pending += 1
-        if self._pending >= self._flush_every:
+        self.pending += 1
+        if self.pending >= self._flush_every:
+            self.flush()
+
+    def write_many(self, now_us: int, packets: list[bytes]) -> None:
+        """Log ``packets``, all seen or sent at ``now_us``, in order: the file gets the bytes of
+        one :meth:`write` each, in one buffered write (a telemetry tick's frames)."""
+        f = self._file
+        if f is None or not packets:
+            return
+        stamp = _STAMP.pack(self._epoch_us + now_us)
+        f.write(stamp + stamp.join(packets))
+        n = len(packets)
+        self.records += n
+        self.pending += n
+        if self.pending >= self._flush_every:
             self.flush()
 
     def flush(self) -> None:
         """Flush buffered records to the file."""
-        if self._file is not None and self._pending:
+        if self._file is not None and self.pending:
             self._file.flush()
-            self._pending = 0
+            self.pending = 0
 
     def close(self) -> None:
         """Flush and close (idempotent)."""
         if self._file is None:
             return
-        self._pending = 1
+        self.pending = 1
         self.flush()
         if self._owns:
             self._file.close()

@@ -40,3 +40,18 @@ def test_tlog_flushed_every_tick(tmp_path):
     assert size > 0
     rig.step(20)
     assert path.stat().st_size > size
+
+
+def test_write_many_writes_the_bytes_of_one_write_each(tmp_path):
+    import io
+    from gcs_bridge.tlog import TlogWriter
+    packets = [b"\xfd\x01\x00\x00\x07\x01\x01\x1e\x00\x00\x05\xaa\xbb", b"\xfd" + bytes(range(40))]
+    a, b = io.BytesIO(), io.BytesIO()
+    one, many = TlogWriter(a, epoch_us=1_000), TlogWriter(b, epoch_us=1_000, flush_every=1)
+    for p in packets:
+        one.write(123_456, p)
+    many.write_many(123_456, packets)
+    many.write_many(123_457, [])                   # nothing to log: nothing written
+    one.flush()
+    assert b.getvalue() == a.getvalue() and len(a.getvalue()) == 2 * 8 + sum(map(len, packets))
+    assert many.records == one.records == 2 and many.pending == 0     # flushed at flush_every
