@@ -569,7 +569,7 @@ class MavlinkBridge:
         mission, logs = self.mission, self.logs
         if (not check and now < self.streams.next_due_us and home is self._home_seen
                 and not texts and not reached and current == mission.reported_current
-                and not logs.transferring):
+                and logs.transfer is None):
             self._status_tick = tick             # the quiet tick
             tlog = self._tlog
             if tlog is not None and tlog.pending:
@@ -597,7 +597,7 @@ class MavlinkBridge:
                     mission.report()
                 except Exception:
                     self._errors += 1
-            if logs.transferring:
+            if logs.transfer is not None:
                 try:
                     logs.stream()
                 except Exception:

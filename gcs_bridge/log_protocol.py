@@ -54,7 +54,8 @@ class LogProtocol:
         self._before_read = before_read     # flush the tlog being written
         self._writing = Path(writing).resolve() if writing else None   # never erased
         self._say = say
-        self._xfer: _Transfer | None = None
+        #: the log download running (None: none); :meth:`stream` sends its next LOG_DATAs
+        self.transfer: _Transfer | None = None
         self.handlers = {
             "LOG_REQUEST_LIST": self.handle_request_list,
             "LOG_REQUEST_DATA": self.handle_request_data,
@@ -106,14 +107,14 @@ class LogProtocol:
             return
         f = path.open("rb")
         f.seek(msg.ofs)
-        self._xfer = _Transfer(msg.id, f, msg.ofs, end, (msg.get_srcSystem(), msg.get_srcComponent()))
+        self.transfer = _Transfer(msg.id, f, msg.ofs, end, (msg.get_srcSystem(), msg.get_srcComponent()))
 
     def handle_erase(self, msg) -> None:
         """LOG_ERASE: delete the stored tlogs except the one being written; refused (said in a
         STATUSTEXT) while a transfer runs."""
         if not self._for_us(msg):
             return
-        if self._xfer is not None:
+        if self.transfer is not None:
             self._say(mavlink.MAV_SEVERITY_WARNING, "Logs not erased: a download is running")
             return
         erased = kept = 0
@@ -136,11 +137,11 @@ class LogProtocol:
     @property
     def transferring(self) -> bool:
         """True while a log transfer is running."""
-        return self._xfer is not None
+        return self.transfer is not None
 
     def stream(self) -> None:
         """Send the next ``per_tick`` LOG_DATA packets of the running transfer."""
-        x = self._xfer
+        x = self.transfer
         if x is None:
             return
         for _ in range(self._per_tick):
@@ -157,9 +158,9 @@ class LogProtocol:
                 return
 
     def _close(self) -> None:
-        if self._xfer is not None:
-            self._xfer.file.close()
-            self._xfer = None
+        if self.transfer is not None:
+            self.transfer.file.close()
+            self.transfer = None
 
     def close(self) -> None:
         """Stop any transfer and close its file."""
