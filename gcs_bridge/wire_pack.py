@@ -20,6 +20,12 @@ every message of the dialect against pymavlink, byte for byte.
 message object (a header object, a bytearray and a dozen attributes per message); :func:`pack`
 serialises a Frame from its arguments. Anything else asked of a Frame (a field, ``get_srcSystem``)
 is answered by the pymavlink message built from the same arguments on first use.
+
+:class:`PayloadEncoder` goes one step further for the bridge's telemetry tick, which knows from
+the streams table which message each builder encodes: its ``<name>_encode`` returns the payload
+bytes themselves (the same ``struct`` over the same arguments), and the tick frames them
+(:func:`frame_payload`'s lines, with :func:`wire_spec`'s id and CRC_EXTRA); tests check every
+message of the dialect this way too.
 """
 from __future__ import annotations
 
