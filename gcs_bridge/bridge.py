@@ -50,7 +50,7 @@ from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
 from gcs_bridge.transport import Transport
-from gcs_bridge.wire_pack import Frame, pack as _pack_frame
+from gcs_bridge.wire_pack import _CRC, _HEADER, _MAGIC, Frame, crc_x25, pack as _pack_frame
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_REPEAT_US = 1_000_000
@@ -221,6 +221,7 @@ class MavlinkBridge:
         self._mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.signing = signing if signing is not None else MavSigning(epoch_us=epoch_us)
         self.signing.attach(self._mav)
+        self._sign_state = self.signing.state      # pymavlink's MAVLinkSigning (shared)
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
         self._idle_poller = _idle_poller(self._links)
         self._waiting = False                 # a backlog holds datagrams for the next tick
@@ -252,6 +253,14 @@ class MavlinkBridge:
                                     compid=compid,
                                     capabilities=identity.capabilities(param_encoding),
                                     epoch_us=epoch_us)
+        # the telemetry tick's builders encode payload bytes into this context (_send_due)
+        self._payload_ctx = TelemetryContext(api, wire_pack.PayloadEncoder(self._mav),
+                                             sysid=sysid, compid=compid,
+                                             capabilities=self.ctx.capabilities,
+                                             epoch_us=epoch_us)
+        self._wire: dict[int, tuple[str, int, int, bytes]] = {}   # msg id -> wire_pack.wire_spec
+        self._api_outbox = getattr(api, "outbox", None)    # see telemetry_task
+        self.reference = False
         self.streams = StreamScheduler(STREAMS, api.now_us())
         send, say = self.send, self.statustext
         self.commands = CommandProtocol(api, self.ctx, self.streams, send, say,
@@ -296,6 +305,18 @@ class MavlinkBridge:
         p.robust_parsing = True
         self.signing.attach(p)       # one shared signing state: keys, replay timestamps
         return p
+
+    @property
+    def reference(self) -> bool:
+        """True: the readable paths (every message a Frame through :meth:`send`, every check
+        of the telemetry tick made each tick); False (the default): the fast ones, which send
+        the same bytes (tests/bridge/test_tick_paths.py, tests/perf/test_bridge_paths.py)."""
+        return self._reference
+
+    @reference.setter
+    def reference(self, on: bool) -> None:
+        self._reference = bool(on)
+        self._outbox = None if on else self._api_outbox
 
     # -- output -------------------------------------------------------------------------
     def send(self, msg) -> None:
@@ -391,9 +412,19 @@ class MavlinkBridge:
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
         and the mission retry timer (the replies leave at the end of the tick)."""
+        idle = self._idle_poller
+        if (idle is not None and not self._waiting and self._burst is None
+                and self._sign_state.secret_key is None and not self._reference
+                and not idle.poll(0)):
+            # the idle tick of an unsigned link: nothing read, nothing sent, so the signing
+            # timestamp nothing reads need not move (the next tick that reads or signs
+            # brings it to sim time first: the same value, it only ever takes the maximum);
+            # the mission upload's retry timer runs only while an upload does
+            if self.mission.upload is not None:
+                self._mission_poll()
+            return
         now = self._api.now_us()
         self.signing.tick(now)
-        idle = self._idle_poller
         if (idle is not None and not self._waiting and self._burst is None
                 and not idle.poll(0)):
             # the idle tick: no socket has a datagram, nothing waits, no drop burst to
@@ -516,8 +547,70 @@ class MavlinkBridge:
             self._status_tick = -1   # a command may arm or switch modes: look at once
 
     def telemetry_task(self) -> None:
-        """Heartbeat on change, home on change, operator text, due streams, mission progress
-        (sent together at the end of the tick)."""
+        """Heartbeat on change, home on change, operator text, due streams, mission progress,
+        log download (sent together at the end of the tick).
+
+        With the vehicle's ``outbox()`` (one call: the time, home, how many texts and reached
+        items wait, the mission index) the tick looks only where something changed: the quiet
+        tick (most of them: no heartbeat check due, no stream due, nothing changed) is that
+        call and a few compares. It sends, drains and reads what :meth:`_telemetry_reference`
+        (every check each tick; without ``outbox`` or with ``reference``) would."""
+        outbox = self._outbox
+        if outbox is None:
+            self._telemetry_reference()
+            return
+        try:
+            now, home, texts, reached, current = outbox()
+        except Exception:
+            self._telemetry_reference()          # which meets (and counts) what raises
+            return
+        tick = self._status_tick + 1
+        check = tick == STATUS_CHECK_EVERY or tick == 0
+        mission, logs = self.mission, self.logs
+        if (not check and now < self.streams.next_due_us and home is self._home_seen
+                and not texts and not reached and current == mission.reported_current
+                and logs.transfer is None):
+            self._status_tick = tick             # the quiet tick
+            tlog = self._tlog
+            if tlog is not None and tlog.pending:
+                tlog.flush()                     # what rx logged this frame, as every tick
+            return
+        out = self._out = self._out_buf
+        try:
+            try:
+                if check:
+                    self._status_tick = 0
+                    self._check_heartbeat(self._api)
+                else:
+                    self._status_tick = tick
+                if home is not self._home_seen:
+                    self._home_changed(home)
+                if texts:
+                    for s in self._api.drain_status_text():
+                        self.statustext(s.severity, s.text)
+            except Exception:
+                self._errors += 1
+            if now >= self.streams.next_due_us:
+                self._send_due(now)
+            if reached or current != mission.reported_current:
+                try:
+                    mission.report()
+                except Exception:
+                    self._errors += 1
+            if logs.transfer is not None:
+                try:
+                    logs.stream()
+                except Exception:
+                    self._errors += 1
+            if self._tlog is not None:
+                self._tlog.flush()
+        finally:
+            if out:
+                self._flush()
+            self._out = None
+
+    def _telemetry_reference(self) -> None:
+        """The readable telemetry tick: every check, each tick."""
         out = self._out = self._out_buf          # _in_tick, written out: this runs every tick
         try:
             api = self._api
@@ -578,10 +671,64 @@ class MavlinkBridge:
                 self.send(m)
 
     def _send_due(self, now: int) -> None:
-        """Build and send the streams due at ``now`` (the vehicle's status built at most once)."""
+        """Build and send the streams due at ``now`` (the vehicle's status built at most once).
+
+        Inside the telemetry tick with signing off (the usual case) the builders encode into
+        payload bytes (``_payload_ctx``, gcs_bridge/wire_pack.py's PayloadEncoder) and each
+        is framed here from the streams table's message id: no message object, no Frame, no
+        call per message besides its builder; the same bytes, sequence numbers, tlog records
+        and counters as :meth:`send` of each builder's message (``reference = True`` runs
+        that path; tests/perf/test_bridge_paths.py compares them)."""
         due = self.streams.due(now)
         if not due:
             return
+        if self._reference or self._out is None or self.signing.state.sign_outgoing:
+            self._send_due_messages(due, now)
+            return
+        ctx = self._payload_ctx
+        ctx.memo_status(True, now)
+        mav, out, tx, tlog, specs = self._mav, self._out, self._tx, self._tlog, self._wire
+        src, comp = mav.srcSystem, mav.srcComponent
+        head, crc_of, crc_pack, magic = _HEADER.pack, crc_x25, _CRC.pack, _MAGIC
+        logged: list[bytes] | None = [] if tlog is not None else None   # this tick's records
+        try:
+            for sd in due:
+                try:
+                    p = sd.builder(ctx)
+                except Exception:
+                    self._errors += 1
+                    continue
+                if p is None:
+                    continue
+                if type(p) is not bytes:          # a message class of our own: pymavlink packs
+                    if logged:
+                        tlog.write_many(now, logged)      # the records keep their order
+                        logged.clear()
+                    self.send(p)
+                    continue
+                spec = specs.get(sd.msg_id)
+                if spec is None:
+                    spec = specs[sd.msg_id] = wire_pack.wire_spec(sd.msg_id)
+                name, lo, hi, extra = spec
+                body = p.rstrip(b"\0") or p[:1]  # MAVLink 2 truncation keeps one byte
+                seq = mav.seq
+                frame = head(len(body), 0, 0, seq, src, comp, lo, hi) + body
+                buf = magic + frame + crc_pack(crc_of(frame + extra, 0xFFFF))
+                mav.seq = (seq + 1) % 256
+                if out and self._out_len + len(buf) > MAX_DATAGRAM_BYTES:
+                    self._flush()
+                out.append(buf)
+                self._out_len += len(buf)
+                if logged is not None:
+                    logged.append(buf)
+                tx[name] = tx.get(name, 0) + 1
+        finally:
+            ctx.memo_status(False)
+            if logged:
+                tlog.write_many(now, logged)
+
+    def _send_due_messages(self, due, now: int) -> None:
+        """The readable path of :meth:`_send_due`: each builder's message through :meth:`send`."""
         ctx = self.ctx
         ctx.memo_status(True, now)
         try:
