@@ -39,37 +39,42 @@ MIN_ARMED = MIX + 4 * MOTORS          # limits: minArmedThrottle, max, low-stick
 MAX_US = MIN_ARMED + 1
 LOW_STICK = MIN_ARMED + 2
 YAW_DIR = MIN_ARMED + 3               # MOT_YAW_DIR
-NOW = YAW_DIR + 1                     # in: micros() of the frame
-IN_FLIGHT = NOW + 1                   # in/out: AeroQuad inFlight (1.0 / 0.0)
-RATES = IN_FLIGHT + 1                 # in: 1.0 rate mode (SP_A, SP_B body rates), 0.0 angles
+ALT_LIMIT = YAW_DIR + 1               # ALT_LIMIT_US
+THR_MAX = ALT_LIMIT + 1               # THR_MAX
+# the per-frame inputs, contiguous from NOW to HOLD (FlightControl writes them in one
+# struct.pack_into), then the outputs, contiguous from IN_FLIGHT (read in one unpack_from)
+NOW = THR_MAX + 1                     # in: micros() of the frame
+RATES = NOW + 1                       # in: 1.0 rate mode (SP_A, SP_B body rates), 0.0 angles
 SP_A = RATES + 1                      # in: roll rate or roll angle setpoint
 SP_B = SP_A + 1                       # in: pitch rate or pitch angle setpoint (FRD, nose up +)
 ROLL = SP_B + 1                       # in: estimated roll, pitch (rad)
 PITCH = ROLL + 1
 GYRO = PITCH + 1                      # in: 3 body rates (rad/s)
 YAW_RATE = GYRO + 3                   # in: yaw-rate setpoint (+ the heading hold with HDG_MODE 0), unclamped
-THROTTLE = YAW_RATE + 1               # in (THR_MODE 0) or out: throttle flown (µs, whole)
-STICK = THROTTLE + 1                  # in: the throttle stick for the low-stick rule (µs)
+STICK_SET = YAW_RATE + 1              # in: 0.0 when no stick is given: the low-stick rule sees THROTTLE
+STICK = STICK_SET + 1                 # in: the throttle stick for the low-stick rule (µs)
 RATE_MODE = STICK + 1                 # in: flightMode == RATE (1.0 / 0.0)
-CMD = RATE_MODE + 1                   # out: roll, pitch, yaw axis commands (µs, not truncated)
-OUT = CMD + 3                         # out: 4 motor pulses (µs, whole)
-THR_MODE = OUT + MOTORS               # in: 1.0 the altitude hold computes THROTTLE (out), 0.0 given
+THR_MODE = RATE_MODE + 1              # in: 1.0 the altitude hold computes THROTTLE (out), 0.0 given
 ALT_SP = THR_MODE + 1                 # in: altitude target (m), climb target (m/s)
 CLIMB_SP = ALT_SP + 1
 HEIGHT = CLIMB_SP + 1                 # in: estimated height (m), climb (m/s)
 CLIMB = HEIGHT + 1
 BASE = CLIMB + 1                      # in: the learnt hover throttle or ALT_HOVER_US (µs)
-ALT_LIMIT = BASE + 1                  # ALT_LIMIT_US
-THR_MAX = ALT_LIMIT + 1               # THR_MAX
-HDG_MODE = THR_MAX + 1                # in: 1.0 fcsim's heading hold here, 0.0 off or already in YAW_RATE
+HDG_MODE = BASE + 1                   # in: 1.0 fcsim's heading hold here, 0.0 off or already in YAW_RATE
 HDG = HDG_MODE + 1                    # in: heading measured (rad)
 YAW_SP_SET = HDG + 1                  # in: 1.0 when a heading target (YAW_SP) is given
 YAW_SP = YAW_SP_SET + 1
 YAW_STICK = YAW_SP + 1                # in: the yaw-rate setpoint the dead band looks at (rad/s)
-HOLD_SET = YAW_STICK + 1              # in/out: 1.0 when HOLD holds a captured heading
+IN_FLIGHT = YAW_STICK + 1             # in/out: AeroQuad inFlight (1.0 / 0.0)
+THROTTLE = IN_FLIGHT + 1              # in (THR_MODE 0) or out: throttle flown (µs, whole)
+HOLD_SET = THROTTLE + 1               # in/out: 1.0 when HOLD holds a captured heading
 HOLD = HOLD_SET + 1                   # in/out: the held heading (rad)
-STICK_SET = HOLD + 1                  # in: 0.0 when no stick is given: the low-stick rule sees THROTTLE
-LEN = STICK_SET + 1
+CMD = HOLD + 1                        # out: roll, pitch, yaw axis commands (µs, not truncated)
+OUT = CMD + 3                         # out: 4 motor pulses (µs, whole)
+LEN = OUT + MOTORS
+#: the per-frame inputs NOW..HOLD and the outputs IN_FLIGHT..OUT+3, as struct formats
+INPUTS_FORMAT = f"@{HOLD + 1 - NOW}d"
+OUTPUTS_FORMAT = f"@{LEN - IN_FLIGHT}d"
 
 
 def control_step(b):

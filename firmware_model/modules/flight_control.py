@@ -13,20 +13,13 @@ ALT_HOLD and AUTO modes.
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
 from firmware_model.hal import Hal
 from firmware_model.lib import control_law as CL
 from firmware_model.lib import quat
-from firmware_model.lib.control_law import (  # the law's buffer offsets, bound once for _run_law
-    ALT_SP as _ALT_SP, BASE as _BASE, CLIMB as _CLIMB, CLIMB_SP as _CLIMB_SP, CMD as _CMD,
-    GYRO as _GYRO, HDG as _HDG, HDG_MODE as _HDG_MODE, HEIGHT as _HEIGHT, HOLD as _HOLD,
-    HOLD_SET as _HOLD_SET, IN_FLIGHT as _IN_FLIGHT, NOW as _NOW, OUT as _OUT, PITCH as _PITCH,
-    RATES as _RATES, RATE_MODE as _RATE_MODE, ROLL as _ROLL, SP_A as _SP_A, SP_B as _SP_B,
-    STICK as _STICK, STICK_SET as _STICK_SET, THROTTLE as _THROTTLE, THR_MODE as _THR_MODE,
-    YAW_RATE as _YAW_RATE, YAW_SP as _YAW_SP, YAW_SP_SET as _YAW_SP_SET, YAW_STICK as _YAW_STICK,
-)
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.lib.mixer import QUAD_X, MotorLimits, motor_outputs
 from firmware_model.lib.pid import PidGains, PidState, update_pid, zero_integral
@@ -34,6 +27,11 @@ from firmware_model.lib.rc import Channel, stick_to_angle_rad, stick_to_rate_rad
 from firmware_model.modules.heading_aq import AeroQuadHeadingHold
 from firmware_model.messages import AttitudeEstimate, FlightMode
 from firmware_model.params import ParamRegistry
+
+#: the law's per-frame inputs and outputs, each one struct call on its buffer (byte offsets)
+_pack_inputs = struct.Struct(CL.INPUTS_FORMAT).pack_into
+_unpack_outputs = struct.Struct(CL.OUTPUTS_FORMAT).unpack_from
+_IN_AT, _OUT_AT = 8 * CL.NOW, 8 * CL.IN_FLIGHT
 
 #: PIDs zeroed by AeroQuad's zeroIntegralError (not heading, not the inner attitude-gyro loops)
 ZEROED_ON_ARM = ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "alt")
@@ -203,69 +201,69 @@ class FlightControl:
 
     def _run_law(self, sp: Setpoint, att: AttitudeEstimate, height_m: float, climb_m_s: float,
                  stick_us: int | None, now: int) -> list[int]:
-        """``run`` armed, in the law: the inputs into its buffer, one call, the outputs back.
+        """``run`` armed, in the law: the inputs into its buffer in one ``pack_into``, one call,
+        the outputs back in one ``unpack_from``.
 
         AeroQuad's timed heading capture (HDG_CAPTURE_MS > 0, no heading target) stays in
         Python, and with it the throttle it needs: both are computed first (their PIDs are
-        independent of the cascade's, and ``inFlight`` changes only after the yaw PID)."""
+        independent of the cascade's, and ``inFlight`` changes only after the yaw PID).
+        Slots a branch does not use get 0.0 (the law does not read them)."""
         roll, pitch, yaw = att.euler_rad
-        hdg = yaw if self.heading_override_rad is None else self.heading_override_rad
+        ovr = self.heading_override_rad
+        hdg = yaw if ovr is None else ovr
         rates = sp.rates_rad_s
         yaw_rate = sp.yaw_rate_rad_s if rates is None else rates[2]
-        m = self._m
+        hdg_mode = hold_set = hold = yaw_sp_set = yaw_sp = 0.0
+        alt_sp = climb_sp = base = 0.0
+        thr_mode = 0.0
         timed_capture = self._timed_capture_cfg and sp.yaw_rad is None
         if timed_capture:
             throttle = self._throttle(sp, height_m, climb_m_s, now)
             yaw_rate += self._heading_hold(sp, hdg, throttle, now)
-            m[_THR_MODE], m[_THROTTLE], m[_HDG_MODE] = 0.0, throttle, 0.0
+            height_m = climb_m_s = 0.0
         else:
-            if sp.altitude_m is None:
+            alt_sp = sp.altitude_m
+            if alt_sp is None:
                 self.altitude_target_m = None
-                m[_THR_MODE], m[_THROTTLE] = 0.0, min(int(sp.throttle_us), self._thr_max)
+                throttle = min(int(sp.throttle_us), self._thr_max)
+                alt_sp = height_m = climb_m_s = 0.0
             else:
-                self.altitude_target_m = sp.altitude_m
-                m[_THR_MODE], m[_ALT_SP], m[_CLIMB_SP] = 1.0, sp.altitude_m, sp.climb_m_s
-                m[_HEIGHT], m[_CLIMB] = height_m, climb_m_s
-                m[_BASE] = self.hover_us if self.hover_us is not None else self._alt_hover_us
+                self.altitude_target_m = alt_sp
+                thr_mode, climb_sp, throttle = 1.0, sp.climb_m_s, 0.0
+                base = self.hover_us
+                if base is None:
+                    base = self._alt_hover_us
             if self._hdg_hold:
-                m[_HDG_MODE], m[_HDG], m[_YAW_STICK] = 1.0, hdg, sp.yaw_rate_rad_s
+                hdg_mode = 1.0
                 target, held = sp.yaw_rad, self.hold_heading_rad
-                if target is None:
-                    m[_YAW_SP_SET] = 0.0
-                else:
-                    m[_YAW_SP_SET], m[_YAW_SP] = 1.0, target
-                if held is None:
-                    m[_HOLD_SET] = 0.0
-                else:
-                    m[_HOLD_SET], m[_HOLD] = 1.0, held
-            else:
-                m[_HDG_MODE] = 0.0
-        m[_NOW] = now
-        m[_IN_FLIGHT] = self.in_flight
+                if target is not None:
+                    yaw_sp_set, yaw_sp = 1.0, target
+                if held is not None:
+                    hold_set, hold = 1.0, held
         if rates is None:
-            m[_RATES], m[_SP_A], m[_SP_B] = 0.0, sp.roll_rad, sp.pitch_rad
+            mode_rates, sp_a, sp_b = 0.0, sp.roll_rad, sp.pitch_rad
         else:
-            m[_RATES], m[_SP_A], m[_SP_B] = 1.0, rates[0], rates[1]
-        m[_ROLL], m[_PITCH] = roll, pitch
-        g = _GYRO
-        m[g], m[g + 1], m[g + 2] = att.rates_rad_s
-        m[_YAW_RATE] = yaw_rate
+            mode_rates, sp_a, sp_b = 1.0, rates[0], rates[1]
+        gx, gy, gz = att.rates_rad_s
         if stick_us is None:
-            m[_STICK_SET] = 0.0
+            stick_set, stick_us = 0.0, 0.0
         else:
-            m[_STICK_SET], m[_STICK] = 1.0, stick_us
-        m[_RATE_MODE] = sp.rate_mode
-        self._law(self._b)
-        if not timed_capture and self._hdg_hold:
-            self.hold_heading_rad = m[_HOLD] if m[_HOLD_SET] != 0.0 else None
-        self.in_flight = m[_IN_FLIGHT] != 0.0
-        c = _CMD
-        self.axis_cmd = (m[c], m[c + 1], m[c + 2])
-        self.throttle_us = int(m[_THROTTLE])
-        o = _OUT
-        self.motors_us = [int(m[o]), int(m[o + 1]), int(m[o + 2]), int(m[o + 3])]
-        self._hal.pwm.write_us(self.motors_us)
-        return self.motors_us
+            stick_set = 1.0
+        b = self._b
+        _pack_inputs(b, _IN_AT, now, mode_rates, sp_a, sp_b, roll, pitch, gx, gy, gz, yaw_rate,
+                     stick_set, stick_us, sp.rate_mode, thr_mode, alt_sp, climb_sp, height_m,
+                     climb_m_s, base, hdg_mode, hdg, yaw_sp_set, yaw_sp, sp.yaw_rate_rad_s,
+                     self.in_flight, throttle, hold_set, hold)
+        self._law(b)
+        in_flight, throttle, hold_set, hold, c0, c1, c2, o0, o1, o2, o3 = _unpack_outputs(b, _OUT_AT)
+        if not timed_capture and hdg_mode:
+            self.hold_heading_rad = hold if hold_set != 0.0 else None
+        self.in_flight = in_flight != 0.0
+        self.axis_cmd = (c0, c1, c2)
+        self.throttle_us = int(throttle)
+        self.motors_us = motors = [int(o0), int(o1), int(o2), int(o3)]
+        self._hal.pwm.write_us(motors)
+        return motors
 
     def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:
         thr_max = self._thr_max
