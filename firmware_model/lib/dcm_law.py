@@ -16,6 +16,7 @@ numba without fastmath) and libm's ``atan2``/``asin``.  The heading vector
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -37,6 +38,11 @@ EULER = 31        # 3: out: roll, pitch, yaw, rad
 Q = 34            # 4: out: q_ned_frd (w, x, y, z), w >= 0
 Q_NORM = 38       # 1: out: the norm quat.normalize saw (not > 0 or not finite: no quaternion)
 LEN = 39
+#: struct formats of the per-step inputs (GYRO..STEP) and the outputs (EULER..Q_NORM)
+INPUTS_FORMAT = f"@{STEP + 1 - GYRO}d"
+OUTPUTS_FORMAT = f"@{Q_NORM + 1 - EULER}d"
+_pack_inputs = struct.Struct(INPUTS_FORMAT).pack_into
+_unpack_outputs = struct.Struct(OUTPUTS_FORMAT).unpack_from
 
 
 def dcm_step(b):
@@ -121,6 +127,9 @@ def dcm_step(b):
         b[Q], b[Q + 1], b[Q + 2], b[Q + 3] = -qw, -qx, -qy, -qz
 
 
+_IN_AT, _OUT_AT = 8 * GYRO, 8 * EULER
+
+
 class DcmLaw:
     """:class:`~firmware_model.lib.dcm.DcmEstimator`'s interface over :func:`dcm_step`.
 
@@ -183,6 +192,25 @@ class DcmLaw:
             m[HDG], m[HDG + 1] = heading_xy
         m[STEP] = 1.0
         self._step(self._b)
+
+    def step(self, gyro_rad_s, accel_m_s2, dt_s: float,
+             heading_xy: tuple[float, float] | None = None):
+        """:meth:`update`, then the outputs at once: ``(q_ned_frd, euler_rad)`` as the two
+        properties read them (the inputs in one ``pack_into``, the outputs in one ``unpack_from``)."""
+        b = self._b
+        gx, gy, gz = gyro_rad_s
+        ax, ay, az = accel_m_s2
+        if heading_xy is None:
+            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, 0.0, 0.0, 0.0, 1.0)
+        else:
+            hx, hy = heading_xy
+            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, hx, hy, 1.0, 1.0)
+        self._step(b)
+        o = _unpack_outputs(b, _OUT_AT)
+        q, n = o[3:7], o[7]
+        if not (n > 0.0 and math.isfinite(n)):          # as quat.normalize, when read
+            raise ValueError(f"quat.normalize: cannot normalise {q!r} (norm {n})")
+        return q, o[0:3]
 
     @property
     def R(self):  # noqa: N802 - as DcmEstimator.R

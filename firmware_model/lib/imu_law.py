@@ -20,6 +20,8 @@ import math
 
 from firmware_model.lib.filters import CHEBY2_A, CHEBY2_B
 
+# the per-frame inputs G_SUM..A_INT are contiguous (ImuModule writes them in one
+# struct.pack_into), and so are the outputs GYRO..ACCEL_RAW (read in one unpack_from)
 G_SUM = 0          # 3: in: gyro sums per body axis (counts)
 G_N = 3            # 1: in: gyro samples summed
 A_SUM = 4          # 3: in: accel sums
@@ -27,18 +29,22 @@ A_N = 7            # 1: in: accel samples summed
 G_INT = 8          # 1: in: gyro integer mean (1.0) or float mean
 A_INT = 9          # 1: in: accel integer mean
 ZERO = 10          # 3: gyro zero (counts)
-SIGN = 13          # 3: gyro 9DOF signs
-LSB = 16           # 1: gyro rad/s per LSB
-SCALE = 17         # 3: accel m/s^2 per LSB (signed)
-BIAS = 20          # 3: accel bias m/s^2
+SCALE = 13         # 3: accel m/s^2 per LSB (signed)
+BIAS = 16          # 3: accel bias m/s^2
+SIGN = 19          # 3: gyro 9DOF signs
+LSB = 22           # 1: gyro rad/s per LSB
 COEF = 23          # 10: CHEBY2_B (5), CHEBY2_A (5)
 GYRO = 33          # 3: state/out: gyro rate rad/s (kept when no sample arrived)
 ACCEL = 36         # 3: state/out: accel m/s^2 (kept when no sample arrived)
-TAPS = 39          # 24: per axis x1..x4, y1..y4
-FILTERED = 63      # 3: out: filtered accel
-GYRO_RAW = 66      # 3: out: RAW_IMU gyro counts
-ACCEL_RAW = 69     # 3: out: RAW_IMU accel counts
+FILTERED = 39      # 3: out: filtered accel
+GYRO_RAW = 42      # 3: out: RAW_IMU gyro counts
+ACCEL_RAW = 45     # 3: out: RAW_IMU accel counts
+TAPS = 48          # 24: per axis x1..x4, y1..y4
 LEN = 72
+#: struct formats of the inputs (G_SUM..A_INT), the constants (ZERO..BIAS), the outputs (GYRO..ACCEL_RAW)
+INPUTS_FORMAT = f"@{A_INT + 1 - G_SUM}d"
+CONSTS_FORMAT = f"@{BIAS + 3 - ZERO}d"
+OUTPUTS_FORMAT = f"@{ACCEL_RAW + 3 - GYRO}d"
 
 
 def imu_step(b):

@@ -42,6 +42,8 @@ class EstimatorModule:
         self._use_mag = bool(params.get("EST_USE_MAG"))
         self._version = -1
         self._filter = self._make()
+        #: the DCM runs as its compiled law (DcmLaw): run() takes its one-call step
+        self._law = isinstance(self._filter, DcmLaw)
         self._last_imu_seq = 0
         self._last_us: int | None = None
         self._initialised = False
@@ -94,6 +96,10 @@ class EstimatorModule:
             if mag is not None:
                 roll, pitch, _ = f.euler_rad
                 hdg = heading_vector(mag.field_gauss, roll, pitch)
+            if self._law:                    # DcmLaw: the step and its outputs in one call
+                q, euler = f.step(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
+                self._out.publish(new_attitude_estimate(s.timestamp_us, q, euler, s.gyro_rad_s))
+                return
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
         elif kind == MARG:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, mag.field_gauss if mag else None)

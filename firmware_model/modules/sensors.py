@@ -10,6 +10,8 @@ nothing and the commander refuses to arm.
 """
 from __future__ import annotations
 
+import struct
+
 from firmware_model.bus import Topic
 from firmware_model.drivers.adxl345 import Adxl345
 from firmware_model.drivers.calibration import AccelCalibration, GyroCalibration
@@ -22,15 +24,15 @@ import numpy as np
 from firmware_model.hal import Hal
 from firmware_model.lib import imu_law as IL
 from firmware_model.lib.filters import ACCEL_Z_SEED_M_S2, AccelFilter
-from firmware_model.lib.imu_law import (  # the law's buffer offsets, bound once for _run_law
-    ACCEL as _IL_ACCEL, ACCEL_RAW as _IL_ACCEL_RAW, A_INT as _IL_A_INT, A_N as _IL_A_N,
-    A_SUM as _IL_A_SUM, BIAS as _IL_BIAS, FILTERED as _IL_FILTERED, GYRO as _IL_GYRO,
-    GYRO_RAW as _IL_GYRO_RAW, G_INT as _IL_G_INT, G_N as _IL_G_N, G_SUM as _IL_G_SUM,
-    SCALE as _IL_SCALE, ZERO as _IL_ZERO,
-)
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import ImuSample, MagSample, new_imu_sample, new_mag_sample
 from firmware_model.params import ParamRegistry
+
+# the IMU law's inputs, constants and outputs, each one struct call on its buffer (for _run_law)
+_IL_PACK_INPUTS = struct.Struct(IL.INPUTS_FORMAT).pack_into
+_IL_PACK_CONSTS = struct.Struct(IL.CONSTS_FORMAT).pack_into
+_IL_UNPACK_OUTPUTS = struct.Struct(IL.OUTPUTS_FORMAT).unpack_from
+_IL_IN_AT, _IL_CONSTS_AT, _IL_OUT_AT = 8 * IL.G_SUM, 8 * IL.ZERO, 8 * IL.GYRO
 
 #: consecutive failed transactions after which a device counts as dead
 DEAD_AFTER_FAILURES = 10
@@ -167,40 +169,26 @@ class ImuModule:
 
 
     def _run_law(self) -> None:
-        """``run_frame``'s evaluation in the law: the sums in, the sample out, the sums reset."""
-        g, a, m = self.gyro, self.accel, self._m
+        """``run_frame``'s evaluation in the law: the sums in (one ``pack_into``), the sample out
+        (one ``unpack_from``), the sums reset."""
+        g, a, b = self.gyro, self.accel, self._b
         consts = (g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2)
         if consts != self._consts:
             self._consts = consts
-            z, k, bias = consts
-            m[_IL_ZERO], m[_IL_ZERO + 1], m[_IL_ZERO + 2] = z
-            m[_IL_SCALE], m[_IL_SCALE + 1], m[_IL_SCALE + 2] = k
-            m[_IL_BIAS], m[_IL_BIAS + 1], m[_IL_BIAS + 2] = bias
-        s = g._sum
-        m[_IL_G_SUM], m[_IL_G_SUM + 1], m[_IL_G_SUM + 2] = s
-        s[0] = s[1] = s[2] = 0
-        m[_IL_G_N] = g._count
+            _IL_PACK_CONSTS(b, _IL_CONSTS_AT, *consts[0], *consts[1], *consts[2])
+        gs, as_ = g._sum, a._sum
+        _IL_PACK_INPUTS(b, _IL_IN_AT, *gs, g._count, *as_, a._count, g.integer_mean, a.integer_mean)
+        gs[0] = gs[1] = gs[2] = 0
         g._count = 0
-        s = a._sum
-        m[_IL_A_SUM], m[_IL_A_SUM + 1], m[_IL_A_SUM + 2] = s
-        s[0] = s[1] = s[2] = 0
-        m[_IL_A_N] = a._count
+        as_[0] = as_[1] = as_[2] = 0
         a._count = 0
-        m[_IL_G_INT] = g.integer_mean
-        m[_IL_A_INT] = a.integer_mean
-        self._law(self._b)
-        o = _IL_GYRO
-        g.rate_rad_s = gyro = (m[o], m[o + 1], m[o + 2])
-        o = _IL_ACCEL
-        a.accel_m_s2 = accel = (m[o], m[o + 1], m[o + 2])
-        o = _IL_FILTERED
-        filtered = (m[o], m[o + 1], m[o + 2])
-        o = _IL_GYRO_RAW
-        gyro_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
-        o = _IL_ACCEL_RAW
-        accel_raw = (int(m[o]), int(m[o + 1]), int(m[o + 2]))
-        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, filtered, gyro_raw,
-                                           accel_raw))
+        self._law(b)
+        o = _IL_UNPACK_OUTPUTS(b, _IL_OUT_AT)
+        g.rate_rad_s = gyro = o[0:3]
+        a.accel_m_s2 = accel = o[3:6]
+        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, o[6:9],
+                                           (int(o[9]), int(o[10]), int(o[11])),
+                                           (int(o[12]), int(o[13]), int(o[14]))))
 
 
 class MagModule:
