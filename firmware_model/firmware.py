@@ -255,11 +255,10 @@ class Firmware:
         control.hover_us = hover.hover_us
         control.heading_override_rad = self.heading_fusion.heading_rad if self._ctl_hdg_fusion else None
         att = frame.att
-        control.run(c.armed, sp, att, frame.height_m, frame.climb_m_s, stick_us=stick)
-        if c.armed and control.in_flight and sp.altitude_m is not None and att is not None:
-            roll, pitch, _ = att.euler_rad
-            hover.learn(control.throttle_us, frame.climb_m_s, max(abs(roll), abs(pitch)),
-                        self._frame_dt_s)
+        armed = c.armed
+        # the hover throttle learns from the frames flown under the altitude controller
+        learn = hover if armed and sp.altitude_m is not None and att is not None else None
+        control.run(armed, sp, att, frame.height_m, frame.climb_m_s, stick, learn, self._frame_dt_s)
 
     def _battery_ceiling_us(self, throttle_us: int) -> int:
         """The auto-descent throttle ceiling (FS_BAT_ACTION 1).

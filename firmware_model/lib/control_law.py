@@ -65,16 +65,26 @@ HDG = HDG_MODE + 1                    # in: heading measured (rad)
 YAW_SP_SET = HDG + 1                  # in: 1.0 when a heading target (YAW_SP) is given
 YAW_SP = YAW_SP_SET + 1
 YAW_STICK = YAW_SP + 1                # in: the yaw-rate setpoint the dead band looks at (rad/s)
-IN_FLIGHT = YAW_STICK + 1             # in/out: AeroQuad inFlight (1.0 / 0.0)
+LEARN = YAW_STICK + 1                 # in: 1.0 learn the hover throttle (HOVER) this frame when in flight
+LEARN_DT = LEARN + 1                  # in: the frame's dt (s) for the learning's low-pass
+IN_FLIGHT = LEARN_DT + 1              # in/out: AeroQuad inFlight (1.0 / 0.0)
 THROTTLE = IN_FLIGHT + 1              # in (THR_MODE 0) or out: throttle flown (µs, whole)
 HOLD_SET = THROTTLE + 1               # in/out: 1.0 when HOLD holds a captured heading
 HOLD = HOLD_SET + 1                   # in/out: the held heading (rad)
-CMD = HOLD + 1                        # out: roll, pitch, yaw axis commands (µs, not truncated)
+HOVER = HOLD + 1                      # in/out: HoverThrottle.value_us (µs), learnt with LEARN
+CMD = HOVER + 1                       # out: roll, pitch, yaw axis commands (µs, not truncated)
 OUT = CMD + 3                         # out: 4 motor pulses (µs, whole)
 LEN = OUT + MOTORS
-#: the per-frame inputs NOW..HOLD and the outputs IN_FLIGHT..OUT+3, as struct formats
-INPUTS_FORMAT = f"@{HOLD + 1 - NOW}d"
+#: the per-frame inputs NOW..HOVER and the outputs IN_FLIGHT..OUT+3, as struct formats
+INPUTS_FORMAT = f"@{HOVER + 1 - NOW}d"
 OUTPUTS_FORMAT = f"@{LEN - IN_FLIGHT}d"
+
+#: the hover throttle's learning (firmware_model.modules.hover.HoverThrottle.learn): the low-pass
+#: time constant, the climb and tilt beyond which a frame is not hovering, the learnt range (µs)
+LEARN_TC_S = 10.0
+LEARN_MAX_CLIMB_M_S = 0.25
+LEARN_MAX_TILT_RAD = 0.1
+HOVER_MIN_US, HOVER_MAX_US = 1100.0, 1800.0
 
 
 def control_step(b):
@@ -158,6 +168,18 @@ def control_step(b):
     if throttle > b[MIN_ARMED]:
         in_flight = True                                            # stays true until disarm
     b[IN_FLIGHT] = 1.0 if in_flight else 0.0
+    if b[LEARN] != 0.0 and in_flight:
+        # HoverThrottle.learn (tilt: max(abs(roll), abs(pitch)) as the builtins compare)
+        climb = b[CLIMB]
+        tilt = abs(b[ROLL])
+        tp = abs(b[PITCH])
+        if tp > tilt:
+            tilt = tp
+        if not (abs(climb) > LEARN_MAX_CLIMB_M_S or tilt > LEARN_MAX_TILT_RAD):
+            h = b[HOVER]
+            v = h + (throttle - h) * (b[LEARN_DT] / LEARN_TC_S)
+            v = v if v > HOVER_MIN_US else HOVER_MIN_US             # max(1100.0, v)
+            b[HOVER] = v if v < HOVER_MAX_US else HOVER_MAX_US      # min(1800.0, ...)
     b[CMD], b[CMD + 1], b[CMD + 2] = roll_cmd, pitch_cmd, yaw_cmd
     # mixer.mix: int motorAxisCommand* (truncation toward zero)
     if not (math.isfinite(roll_cmd) and math.isfinite(pitch_cmd) and math.isfinite(yaw_cmd)):

@@ -152,11 +152,15 @@ class FlightControl:
         return update_pid(self.pid[name], self.gains[name], target, measured, now, self.in_flight)
 
     def run(self, armed: bool, sp: Setpoint, att: AttitudeEstimate | None,
-            height_m: float, climb_m_s: float, stick_us: int | None = None) -> list[int]:
+            height_m: float, climb_m_s: float, stick_us: int | None = None,
+            hover=None, dt_s: float = 0.0) -> list[int]:
         """One frame: returns (and writes) the motor pulses in output-channel order.
 
         ``stick_us`` is the pilot's throttle for AeroQuad's low-stick rule (motors
-        pinned to idle below 1100 µs); default: the throttle being flown.
+        pinned to idle below 1100 µs); default: the throttle being flown.  ``hover``
+        (a :class:`~firmware_model.modules.hover.HoverThrottle`, with the frame's ``dt_s``):
+        once in flight, learn the hover throttle from this frame
+        (``hover.learn(throttle, climb, max(|roll|, |pitch|), dt_s)``; the law learns in its call).
         """
         if self._params.version != self._version:
             self._refresh()
@@ -167,7 +171,7 @@ class FlightControl:
             self._hal.pwm.write_us(self.motors_us)
             return self.motors_us
         if self._law is not None:
-            return self._run_law(sp, att, height_m, climb_m_s, stick_us, now)
+            return self._run_law(sp, att, height_m, climb_m_s, stick_us, now, hover, dt_s)
         roll, pitch, yaw = att.euler_rad
         gx, gy, gz = att.rates_rad_s
         throttle = self._throttle(sp, height_m, climb_m_s, now)
@@ -197,10 +201,12 @@ class FlightControl:
             in_flight=self.in_flight, rate_mode=sp.rate_mode,
             yaw_direction=self._yaw_dir, limits=self.limits)
         self._hal.pwm.write_us(self.motors_us)
+        if hover is not None and self.in_flight:
+            hover.learn(throttle, climb_m_s, max(abs(roll), abs(pitch)), dt_s)
         return self.motors_us
 
     def _run_law(self, sp: Setpoint, att: AttitudeEstimate, height_m: float, climb_m_s: float,
-                 stick_us: int | None, now: int) -> list[int]:
+                 stick_us: int | None, now: int, hover, dt_s: float) -> list[int]:
         """``run`` armed, in the law: the inputs into its buffer in one ``pack_into``, one call,
         the outputs back in one ``unpack_from``.
 
@@ -220,13 +226,12 @@ class FlightControl:
         if timed_capture:
             throttle = self._throttle(sp, height_m, climb_m_s, now)
             yaw_rate += self._heading_hold(sp, hdg, throttle, now)
-            height_m = climb_m_s = 0.0
         else:
             alt_sp = sp.altitude_m
             if alt_sp is None:
                 self.altitude_target_m = None
                 throttle = min(int(sp.throttle_us), self._thr_max)
-                alt_sp = height_m = climb_m_s = 0.0
+                alt_sp = 0.0
             else:
                 self.altitude_target_m = alt_sp
                 thr_mode, climb_sp, throttle = 1.0, sp.climb_m_s, 0.0
@@ -249,13 +254,20 @@ class FlightControl:
             stick_set, stick_us = 0.0, 0.0
         else:
             stick_set = 1.0
+        if hover is not None and hover.learning():
+            learn, value_us = 1.0, hover.value_us
+        else:
+            learn = value_us = 0.0
         b = self._b
         _pack_inputs(b, _IN_AT, now, mode_rates, sp_a, sp_b, roll, pitch, gx, gy, gz, yaw_rate,
                      stick_set, stick_us, sp.rate_mode, thr_mode, alt_sp, climb_sp, height_m,
                      climb_m_s, base, hdg_mode, hdg, yaw_sp_set, yaw_sp, sp.yaw_rate_rad_s,
-                     self.in_flight, throttle, hold_set, hold)
+                     learn, dt_s, self.in_flight, throttle, hold_set, hold, value_us)
         self._law(b)
-        in_flight, throttle, hold_set, hold, c0, c1, c2, o0, o1, o2, o3 = _unpack_outputs(b, _OUT_AT)
+        (in_flight, throttle, hold_set, hold, value_us,
+         c0, c1, c2, o0, o1, o2, o3) = _unpack_outputs(b, _OUT_AT)
+        if learn:
+            hover.value_us = value_us
         if not timed_capture and hdg_mode:
             self.hold_heading_rad = hold if hold_set != 0.0 else None
         self.in_flight = in_flight != 0.0

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 from firmware_model.params import ParamRegistry
 
-LEARN_TC_S = 10.0
-LEARN_MAX_CLIMB_M_S = 0.25
-LEARN_MAX_TILT_RAD = 0.1
+from firmware_model.lib.control_law import (  # shared with the control law, which learns in its call
+    HOVER_MAX_US, HOVER_MIN_US, LEARN_MAX_CLIMB_M_S, LEARN_MAX_TILT_RAD, LEARN_TC_S,
+)
 
 
 class HoverThrottle:
@@ -60,7 +60,15 @@ class HoverThrottle:
         if abs(climb_m_s) > LEARN_MAX_CLIMB_M_S or tilt_rad > LEARN_MAX_TILT_RAD:
             return
         v = self.value_us + (throttle_us - self.value_us) * (dt_s / LEARN_TC_S)
-        self.value_us = min(1800.0, max(1100.0, v))
+        self.value_us = min(HOVER_MAX_US, max(HOVER_MIN_US, v))
+
+    def learning(self) -> bool:
+        """Whether :meth:`learn` would learn (ALT_HOVER_LEARN on), after the same parameter look;
+        the compiled control law then learns in its own call (``FlightControl.run(hover=...)``)."""
+        self._sync()
+        if self._params.version != self._consts_version:
+            self._consts()
+        return bool(self._learn)
 
     def save(self) -> None:
         """At disarm: store the learnt value (ALT_HOVER_LEARN 2)."""

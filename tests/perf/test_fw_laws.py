@@ -86,7 +86,7 @@ def _fly(tmp_path, compile_hook, monkeypatch):
             [*imu.gyro_rad_s, *imu.accel_m_s2, *imu.accel_filtered_m_s2, *imu.gyro_raw, *imu.accel_raw]
             if imu else [0.0] * 15,
             sim.plant.x, sim.hal.pwm.pulses_us, fw.control.motors_us, fw.control.axis_cmd,
-            [fw.control.in_flight, fw.control.throttle_us],
+            [fw.control.in_flight, fw.control.throttle_us, fw.hover.value_us],
             [v for name in fw.control.pid for v in (fw.control.pid[name].integrated_error,
                                                     fw.control.pid[name].last_measurement,
                                                     fw.control.pid[name].previous_time_us)],
