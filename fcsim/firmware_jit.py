@@ -23,17 +23,36 @@ LAWS = (("firmware_model.lib.imu_law", "imu_step"), ("firmware_model.lib.dcm_law
         ("firmware_model.lib.control_law", "control_step"))
 
 _stamped = False
+#: law function -> its numba dispatcher (one per process)
+_dispatchers: dict[Callable, Callable] = {}
+
+
+def law_signature():
+    """The one signature every law is compiled for: a C-contiguous float64 buffer."""
+    import numba
+    return (numba.types.float64[::1],)
+
+
+def _dispatcher(fn: Callable):
+    """``numba.njit(cache=True)(fn)``, once per function; the first clears a stale law cache."""
+    global _stamped
+    d = _dispatchers.get(fn)
+    if d is None:
+        import numba
+        if not _stamped:
+            for d in LAW_DIRS:
+                jit.clear_stale_cache(d)
+            _stamped = True
+        d = _dispatchers[fn] = numba.njit(cache=True)(fn)
+    return d
 
 
 def njit_law(fn: Callable) -> Callable:
-    """``numba.njit(cache=True)(fn)``; the first call clears a stale law cache."""
-    global _stamped
-    import numba
-    if not _stamped:
-        for d in LAW_DIRS:
-            jit.clear_stale_cache(d)
-        _stamped = True
-    return numba.njit(cache=True)(fn)
+    """``fn`` compiled by numba (``njit(cache=True)``) for :func:`law_signature`, returned as the
+    compiled overload's entry point: the firmware calls it with its own float64 buffers only,
+    so the dispatcher's per-call type resolution (~0.15 us a call) is skipped; same machine code,
+    same results and exceptions."""
+    return _dispatcher(fn).compile(law_signature())
 
 
 def firmware_compiler() -> Callable | None:
@@ -48,17 +67,14 @@ def firmware_compiler() -> Callable | None:
 
 
 def law_dispatchers() -> dict[str, Callable]:
-    """``module.function`` -> the compiled law the firmware flies (the same objects: compiled once)."""
-    from firmware_model.lib.law_compiler import compiled
-    return {f"{mod}.{fn}": compiled(getattr(import_module(mod), fn), njit_law) for mod, fn in LAWS}
+    """``module.function`` -> the numba dispatcher of each law (the one :func:`njit_law` compiles)."""
+    return {f"{mod}.{fn}": _dispatcher(getattr(import_module(mod), fn)) for mod, fn in LAWS}
 
 
 def warm_laws() -> int:
     """Compile (or load from numba's cache) every law for its one signature, a C-contiguous
     float64 buffer, without running it; returns how many."""
-    import numba
-    sig = (numba.types.float64[::1],)
-    laws = law_dispatchers()
-    for d in laws.values():
-        d.compile(sig)
-    return len(laws)
+    from firmware_model.lib.law_compiler import compiled
+    for mod, fn in LAWS:
+        compiled(getattr(import_module(mod), fn), njit_law)
+    return len(LAWS)

@@ -38,7 +38,11 @@ def test_dcm_law_equals_the_estimator_bit_for_bit(variant):
             assert _state(law) == _state(ref), (trial, k)
         a = (0.3, -0.2, -9.7)
         assert bits(law.earth_accel_m_s2(a)) == bits(ref.earth_accel_m_s2(a))
-    assert type(step).__name__ == ("function" if variant == "python" else "CPUDispatcher")
+    # the Python law itself, or numba's compiled entry point for the law's one signature
+    assert (step is dcm_step) == (variant == "python")
+    if variant == "numba":
+        from fcsim.firmware_jit import _dispatcher, law_signature
+        assert step is _dispatcher(dcm_step).overloads[law_signature()].entry_point
 
 
 @pytest.mark.parametrize("variant", VARIANTS)

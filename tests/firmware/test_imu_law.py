@@ -85,7 +85,9 @@ def test_imu_law_equals_the_drivers_and_filter_bit_for_bit(variant, integer_mean
 
 
 def test_numba_round_is_pythons_half_to_even():
-    fn = compiled(_round_all, hook("numba"))
+    hook("numba")                                   # skips when FCSIM_JIT=0
+    from fcsim.firmware_jit import _dispatcher      # the laws' numba options, any signature
+    fn = _dispatcher(_round_all)
     xs = np.array([0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 2.4999999999999996, -3.5000000000000004, 1e15 + 0.5, 7.0])
     out = np.zeros_like(xs)
     fn(xs, out)
