@@ -105,6 +105,7 @@ class Firmware:
         ]
         self._frame_dt_s = 1.0 / fast
         self._ctl_version = -1               # parameter version the control task's settings are from
+        self._ctl_mode = self._ctl_mode_obj = None   # the control task's mode and its class
         self.scheduler = Scheduler(fast, tasks, stopwatch=stopwatch)
         if api is None:
             api = FirmwareApi(self)
@@ -239,26 +240,39 @@ class Firmware:
         """The active mode fills the setpoint; the cascade, mixer and PWM follow."""
         c = self.commander
         sp = self.setpoint
-        frame = self.current_frame()
-        stick = self.modes[c.mode].run(sp, frame)
+        # current_frame, inlined (the one Frame of this frame)
+        att = self.attitude_topic.latest
+        alt = self.altitude_topic.latest
+        if alt is None:
+            height_m = climb_m_s = 0.0
+        else:
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
+        frame = new_frame(att, height_m, climb_m_s, att.euler_rad[2] if att is not None else 0.0,
+                          self.position_topic.latest, self._frame_dt_s)
+        mode = c.mode
+        if mode is not self._ctl_mode:       # the mode object, looked up once per mode change
+            self._ctl_mode = mode
+            self._ctl_mode_obj = self.modes[mode]
+        m = self._ctl_mode_obj
+        stick = m.run(sp, frame)
         p = self.params
         if p.version != self._ctl_version:   # the task's settings, once per parameter version
             self._ctl_version = p.version
             self._ctl_bat_descent = int(p.get("FS_BAT_ACTION")) == 1
             self._ctl_hdg_fusion = p.get("HDG_FUSION")
-        if (c.failsafe == "battery" and self._ctl_bat_descent and sp.altitude_m is None
-                and not self.modes[c.mode].throttle_is_held()):
+        alt_sp = sp.altitude_m
+        if (alt_sp is None and c.failsafe == "battery" and self._ctl_bat_descent
+                and not m.throttle_is_held()):
             sp.throttle_us = min(sp.throttle_us, self._battery_ceiling_us(sp.throttle_us))
-        if sp.altitude_m is None:
+        if alt_sp is None:
             stick = min(stick, sp.throttle_us)
         control, hover = self.control, self.hover
         control.hover_us = hover.hover_us
         control.heading_override_rad = self.heading_fusion.heading_rad if self._ctl_hdg_fusion else None
-        att = frame.att
         armed = c.armed
         # the hover throttle learns from the frames flown under the altitude controller
-        learn = hover if armed and sp.altitude_m is not None and att is not None else None
-        control.run(armed, sp, att, frame.height_m, frame.climb_m_s, stick, learn, self._frame_dt_s)
+        learn = hover if armed and alt_sp is not None and att is not None else None
+        control.run(armed, sp, att, height_m, climb_m_s, stick, learn, self._frame_dt_s)
 
     def _battery_ceiling_us(self, throttle_us: int) -> int:
         """The auto-descent throttle ceiling (FS_BAT_ACTION 1).

@@ -207,10 +207,10 @@ class DcmLaw:
             _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, hx, hy, 1.0, 1.0)
         self._step(b)
         o = _unpack_outputs(b, _OUT_AT)
-        q, n = o[3:7], o[7]
+        q, n = (o[3], o[4], o[5], o[6]), o[7]
         if not (n > 0.0 and math.isfinite(n)):          # as quat.normalize, when read
             raise ValueError(f"quat.normalize: cannot normalise {q!r} (norm {n})")
-        return q, o[0:3]
+        return q, (o[0], o[1], o[2])
 
     @property
     def R(self):  # noqa: N802 - as DcmEstimator.R

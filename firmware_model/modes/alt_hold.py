@@ -32,12 +32,13 @@ _THROTTLE, _ATTITUDE = Channel.THROTTLE, FlightMode.ATTITUDE    # bound once (en
 AQ_HOLD_MODES = (FlightMode.ALT_HOLD, FlightMode.POSITION, FlightMode.AUTO_MISSION)
 
 
-def hold_altitude(fw, sp: Setpoint, stick_us: int, frame: Frame) -> None:
-    """Climb/descend at ALT_RATE_M_S outside the stick dead band, else hold the target."""
+def hold_altitude(fw, sp: Setpoint, stick_us: int, frame: Frame, rate_m_s: float | None = None) -> None:
+    """Climb/descend at ALT_RATE_M_S (``rate_m_s``: the caller's copy of it) outside the stick
+    dead band, else hold the target."""
     ctl = fw.control
     if ctl.altitude_target_m is None:
         ctl.altitude_target_m = frame.height_m
-    rate = fw.params.get("ALT_RATE_M_S")
+    rate = fw.params.get("ALT_RATE_M_S") if rate_m_s is None else rate_m_s
     if stick_us > 1500 + ALT_STICK_DEADBAND_US:
         sp.climb_m_s = rate
     elif stick_us < 1500 - ALT_STICK_DEADBAND_US:
@@ -65,6 +66,7 @@ class AltHoldMode(Mode):
         self._version = p.version
         self._aeroquad = int(p.get("ALT_HOLD_TYPE")) == 1
         self._max_tilt_rad = math.radians(p.get("ATT_MAX_DEG"))
+        self._rate_m_s = p.get("ALT_RATE_M_S")
 
     @property
     def aeroquad(self) -> bool:
@@ -106,7 +108,7 @@ class AltHoldMode(Mode):
         cmds = fw.receiver.commands_us
         stick = cmds[_THROTTLE]
         stick_setpoint(sp, cmds, _ATTITUDE, self._max_tilt_rad)
-        hold_altitude(fw, sp, stick, frame)
+        hold_altitude(fw, sp, stick, frame, self._rate_m_s)
         return stick
 
     def _run_aeroquad(self, sp: Setpoint, frame: Frame) -> int:

@@ -175,18 +175,20 @@ class ImuModule:
         consts = (g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2)
         if consts != self._consts:
             self._consts = consts
-            _IL_PACK_CONSTS(b, _IL_CONSTS_AT, *consts[0], *consts[1], *consts[2])
+            (z0, z1, z2), (k0, k1, k2), (b0, b1, b2) = consts
+            _IL_PACK_CONSTS(b, _IL_CONSTS_AT, z0, z1, z2, k0, k1, k2, b0, b1, b2)
         gs, as_ = g._sum, a._sum
-        _IL_PACK_INPUTS(b, _IL_IN_AT, *gs, g._count, *as_, a._count, g.integer_mean, a.integer_mean)
+        _IL_PACK_INPUTS(b, _IL_IN_AT, gs[0], gs[1], gs[2], g._count, as_[0], as_[1], as_[2], a._count,
+                        g.integer_mean, a.integer_mean)
         gs[0] = gs[1] = gs[2] = 0
         g._count = 0
         as_[0] = as_[1] = as_[2] = 0
         a._count = 0
         self._law(b)
         o = _IL_UNPACK_OUTPUTS(b, _IL_OUT_AT)
-        g.rate_rad_s = gyro = o[0:3]
-        a.accel_m_s2 = accel = o[3:6]
-        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, o[6:9],
+        g.rate_rad_s = gyro = (o[0], o[1], o[2])
+        a.accel_m_s2 = accel = (o[3], o[4], o[5])
+        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, (o[6], o[7], o[8]),
                                            (int(o[9]), int(o[10]), int(o[11])),
                                            (int(o[12]), int(o[13]), int(o[14]))))
 
