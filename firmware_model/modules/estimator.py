@@ -88,8 +88,14 @@ class EstimatorModule:
             self._last_us = s.timestamp_us
             self._publish(s)
             return
-        dt = min(max((s.timestamp_us - self._last_us) * 1e-6, DT_MIN_S), DT_MAX_S)
-        self._last_us = s.timestamp_us
+        ts = s.timestamp_us
+        dt = (ts - self._last_us) * 1e-6
+        # min(max(dt, DT_MIN_S), DT_MAX_S), the comparisons the builtins make
+        if DT_MIN_S > dt:
+            dt = DT_MIN_S
+        if DT_MAX_S < dt:
+            dt = DT_MAX_S
+        self._last_us = ts
         kind = self.kind
         if kind == DCM:
             hdg = None
@@ -98,7 +104,7 @@ class EstimatorModule:
                 hdg = heading_vector(mag.field_gauss, roll, pitch)
             if self._law:                    # DcmLaw: the step and its outputs in one call
                 q, euler = f.step(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
-                self._out.publish(new_attitude_estimate(s.timestamp_us, q, euler, s.gyro_rad_s))
+                self._out.publish(new_attitude_estimate(ts, q, euler, s.gyro_rad_s), ts)
                 return
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
         elif kind == MARG:

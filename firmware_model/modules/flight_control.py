@@ -23,7 +23,7 @@ from firmware_model.lib import quat
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.lib.mixer import QUAD_X, MotorLimits, motor_outputs
 from firmware_model.lib.pid import PidGains, PidState, update_pid, zero_integral
-from firmware_model.lib.rc import Channel, stick_to_angle_rad, stick_to_rate_rad_s
+from firmware_model.lib.rc import ANGLE_RAD_PER_US, MIDCOMMAND_US, RATE_RAD_S_PER_US, Channel
 from firmware_model.modules.heading_aq import AeroQuadHeadingHold
 from firmware_model.messages import AttitudeEstimate, FlightMode
 from firmware_model.params import ParamRegistry
@@ -327,32 +327,33 @@ class FlightControl:
 # enum members bound once (an enum class attribute costs ~0.25 us, a module global ~0.02 us)
 _CH_ROLL, _CH_PITCH, _CH_YAW, _CH_THROTTLE = Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE
 _RATE = FlightMode.RATE
+_MID_US, _RATE_PER_US, _ANGLE_PER_US = MIDCOMMAND_US, RATE_RAD_S_PER_US, ANGLE_RAD_PER_US
 
 
 def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: float) -> None:
     """Fill ``sp`` from the receiver commands (AeroQuad stick scaling, ``Receiver.h``)."""
+    # rc.stick_to_rate_rad_s and rc.stick_to_angle_rad, inlined (the same expressions)
     roll_us = commands_us[_CH_ROLL]
     pitch_us = commands_us[_CH_PITCH]
-    sp.yaw_rate_rad_s = stick_to_rate_rad_s(commands_us[_CH_YAW])
+    sp.yaw_rate_rad_s = yaw_rate = (commands_us[_CH_YAW] - _MID_US) * _RATE_PER_US
     sp.yaw_rad = None
     sp.throttle_us = commands_us[_CH_THROTTLE]
     sp.altitude_m = None
     sp.climb_m_s = 0.0
     if mode is _RATE:
         # stick > 1500 on pitch is nose down (AeroQuad); FRD pitch rate is nose up
-        sp.rates_rad_s = (stick_to_rate_rad_s(roll_us), -stick_to_rate_rad_s(pitch_us), sp.yaw_rate_rad_s)
+        sp.rates_rad_s = ((roll_us - _MID_US) * _RATE_PER_US, -((pitch_us - _MID_US) * _RATE_PER_US), yaw_rate)
         sp.rate_mode = True
     else:
         sp.rates_rad_s = None
-        sp.roll_rad = _clamp(stick_to_angle_rad(roll_us), max_tilt_rad)
-        sp.pitch_rad = _clamp(-stick_to_angle_rad(pitch_us), max_tilt_rad)
+        # max(-limit, min(limit, a)), the comparisons the builtins make (NaN in: limit out)
+        a = (roll_us - _MID_US) * _ANGLE_PER_US
+        a = a if a < max_tilt_rad else max_tilt_rad
+        sp.roll_rad = a if a > -max_tilt_rad else -max_tilt_rad
+        a = -((pitch_us - _MID_US) * _ANGLE_PER_US)
+        a = a if a < max_tilt_rad else max_tilt_rad
+        sp.pitch_rad = a if a > -max_tilt_rad else -max_tilt_rad
         sp.rate_mode = False
-
-
-def _clamp(a: float, limit: float) -> float:
-    """``max(-limit, min(limit, a))`` as the builtins compare (NaN in: ``limit`` out)."""
-    a = a if a < limit else limit
-    return a if a > -limit else -limit
 
 
 def level_setpoint(sp: Setpoint, yaw_rad: float | None) -> None:

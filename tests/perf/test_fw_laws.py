@@ -4,7 +4,7 @@
 cascade with update_pid and motor_outputs, ImuModule's evaluate and AccelFilter);
 ``compile=njit_law`` flies their pure laws (firmware_model/lib/*_law.py) compiled by
 numba.  A seeded flight -- arm, take-off, altitude hold with roll, pitch and yaw steps,
-then rate mode -- must give the same plant state, PWM, DCM and PID integrals in every
+then rate and attitude mode, with parameter changes mid-flight -- must give the same plant state, PWM, DCM and PID integrals in every
 frame, to the last bit.
 """
 from __future__ import annotations
@@ -25,7 +25,7 @@ pytestmark = pytest.mark.skipif(not jit._enabled(), reason="FCSIM_JIT=0: no comp
 SCENARIO = """
 schema = "fcsim.scenario/1"
 name = "fw-laws"
-duration_s = 14.0
+duration_s = 15.0
 [[steps]]
 t_s = 2.5
 command = "arm"
@@ -68,7 +68,21 @@ rc = { roll = 1500, pitch = 1550 }
 [[steps]]
 t_s = 12.0
 rc = { pitch = 1500 }
+[[steps]]
+t_s = 12.5
+command = "mode"
+value = "ATTITUDE"
+[[steps]]
+t_s = 13.0
+rc = { roll = 1620, throttle = 1450 }
+[[steps]]
+t_s = 13.6
+rc = { roll = 1500, pitch = 1400 }
 """
+
+#: parameter changes mid-flight (sim time s, name, value): the laws' settings follow each set
+PARAM_SETS = ((6.5, "ALT_RATE_M_S", 0.9), (7.5, "RATE_RLL_P", 130.0), (8.5, "ATT_MAX_DEG", 20.0),
+              (9.0, "ALT_HOVER_LEARN", 0), (9.6, "ALT_HOVER_LEARN", 1), (13.3, "HDG_HOLD", 0))
 
 
 def _fly(tmp_path, compile_hook, monkeypatch):
@@ -78,7 +92,11 @@ def _fly(tmp_path, compile_hook, monkeypatch):
     sim = runner.Simulation(load_vehicle(), seed=7, scenario=load_scenario(path))
     fw = sim.firmware
     rows = []
-    while sim.time_s < 13.5:
+    sets = list(PARAM_SETS)
+    while sim.time_s < 14.5:
+        while sets and sim.time_s >= sets[0][0]:
+            _, name, value = sets.pop(0)
+            assert fw.params.set(name, value).name == "OK"
         sim.step_frame()
         att = fw.attitude_topic.latest
         imu = fw.imu_topic.latest
@@ -102,6 +120,7 @@ def test_compiled_laws_fly_the_reference_flight_bit_for_bit(tmp_path, monkeypatc
     assert type(sim_ref.firmware.estimator._filter).__name__ == "DcmEstimator"
     assert sim_fast.firmware.imu._law is not None and sim_ref.firmware.imu._law is None
     assert sim_fast.plant.x[2] < -0.5                       # it flew (NED down < 0)
+    assert sim_fast.firmware.commander.mode.name == "ATTITUDE" and sim_fast.firmware.commander.armed
     assert np.ptp(fast[:, 15 + 3:15 + 6]) > 0.01                       # and moved
     assert fast.shape == ref.shape
     bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))     # bits: -0.0 is not 0.0

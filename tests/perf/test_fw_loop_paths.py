@@ -23,6 +23,9 @@ from firmware_model.lib import imu_law as IL
 from firmware_model.lib.dcm import DcmGains
 from firmware_model.lib.dcm_law import DcmLaw, dcm_step
 from firmware_model.lib.law_compiler import compiled
+from firmware_model.lib.rc import Channel, stick_to_angle_rad, stick_to_rate_rad_s
+from firmware_model.messages import FlightMode
+from firmware_model.modules.flight_control import Setpoint, stick_setpoint
 from tests.firmware.law_variants import VARIANTS, bits, hook
 
 
@@ -64,3 +67,39 @@ def test_dcm_step_equals_update_then_the_properties(variant):
     with pytest.raises(ValueError) as err:
         b.step((math.nan, 0.0, 0.0), (0.0, 0.0, -9.8), 0.01, None)
     assert str(err.value) == str(ref_err.value)
+
+
+def _stick_reference(sp: Setpoint, cmds, mode: FlightMode, limit: float) -> None:
+    """stick_setpoint as it read before its arithmetic was inlined: rc's helpers, the builtins."""
+    sp.yaw_rate_rad_s = stick_to_rate_rad_s(cmds[Channel.YAW])
+    sp.yaw_rad, sp.throttle_us, sp.altitude_m, sp.climb_m_s = None, cmds[Channel.THROTTLE], None, 0.0
+    if mode is FlightMode.RATE:
+        sp.rates_rad_s = (stick_to_rate_rad_s(cmds[Channel.ROLL]), -stick_to_rate_rad_s(cmds[Channel.PITCH]),
+                          sp.yaw_rate_rad_s)
+        sp.rate_mode = True
+    else:
+        sp.rates_rad_s = None
+        sp.roll_rad = max(-limit, min(limit, stick_to_angle_rad(cmds[Channel.ROLL])))
+        sp.pitch_rad = max(-limit, min(limit, -stick_to_angle_rad(cmds[Channel.PITCH])))
+        sp.rate_mode = False
+
+
+def test_stick_setpoint_equals_rcs_helpers_and_the_builtins_bit_for_bit():
+    rng = np.random.default_rng(11)
+    fields = Setpoint.__slots__
+    for k in range(3000):
+        cmds = [int(v) for v in rng.integers(900, 2100, 8)]
+        if k % 10 == 0:
+            cmds[Channel.ROLL] = cmds[Channel.PITCH] = 1500           # -0.0 and 0.0 against a 0 limit
+        mode = (FlightMode.RATE, FlightMode.ATTITUDE, FlightMode.ALT_HOLD)[k % 3]
+        limit = (0.0, 0.3, math.radians(45.0), math.nan, 2.0)[k % 5]
+        ref, fast = Setpoint(), Setpoint()
+        _stick_reference(ref, cmds, mode, limit)
+        stick_setpoint(fast, cmds, mode, limit)
+        for name in fields:
+            a, b = getattr(ref, name), getattr(fast, name)
+            assert type(a) is type(b), (k, name)
+            if isinstance(a, (float, tuple)):
+                assert bits(a) == bits(b), (k, name)
+            else:
+                assert a == b, (k, name)
