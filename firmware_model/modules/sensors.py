@@ -188,9 +188,10 @@ class ImuModule:
         o = _IL_UNPACK_OUTPUTS(b, _IL_OUT_AT)
         g.rate_rad_s = gyro = (o[0], o[1], o[2])
         a.accel_m_s2 = accel = (o[3], o[4], o[5])
-        self._topic.publish(new_imu_sample(self._hal.clock.now_us(), gyro, accel, (o[6], o[7], o[8]),
+        now = self._hal.clock.now_us()
+        self._topic.publish(new_imu_sample(now, gyro, accel, (o[6], o[7], o[8]),
                                            (int(o[9]), int(o[10]), int(o[11])),
-                                           (int(o[12]), int(o[13]), int(o[14]))))
+                                           (int(o[12]), int(o[13]), int(o[14]))), now)
 
 
 class MagModule:

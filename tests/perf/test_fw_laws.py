@@ -85,12 +85,14 @@ PARAM_SETS = ((6.5, "ALT_RATE_M_S", 0.9), (7.5, "RATE_RLL_P", 130.0), (8.5, "ATT
               (9.0, "ALT_HOVER_LEARN", 0), (9.6, "ALT_HOVER_LEARN", 1), (13.3, "HDG_HOLD", 0))
 
 
-def _fly(tmp_path, compile_hook, monkeypatch):
+def _fly(tmp_path, compile_hook, monkeypatch, params=()):
     path = tmp_path / "fw-laws.toml"
     path.write_text(SCENARIO)
     monkeypatch.setattr(runner, "firmware_compiler", lambda: compile_hook)
     sim = runner.Simulation(load_vehicle(), seed=7, scenario=load_scenario(path))
     fw = sim.firmware
+    for name, value in params:
+        assert fw.params.set(name, value).name == "OK"
     rows = []
     sets = list(PARAM_SETS)
     while sim.time_s < 14.5:
@@ -124,6 +126,16 @@ def test_compiled_laws_fly_the_reference_flight_bit_for_bit(tmp_path, monkeypatc
     assert np.ptp(fast[:, 15 + 3:15 + 6]) > 0.01                       # and moved
     assert fast.shape == ref.shape
     bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))     # bits: -0.0 is not 0.0
+    assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
+
+
+def test_compiled_laws_fly_aeroquads_timed_heading_capture_bit_for_bit(tmp_path, monkeypatch):
+    """HDG_CAPTURE_MS > 0: the throttle and heading hold in Python, the cascade in the law."""
+    params = (("HDG_CAPTURE_MS", 500.0), ("PID_STALE_DT", 1))
+    fast, _ = _fly(tmp_path, njit_law, monkeypatch, params)
+    ref, _ = _fly(tmp_path, None, monkeypatch, params)
+    assert fast.shape == ref.shape
+    bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))
     assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
 
 
