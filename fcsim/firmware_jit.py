@@ -5,7 +5,10 @@ simulator); the runner passes :func:`firmware_compiler`'s answer to
 ``Firmware(..., compile=...)``.  It follows the plant's choice (``fcsim.plant.jit``:
 ``FCSIM_JIT`` or the tiered start's ``select``): compiled plant kernels -> compiled
 firmware laws (``numba.njit(cache=True)``, default error model, so a division by zero
-raises as in Python); the Python reference plant -> the firmware's readable classes.
+raises as in Python; the firmware gets the compiled entry point for the laws' one
+signature, a C-contiguous float64 buffer, which skips the dispatcher's per-call type
+resolution -- the modules allocate those buffers themselves); the Python reference
+plant -> the firmware's readable classes.
 The firmware laws' cache beside ``firmware_model/lib`` is stamped with those sources'
 hash like the plant's (``fcsim.plant.jit.clear_stale_cache``).
 """

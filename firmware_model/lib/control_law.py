@@ -5,7 +5,9 @@ is :meth:`firmware_model.modules.flight_control.FlightControl.run` for an armed
 vehicle -- the altitude hold's throttle (``alt`` and ``zdamp`` PIDs), the heading hold
 (fcsim's: captured at release of the yaw stick), AeroQuad's rate PIDs (rate mode) or
 angle PIDs feeding the attitude-gyro PIDs, the yaw-rate clamp and PID, ``inFlight``,
-the Quad mixer and ``processMinMaxCommand`` -- written over one ``float64`` array so
+the Quad mixer and ``processMinMaxCommand``, then (``LEARN``) one frame of the hover
+throttle's learning (:meth:`firmware_model.modules.hover.HoverThrottle.learn`) -- written
+over one ``float64`` array so
 that a compiler (numba, chosen by whoever builds the firmware) runs a frame in one
 call.  AeroQuad's timed heading capture (``HDG_CAPTURE_MS`` > 0) stays in Python: the
 module then passes the throttle and the heading correction in (``THR_MODE`` and
