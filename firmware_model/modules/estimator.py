@@ -42,6 +42,8 @@ class EstimatorModule:
         self._use_mag = bool(params.get("EST_USE_MAG"))
         self._version = -1
         self._filter = self._make()
+        #: the DCM runs as its compiled law (DcmLaw): run() takes its one-call step
+        self._law = isinstance(self._filter, DcmLaw)
         self._last_imu_seq = 0
         self._last_us: int | None = None
         self._initialised = False
@@ -86,14 +88,24 @@ class EstimatorModule:
             self._last_us = s.timestamp_us
             self._publish(s)
             return
-        dt = min(max((s.timestamp_us - self._last_us) * 1e-6, DT_MIN_S), DT_MAX_S)
-        self._last_us = s.timestamp_us
+        ts = s.timestamp_us
+        dt = (ts - self._last_us) * 1e-6
+        # min(max(dt, DT_MIN_S), DT_MAX_S), the comparisons the builtins make
+        if DT_MIN_S > dt:
+            dt = DT_MIN_S
+        if DT_MAX_S < dt:
+            dt = DT_MAX_S
+        self._last_us = ts
         kind = self.kind
         if kind == DCM:
             hdg = None
             if mag is not None:
                 roll, pitch, _ = f.euler_rad
                 hdg = heading_vector(mag.field_gauss, roll, pitch)
+            if self._law:                    # DcmLaw: the step and its outputs in one call
+                q, euler = f.step(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
+                self._out.publish(new_attitude_estimate(ts, q, euler, s.gyro_rad_s), ts)
+                return
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
         elif kind == MARG:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, mag.field_gauss if mag else None)

@@ -4,7 +4,7 @@
 cascade with update_pid and motor_outputs, ImuModule's evaluate and AccelFilter);
 ``compile=njit_law`` flies their pure laws (firmware_model/lib/*_law.py) compiled by
 numba.  A seeded flight -- arm, take-off, altitude hold with roll, pitch and yaw steps,
-then rate mode -- must give the same plant state, PWM, DCM and PID integrals in every
+then rate and attitude mode, with parameter changes mid-flight -- must give the same plant state, PWM, DCM and PID integrals in every
 frame, to the last bit.
 """
 from __future__ import annotations
@@ -25,7 +25,7 @@ pytestmark = pytest.mark.skipif(not jit._enabled(), reason="FCSIM_JIT=0: no comp
 SCENARIO = """
 schema = "fcsim.scenario/1"
 name = "fw-laws"
-duration_s = 14.0
+duration_s = 15.0
 [[steps]]
 t_s = 2.5
 command = "arm"
@@ -68,17 +68,37 @@ rc = { roll = 1500, pitch = 1550 }
 [[steps]]
 t_s = 12.0
 rc = { pitch = 1500 }
+[[steps]]
+t_s = 12.5
+command = "mode"
+value = "ATTITUDE"
+[[steps]]
+t_s = 13.0
+rc = { roll = 1620, throttle = 1450 }
+[[steps]]
+t_s = 13.6
+rc = { roll = 1500, pitch = 1400 }
 """
 
+#: parameter changes mid-flight (sim time s, name, value): the laws' settings follow each set
+PARAM_SETS = ((6.5, "ALT_RATE_M_S", 0.9), (7.5, "RATE_RLL_P", 130.0), (8.5, "ATT_MAX_DEG", 20.0),
+              (9.0, "ALT_HOVER_LEARN", 0), (9.6, "ALT_HOVER_LEARN", 1), (13.3, "HDG_HOLD", 0))
 
-def _fly(tmp_path, compile_hook, monkeypatch):
+
+def _fly(tmp_path, compile_hook, monkeypatch, params=()):
     path = tmp_path / "fw-laws.toml"
     path.write_text(SCENARIO)
     monkeypatch.setattr(runner, "firmware_compiler", lambda: compile_hook)
     sim = runner.Simulation(load_vehicle(), seed=7, scenario=load_scenario(path))
     fw = sim.firmware
+    for name, value in params:
+        assert fw.params.set(name, value).name == "OK"
     rows = []
-    while sim.time_s < 13.5:
+    sets = list(PARAM_SETS)
+    while sim.time_s < 14.5:
+        while sets and sim.time_s >= sets[0][0]:
+            _, name, value = sets.pop(0)
+            assert fw.params.set(name, value).name == "OK"
         sim.step_frame()
         att = fw.attitude_topic.latest
         imu = fw.imu_topic.latest
@@ -86,7 +106,7 @@ def _fly(tmp_path, compile_hook, monkeypatch):
             [*imu.gyro_rad_s, *imu.accel_m_s2, *imu.accel_filtered_m_s2, *imu.gyro_raw, *imu.accel_raw]
             if imu else [0.0] * 15,
             sim.plant.x, sim.hal.pwm.pulses_us, fw.control.motors_us, fw.control.axis_cmd,
-            [fw.control.in_flight, fw.control.throttle_us],
+            [fw.control.in_flight, fw.control.throttle_us, fw.hover.value_us],
             [v for name in fw.control.pid for v in (fw.control.pid[name].integrated_error,
                                                     fw.control.pid[name].last_measurement,
                                                     fw.control.pid[name].previous_time_us)],
@@ -102,9 +122,20 @@ def test_compiled_laws_fly_the_reference_flight_bit_for_bit(tmp_path, monkeypatc
     assert type(sim_ref.firmware.estimator._filter).__name__ == "DcmEstimator"
     assert sim_fast.firmware.imu._law is not None and sim_ref.firmware.imu._law is None
     assert sim_fast.plant.x[2] < -0.5                       # it flew (NED down < 0)
+    assert sim_fast.firmware.commander.mode.name == "ATTITUDE" and sim_fast.firmware.commander.armed
     assert np.ptp(fast[:, 15 + 3:15 + 6]) > 0.01                       # and moved
     assert fast.shape == ref.shape
     bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))     # bits: -0.0 is not 0.0
+    assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
+
+
+def test_compiled_laws_fly_aeroquads_timed_heading_capture_bit_for_bit(tmp_path, monkeypatch):
+    """HDG_CAPTURE_MS > 0: the throttle and heading hold in Python, the cascade in the law."""
+    params = (("HDG_CAPTURE_MS", 500.0), ("PID_STALE_DT", 1))
+    fast, _ = _fly(tmp_path, njit_law, monkeypatch, params)
+    ref, _ = _fly(tmp_path, None, monkeypatch, params)
+    assert fast.shape == ref.shape
+    bad = np.argwhere(fast.view(np.int64) != ref.view(np.int64))
     assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
 
 
