@@ -51,6 +51,35 @@ class I2cBus(Protocol):
 
 
 @runtime_checkable
+class PeriodicRead(Protocol):
+    """One burst a bus engine runs at every main-loop pass for its driver (a handle of
+    :class:`PeriodicI2c`), as ArduPilot's ``AP_HAL::Device::register_periodic_callback``: the
+    backend's read runs at sensor rate on the bus side and the loop consumes what accumulated."""
+
+    #: False while the driver reads the chip itself (a calibration taking raw samples):
+    #: then the engine leaves this burst, and every burst of its bus, to the loop's passes
+    active: bool
+
+    def take(self) -> "list[bytes | None]":
+        """The engine's results since the last call, one per pass in order (``None`` for a
+        NACKed pass); empty when the engine did not run (the loop's passes read themselves)."""
+        ...
+
+
+@runtime_checkable
+class PeriodicI2c(Protocol):
+    """Optional capability of an :class:`I2cBus`: bursts the bus engine may run itself at each
+    main-loop pass, with exactly the transactions, NACKs and side effects (a data-ready flag
+    cleared) the pass's own :meth:`I2cBus.read` would have.  A firmware asks for it with
+    ``getattr(bus, "register_periodic", None)``; without it the passes read."""
+
+    def register_periodic(self, address: int, register: int, count: int) -> PeriodicRead:
+        """Register the burst (a second registration of the same burst replaces the first:
+        a rebooted firmware's driver)."""
+        ...
+
+
+@runtime_checkable
 class PwmOutput(Protocol):
     """Motor outputs (ESC pulses)."""
 

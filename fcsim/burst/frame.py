@@ -31,6 +31,7 @@ from fcsim.clock import SimClock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
+from fcsim.sensors.i2c_bus import SimI2cBus
 from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
                                    REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
@@ -70,11 +71,14 @@ class FrameBurst:
         #: register write or a per-pass frame (which sets a new time object) means a reload
         self._synced: list = [None, None]
         self._bound = None
+        self._engine = self._engine_key = None
         self._checks: tuple = ()
         self._compiled = compiled()
         #: frames flown on the burst path, and on the per-pass path (since construction)
         self.frames_burst = 0
         self.frames_per_pass = 0
+        #: of the burst frames, those whose passes' reads the bus engine served
+        self.frames_engine = 0
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
@@ -105,6 +109,33 @@ class FrameBurst:
         # unless a subclass or an instance attribute replaced it
         fw = sim.firmware
         self._spin_is_imu = type(fw).spin is Firmware.spin and "spin" not in vars(fw)
+        self._engine_key = None
+        self._cols = range(0, passes * _COLS, _COLS)
+        self._pass_us = offsets[1:]          # each pass's instant after the frame start
+
+    def _engine_plan(self, bus, board):
+        """The bus engine's part of a frame (the firmware's periodic bursts served here instead
+        of read by ``spin`` at each pass), or None when the passes must read: (the gyro's and
+        the accel's handles, and how the bus serves each: :meth:`SimI2cBus.periodic_slice`).
+        Kept while the bus's registration and reader versions stay and both are served."""
+        key = (bus.periodic_version, bus.readers_version)
+        if key == self._engine_key:
+            return self._engine
+        plan = None
+        hs = bus.periodic_reads()
+        if self._spin_is_imu and len(hs) == 2 and type(bus) is SimI2cBus:
+            hg, ha = hs
+            gyro, accel = board.gyro, board.accel
+            if (hg.address, hg.register, hg.count) == (gyro.address, _G0, 6) and \
+                    (ha.address, ha.register, ha.count) == (accel.address, _A0, 6):
+                sg, sa = bus.periodic_slice(hg), bus.periodic_slice(ha)
+                if sg is not False and sa is not False and \
+                        (sg is None or sg[0] is gyro._regs) and (sa is None or sa[0] is accel._regs):
+                    plan = (hg, ha, sg, sa)
+        self._engine = plan
+        # (a burst not yet read once is not a slice yet: asked again next frame)
+        self._engine_key = key if plan is not None else None
+        return plan
 
     def applies(self, sim) -> bool:
         """Whether this frame may run on the burst (asked after the frame's first fault update)."""
@@ -145,6 +176,9 @@ class FrameBurst:
         if end_us > pl.time_us and faults.plant_epoch != pl._fault_epoch:
             pl._apply_faults(faults)         # as the frame's first plant advance does
         plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
+        engine = self._engine_plan(hal.i2c, board)
+        if engine is not None and not (engine[0].active and engine[1].active):
+            engine = None
         ctl = self._ctl
         ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
@@ -163,12 +197,18 @@ class FrameBurst:
         self._store_chip(1, gyro, ig, fg)
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         raw = self._out.tobytes()
+        quiet, registry = faults.quiet_version(), faults.registry
+        if engine is not None and stop == _STOP_NONE and quiet is not None and registry.version == quiet:
+            self._engine_frame(sim, engine, raw, start_us, end_us)
+            self.frames_burst += 1
+            self.frames_engine += 1
+            return True
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
         update, clock, steps = faults.update, sim.clock, self._steps
         spin = fw.imu.spin if self._spin_is_imu else fw.spin
         # the fault update of each later pass, skipped while it would only note its time
-        quiet, registry, noted = faults.quiet_version(), faults.registry, None
+        noted = None
         t = start_us
         o = 0
         for k in range(done if stop == _STOP_NONE else done + 1):
@@ -205,6 +245,57 @@ class FrameBurst:
                                "inside a frame (a parameter set or a register write during a pass?)")
         self.frames_burst += 1
         return True
+
+    def _engine_frame(self, sim, engine, raw: bytes, start_us: int, end_us: int) -> None:
+        """The frame's passes with the bus engine serving the firmware's periodic bursts: what
+        the per-pass loop leaves behind, without a pass of Python.  The firmware's reads only
+        see register bytes and nothing else runs between the passes (no hook, no fault update
+        with work: :meth:`run`'s conditions), so pass k's read would have returned the data
+        registers as the last sample up to pass k left them; the registers end as the last pass
+        leaves them (the last sample's bytes, the data-ready flag set by a sample and cleared by
+        a read that clears it); the bus counts every pass's transaction or NACK; the firmware's
+        one ``spin`` takes the passes' results (the same sums as a read per pass)."""
+        hg, ha, sg, sa = engine
+        board = sim.hal.board
+        aregs, gregs = board.accel._regs, board.gyro._regs
+        a = bytes(aregs[_A0:_A0 + 6])
+        g = bytes(gregs[_G0:_G0 + 6])
+        ra, rg = [], []
+        a_new = g_new = False
+        for o in self._cols:
+            if raw[o]:
+                a = raw[o + 1:o + 7]
+                a_new = True
+            if raw[o + 7]:
+                g = raw[o + 8:o + 14]
+                g_new = True
+            ra.append(a)
+            rg.append(g)
+        if a_new:
+            aregs[_A0:_A0 + 6] = a
+            aregs[REG_INT_SOURCE] |= DATA_READY_BIT
+        if g_new:
+            gregs[_G0:_G0 + 6] = g
+            gregs[REG_INT_STATUS] |= RAW_DATA_RDY_BIT
+        sim.clock._now_us = end_us           # SimClock.advance over the passes (forward only)
+        mag = board.mag
+        due = mag._due_us                    # a conversion lands: the chip measures that pass's view
+        if due is not None and due <= end_us:
+            fst = self._fst
+            for k, t in enumerate(self._pass_us):
+                t += start_us
+                due = mag._due_us
+                if due is not None and t >= due:
+                    u = fst[BK.MAG_ROW + k, :3].tolist()
+                    mag.sample(u[0], u[1], u[2], t)
+        mag._t_us = end_us
+        if self.passes > 1:                  # the last pass's fault update, which would only note it
+            sim.faults.note_update(start_us + self._pass_us[-2])
+        bus = sim.hal.i2c                    # the passes' reads: gyro, then accel, at every pass
+        bus.serve_periodic(hg, rg, sg)
+        bus.serve_periodic(ha, ra, sa)
+        spin = sim.firmware.imu.spin         # (the firmware's spin is its IMU's: _spin_is_imu)
+        spin()
 
     @staticmethod
     def _stop(stop: int) -> None:

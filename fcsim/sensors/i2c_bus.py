@@ -45,6 +45,26 @@ class DeviceStats:
 _NO_SLICES: Mapping[tuple[int, int], bool] = {}
 
 
+class SimPeriodicRead:
+    """A burst registered with :meth:`SimI2cBus.register_periodic`
+    (:class:`firmware_model.hal.PeriodicRead`): what the bus engine read for the driver since
+    its last :meth:`take`, one entry per pass (``None``: the pass's read was NACKed)."""
+
+    __slots__ = ("address", "register", "count", "active", "results")
+
+    def __init__(self, address: int, register: int, count: int) -> None:
+        self.address, self.register, self.count = address, register, count
+        self.active = True
+        self.results: list = []
+
+    def take(self) -> list:
+        """The results since the last call (in pass order), and none kept."""
+        r = self.results
+        if r:
+            self.results = []
+        return r
+
+
 class SimI2cBus:
     """The simulated I2C master (``Wire``) with attachable devices.
 
@@ -66,6 +86,12 @@ class SimI2cBus:
         self._readers: dict[int, tuple[Callable[[int, int], bytes | None], DeviceStats]] = {}
         self.transactions = 0
         self.nacks = 0
+        #: (address, register, count) → the periodic burst registered for it (registration order)
+        self._periodic: dict[tuple[int, int, int], SimPeriodicRead] = {}
+        #: moves on every registration (an engine re-reads :meth:`periodic_reads` then)
+        self.periodic_version = 0
+        #: moves whenever who answers changes (attach, detach, set_nack)
+        self.readers_version = 0
 
     # -- wiring ------------------------------------------------------------
     def attach(self, device: I2cDevice) -> None:
@@ -92,6 +118,7 @@ class SimI2cBus:
                 fast, regs, status, mask = sl if sl is not None else (_NO_SLICES, None, 0, 0xFF)
                 readers[a] = (d.read_registers, self.stats(a), fast, regs, status, mask)
         self._readers = readers
+        self.readers_version += 1
 
     def device(self, address: int) -> I2cDevice | None:
         """The device attached at ``address``, if any."""
@@ -111,6 +138,57 @@ class SimI2cBus:
         if st is None:  # not setdefault: that would build a DeviceStats on every transaction
             st = self._stats[address] = DeviceStats()
         return st
+
+    # -- firmware_model.hal.PeriodicI2c: bursts the engine runs at each pass ----------
+    def register_periodic(self, address: int, register: int, count: int) -> SimPeriodicRead:
+        """A driver's periodic burst (AP_HAL's ``register_periodic_callback``); registering the
+        same burst again (a rebooted firmware's driver) replaces the earlier handle."""
+        key = (address, register, count)
+        self._periodic.pop(key, None)
+        handle = self._periodic[key] = SimPeriodicRead(address, register, count)
+        self.periodic_version += 1
+        return handle
+
+    def periodic_reads(self) -> tuple[SimPeriodicRead, ...]:
+        """The registered periodic bursts, in registration order."""
+        return tuple(self._periodic.values())
+
+    def periodic_slice(self, handle: SimPeriodicRead) -> tuple[bytearray, int, int, bool] | None | bool:
+        """How the engine may serve ``handle`` without a call into the chip: (the chip's register
+        bytes, its status register, the clear mask, whether the burst clears it) when the device
+        answers and serves the burst as one cached slice; None when the device does not answer
+        (every pass's read NACKs); False when only the chip's ``read_registers`` can answer (the
+        passes must read).  Constant while :attr:`readers_version` stays, except False → a slice
+        once the burst has been read once."""
+        hit = self._readers.get(handle.address)
+        if hit is None:
+            return None if 0 <= handle.register <= 0xFF and handle.count > 0 else False
+        clears = hit[2].get((handle.register, handle.count))
+        if clears is None:
+            return False
+        return hit[3], hit[4], hit[5], clears
+
+    def serve_periodic(self, handle: SimPeriodicRead, data: list[bytes], served) -> None:
+        """The engine ran ``handle``'s burst at ``len(data)`` passes, the chip's registers holding
+        ``data[k]`` at pass k; ``served`` is :meth:`periodic_slice`'s answer.  Counts what each
+        pass's :meth:`read` would have counted (transactions, NACKs), clears the data-ready flag
+        as the last pass's read would, and hands the bytes (or the NACKs) to the driver."""
+        n = len(data)
+        self.transactions += n
+        st = self.stats(handle.address)
+        st.transactions += n
+        if served is None:
+            self.nacks += n
+            st.nacks += n
+            data = [None] * n
+        else:
+            regs, status, mask, clears = served
+            if clears:
+                regs[status] &= mask
+        if handle.results:
+            handle.results.extend(data)
+        else:
+            handle.results = data
 
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:

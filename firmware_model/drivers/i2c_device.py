@@ -63,10 +63,14 @@ class OversampledAxes(I2cDeviceDriver):
         super().__init__(bus, address)
         self.integer_mean = integer_mean
         self._reg = data_register
+        self._layout = layout
         self._unpack = layout.unpack
         self._pair = pair
         self._sum = [0, 0, 0]
         self._count = 0
+        #: the bus engine's handle of this driver's burst (:meth:`register_periodic`), or None
+        self.periodic = None
+        self._unpack_n: dict[int, Callable] = {}
 
     def read_raw(self) -> tuple[int, int, int] | None:
         """One burst: raw counts re-ordered into body axes (no sign, no scale)."""
@@ -88,6 +92,53 @@ class OversampledAxes(I2cDeviceDriver):
             self._record(False)
             return False
         if not self.healthy:            # (healthy implies no failure counted: see _record)
+            self.consecutive_failures = 0
+            self.healthy = True
+        p0, p1, p2 = self._pair
+        s = self._sum
+        s[0], s[1], s[2] = s[0] + r[p0], s[1] + r[p1], s[2] + r[p2]
+        self._count += 1
+        return True
+
+    def register_periodic(self):
+        """Register the per-pass burst with the bus engine when the bus offers it
+        (:class:`firmware_model.hal.PeriodicI2c`); the handle, or None."""
+        reg = getattr(self.bus, "register_periodic", None)
+        self.periodic = None if reg is None else reg(self.address, self._reg, 6)
+        return self.periodic
+
+    def add_samples(self, results: Sequence[bytes | None]) -> None:
+        """The engine's bursts of several passes (in order) added as :meth:`measure` adds one:
+        the same sums, count and health as one :meth:`measure` per pass."""
+        n = len(results)
+        if n == 0:
+            return
+        data = b"".join(results) if None not in results else b""
+        if len(data) != 6 * n:           # a NACK or a short burst among them: pass by pass
+            for d in results:
+                self._add(d)
+            return
+        unpack = self._unpack_n.get(n)
+        if unpack is None:
+            f = self._layout.format
+            unpack = self._unpack_n[n] = struct.Struct(f[0] + f[1:] * n).unpack
+        r = unpack(data)
+        p0, p1, p2 = self._pair
+        s = self._sum
+        s[0], s[1], s[2] = s[0] + sum(r[p0::3]), s[1] + sum(r[p1::3]), s[2] + sum(r[p2::3])
+        self._count += n
+        if not self.healthy:
+            self.consecutive_failures = 0
+            self.healthy = True
+
+    def _add(self, data: bytes | None) -> bool:
+        """:meth:`measure`'s work on one burst's result."""
+        try:
+            r = self._unpack(data)
+        except (TypeError, struct.error):
+            self._record(False)
+            return False
+        if not self.healthy:
             self.consecutive_failures = 0
             self.healthy = True
         p0, p1, p2 = self._pair

@@ -65,8 +65,10 @@ class ImuModule:
         self._topic = topic
         self.gyro = Itg3200(hal.i2c)
         self.accel = Adxl345(hal.i2c)
-        self.gyro_cal: GyroCalibration | None = GyroCalibration()
-        self.accel_cal: AccelCalibration | None = None
+        #: (gyro, accel) handles of the bus engine's periodic bursts (None: the passes read)
+        self._engine = None
+        self._gyro_cal: GyroCalibration | None = GyroCalibration()
+        self._accel_cal: AccelCalibration | None = None
         self._law = None if compile is None else compiled(IL.imu_step, compile)
         if self._law is None:
             self._filter = AccelFilter()
@@ -87,6 +89,19 @@ class ImuModule:
         a = self.accel.initialize()
         self.present = g and a
         self._load_bias()
+        # ArduPilot's backends register their periodic read with the bus; the engine may then
+        # run it at each pass and the pass consumes the accumulation (see spin)
+        hg, ha = self.gyro.register_periodic(), self.accel.register_periodic()
+        self._engine = None if hg is None or ha is None else (hg, ha)
+        self._sync_engine()
+
+    def _sync_engine(self) -> None:
+        """The periodic bursts are the engine's only while neither chip is calibrating (a
+        calibration reads raw samples itself, pass by pass)."""
+        if self._engine is not None:
+            active = self._gyro_cal is None and self._accel_cal is None
+            for h in self._engine:
+                h.active = active
 
     def _load_bias(self) -> None:
         p = self._params
@@ -94,8 +109,28 @@ class ImuModule:
         self._bias_version = p.version
 
     @property
+    def gyro_cal(self) -> GyroCalibration | None:
+        """The gyro calibration running (None: the zero is known or was never asked)."""
+        return self._gyro_cal
+
+    @gyro_cal.setter
+    def gyro_cal(self, cal: GyroCalibration | None) -> None:
+        self._gyro_cal = cal
+        self._sync_engine()
+
+    @property
+    def accel_cal(self) -> AccelCalibration | None:
+        """The accelerometer calibration running, or None."""
+        return self._accel_cal
+
+    @accel_cal.setter
+    def accel_cal(self, cal: AccelCalibration | None) -> None:
+        self._accel_cal = cal
+        self._sync_engine()
+
+    @property
     def calibrating(self) -> bool:
-        return self.gyro_cal is not None or self.accel_cal is not None
+        return self._gyro_cal is not None or self._accel_cal is not None
 
     @property
     def gyro_calibrated(self) -> bool:
@@ -109,17 +144,28 @@ class ImuModule:
     def start_calibration(self, gyro: bool, accel: bool) -> None:
         """The calibrate gesture / MAV_CMD_PREFLIGHT_CALIBRATION (vehicle at rest)."""
         if gyro:
-            self.gyro_cal = GyroCalibration()
+            self._gyro_cal = GyroCalibration()
         if accel:
-            self.accel_cal = AccelCalibration(self.accel.scale_m_s2_per_lsb)
+            self._accel_cal = AccelCalibration(self.accel.scale_m_s2_per_lsb)
+        self._sync_engine()
 
     def spin(self) -> None:
-        """One pass of the main loop: one burst per chip (or a calibration sample)."""
-        if self.gyro_cal is None:
+        """One pass of the main loop: one burst per chip (or a calibration sample).  When the bus
+        engine ran the periodic bursts at the passes since the last spin, this spin takes their
+        results instead (the same sums, count and health as a read per pass)."""
+        e = self._engine
+        if e is not None:
+            rg = e[0].take()
+            ra = e[1].take()
+            if rg or ra:
+                self.gyro.add_samples(rg)
+                self.accel.add_samples(ra)
+                return
+        if self._gyro_cal is None:
             self.gyro.measure()
         else:
             self._gyro_cal_sample()
-        if self.accel_cal is None:
+        if self._accel_cal is None:
             self.accel.measure()
         else:
             self._accel_cal_sample()
@@ -128,28 +174,30 @@ class ImuModule:
         """A gyro calibration sample (the zero is known once it completes)."""
         raw = self.gyro.read_raw()
         if raw is not None:
-            if self.gyro_cal.feed(raw, self._hal.clock.now_us()):
-                self.gyro.zero = self.gyro_cal.result
-                self.gyro_cal = None
+            if self._gyro_cal.feed(raw, self._hal.clock.now_us()):
+                self.gyro.zero = self._gyro_cal.result
+                self._gyro_cal = None
                 self._gyro_zero_known = True
+                self._sync_engine()
 
     def _accel_cal_sample(self) -> None:
         """An accelerometer calibration sample (the bias stored once it completes)."""
         raw = self.accel.read_raw()
         if raw is not None:
-            if self.accel_cal.feed(raw, self._hal.clock.now_us()):
-                bx, by, bz = self.accel_cal.result.bias_m_s2
+            if self._accel_cal.feed(raw, self._hal.clock.now_us()):
+                bx, by, bz = self._accel_cal.result.bias_m_s2
                 for name, v in (("ACC_BIAS_X", bx), ("ACC_BIAS_Y", by), ("ACC_BIAS_Z", bz)):
                     self._params.set(name, v)
                 self._load_bias()
                 self._filter.reset()
-                self.accel_cal = None
+                self._accel_cal = None
+                self._sync_engine()
 
     def run_frame(self) -> None:
         """100 Hz: evaluate the sums, filter, publish (not while the gyro is uncalibrated)."""
         if self._params.version != self._bias_version:
             self._load_bias()
-        if self.gyro_cal is not None or self.accel_cal is not None:
+        if self._gyro_cal is not None or self._accel_cal is not None:
             return
         if self._law is not None:
             self._run_law()
