@@ -79,6 +79,8 @@ class FrameBurst:
         self.frames_per_pass = 0
         #: of the burst frames, those whose passes' reads the bus engine served
         self.frames_engine = 0
+        #: False: the firmware's passes always read the bus themselves (the burst's per-pass loop)
+        self.engine = True
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
@@ -176,7 +178,7 @@ class FrameBurst:
         if end_us > pl.time_us and faults.plant_epoch != pl._fault_epoch:
             pl._apply_faults(faults)         # as the frame's first plant advance does
         plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
-        engine = self._engine_plan(hal.i2c, board)
+        engine = self._engine_plan(hal.i2c, board) if self.engine else None
         if engine is not None and not (engine[0].active and engine[1].active):
             engine = None
         ctl = self._ctl

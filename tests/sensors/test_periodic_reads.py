@@ -1,0 +1,106 @@
+"""The bus engine's periodic bursts (``SimI2cBus.register_periodic`` / ``serve_periodic``) and the
+drivers' ``add_samples``: the same counters, NACKs, data-ready clears and sums as one
+``SimI2cBus.read`` + ``measure`` per pass."""
+import struct
+
+import numpy as np
+
+from fcsim.sensors.adxl345 import DATA_READY_BIT, REG_DATAX0, REG_INT_SOURCE
+from fcsim.sensors.i2c_bus import SimI2cBus
+from firmware_model.drivers.adxl345 import Adxl345
+from firmware_model.drivers.itg3200 import Itg3200
+from firmware_model.hal import PeriodicI2c, PeriodicRead
+
+
+def _driver_state(d) -> tuple:
+    return (tuple(d._sum), d._count, d.healthy, d.consecutive_failures, d.total_failures)
+
+
+def test_the_sim_bus_offers_the_periodic_capability_and_a_second_registration_replaces_the_first():
+    bus = SimI2cBus()
+    assert isinstance(bus, PeriodicI2c)
+    a = bus.register_periodic(0x53, 0x32, 6)
+    g = bus.register_periodic(0x68, 0x1D, 6)
+    assert isinstance(a, PeriodicRead) and a.active and a.take() == []
+    v = bus.periodic_version
+    a2 = bus.register_periodic(0x53, 0x32, 6)              # a rebooted firmware's driver
+    assert bus.periodic_version == v + 1
+    assert bus.periodic_reads() == (g, a2)
+
+
+def test_periodic_slice_says_nack_slice_or_passes_must_read(quiet_board):
+    bus, board = quiet_board
+    h = bus.register_periodic(0x53, REG_DATAX0, 6)
+    assert bus.periodic_slice(h) is False                   # never read: not a cached slice yet
+    bus.read(0x53, REG_DATAX0, 6)
+    regs, status, mask, clears = bus.periodic_slice(h)
+    assert regs is board.accel._regs and status == REG_INT_SOURCE and clears
+    assert mask & DATA_READY_BIT == 0
+    v = bus.readers_version
+    bus.set_nack(0x53, True)
+    assert bus.readers_version == v + 1 and bus.periodic_slice(h) is None
+    assert bus.periodic_slice(bus.register_periodic(0x40, 0x00, 6)) is None   # nobody there
+
+
+def test_serving_n_passes_counts_and_clears_as_n_reads(quiet_board):
+    """Two buses with the same board state: one read per pass against one serve of n passes."""
+    out = []
+    for engine in (False, True):
+        bus, board = quiet_board if not engine else _fresh_board()
+        board.accel._regs[REG_DATAX0:REG_DATAX0 + 6] = bytes(range(1, 7))
+        bus.read(0x53, REG_DATAX0, 6)                       # the burst is a cached slice now
+        board.accel._regs[REG_INT_SOURCE] |= DATA_READY_BIT
+        h = bus.register_periodic(0x53, REG_DATAX0, 6)
+        if engine:
+            data = [bytes(board.accel._regs[REG_DATAX0:REG_DATAX0 + 6])] * 4
+            bus.serve_periodic(h, data, bus.periodic_slice(h))
+            got = h.take()
+            assert h.take() == []
+        else:
+            got = [bus.read(0x53, REG_DATAX0, 6) for _ in range(4)]
+        out.append((got, bus.transactions, bus.nacks, bus.stats(0x53).transactions,
+                    bytes(board.accel._regs)))
+        bus.set_nack(0x53, True)
+        if engine:
+            bus.serve_periodic(h, [b"\0" * 6] * 3, bus.periodic_slice(h))
+            got = h.take()
+        else:
+            got = [bus.read(0x53, REG_DATAX0, 6) for _ in range(3)]
+        out.append((got, bus.transactions, bus.nacks, bus.stats(0x53).nacks))
+    assert out[0] == out[2] and out[1] == out[3]
+    assert out[1][0] == [None] * 3 and out[0][4][REG_INT_SOURCE] & DATA_READY_BIT == 0
+
+
+def _fresh_board():
+    from fcsim.sensors.imu_board import SparkfunImuBoard
+    from tests.sensors.conftest import vehicle_with_noise
+    bus = SimI2cBus()
+    return bus, SparkfunImuBoard(bus, vehicle_with_noise(), np.random.default_rng(7))
+
+
+class _ScriptedBus:
+    """Answers each read with the next scripted result (bytes or None for a NACK)."""
+
+    def __init__(self, script):
+        self._script = list(script)
+
+    def read(self, address, register, count):
+        return self._script.pop(0)
+
+    def write(self, address, register, data):
+        return True
+
+
+def test_add_samples_equals_one_measure_per_pass_with_nacks_and_short_bursts():
+    rng = np.random.default_rng(3)
+    for cls, fmt in ((Itg3200, ">hhh"), (Adxl345, "<hhh")):
+        for script in ([struct.pack(fmt, *rng.integers(-32768, 32768, 3)) for _ in range(5)],
+                       [struct.pack(fmt, -1, 2, -3), None, None, struct.pack(fmt, 7, -8, 9)],
+                       [None] * 12, [b"\x01\x02\x03", struct.pack(fmt, 4, 5, 6)], []):
+            ref = cls(_ScriptedBus(script))
+            for _ in script:
+                ref.measure()
+            batched = cls(_ScriptedBus([]))
+            batched.add_samples(script)
+            assert _driver_state(batched) == _driver_state(ref), (cls.__name__, script)
+            assert ref.sample_count == sum(1 for d in script if d is not None and len(d) == 6)
