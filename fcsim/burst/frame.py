@@ -39,8 +39,8 @@ from firmware_model.firmware import Firmware
 
 _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
 #: the kernel's row and column indices the per-frame code uses (module constants: no lookup)
-_C_DONE, _C_HEAD, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
-    BK.C_DONE, BK.C_HEAD, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP, BK.STOP_NONE)
+_C_DONE, _C_HEAD, _C_LAY, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
+    BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP, BK.STOP_NONE)
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
@@ -71,6 +71,7 @@ class FrameBurst:
         #: register write or a per-pass frame (which sets a new time object) means a reload
         self._synced: list = [None, None]
         self._bound = None
+        self._regs: tuple = (None, None)     # the chips' register bytearrays and their views
         self._engine = self._engine_key = None
         self._checks: tuple = ()
         self._compiled = compiled()
@@ -112,7 +113,8 @@ class FrameBurst:
         fw = sim.firmware
         self._spin_is_imu = type(fw).spin is Firmware.spin and "spin" not in vars(fw)
         self._engine_key = None
-        self._cols = range(0, passes * _COLS, _COLS)
+        self._held_cols = tuple([BK.HELD_COL[c] + o for o in range(0, passes * _COLS, _COLS)]
+                                for c in (0, 1))
         self._pass_us = offsets[1:]          # each pass's instant after the frame start
 
     def _engine_plan(self, bus, board):
@@ -190,7 +192,16 @@ class FrameBurst:
         if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us \
                 or sg[2] != gyro.noise_rad_s:
             self._load_chip(1, gyro, BK.KIND_ITG3200)
-        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out)
+        regs = self._regs
+        if regs[0] is not accel._regs or regs[1] is not gyro._regs:
+            regs = self._regs = (accel._regs, gyro._regs, np.frombuffer(accel._regs, dtype=np.uint8),
+                                 np.frombuffer(gyro._regs, dtype=np.uint8))
+        # with the engine serving the passes' reads (and nothing else running between them) the
+        # kernel leaves the registers as the last pass would and hands back every pass's bytes
+        quiet, registry = faults.quiet_version(), faults.registry
+        lay = engine is not None and quiet is not None and registry.version == quiet
+        ctl[_C_LAY] = lay
+        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3])
         ia, ig, ctl_l = self._ist.tolist()
         fa, fg = self._fst[:2].tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
@@ -199,8 +210,7 @@ class FrameBurst:
         self._store_chip(1, gyro, ig, fg)
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         raw = self._out.tobytes()
-        quiet, registry = faults.quiet_version(), faults.registry
-        if engine is not None and stop == _STOP_NONE and quiet is not None and registry.version == quiet:
+        if lay and stop == _STOP_NONE:
             self._engine_frame(sim, engine, raw, start_us, end_us)
             self.frames_burst += 1
             self.frames_engine += 1
@@ -253,32 +263,16 @@ class FrameBurst:
         the per-pass loop leaves behind, without a pass of Python.  The firmware's reads only
         see register bytes and nothing else runs between the passes (no hook, no fault update
         with work: :meth:`run`'s conditions), so pass k's read would have returned the data
-        registers as the last sample up to pass k left them; the registers end as the last pass
-        leaves them (the last sample's bytes, the data-ready flag set by a sample and cleared by
-        a read that clears it); the bus counts every pass's transaction or NACK; the firmware's
-        one ``spin`` takes the passes' results (the same sums as a read per pass)."""
+        registers as the last sample up to pass k left them (the kernel hands these back); the
+        registers end as the last pass leaves them (the kernel laid the last sample's bytes and
+        set the data-ready flag; the bus clears it as the last read would); the bus counts every
+        pass's transaction or NACK; the firmware's one ``spin`` takes the passes' results (the
+        same sums as a read per pass)."""
         hg, ha, sg, sa = engine
         board = sim.hal.board
-        aregs, gregs = board.accel._regs, board.gyro._regs
-        a = bytes(aregs[_A0:_A0 + 6])
-        g = bytes(gregs[_G0:_G0 + 6])
-        ra, rg = [], []
-        a_new = g_new = False
-        for o in self._cols:
-            if raw[o]:
-                a = raw[o + 1:o + 7]
-                a_new = True
-            if raw[o + 7]:
-                g = raw[o + 8:o + 14]
-                g_new = True
-            ra.append(a)
-            rg.append(g)
-        if a_new:
-            aregs[_A0:_A0 + 6] = a
-            aregs[REG_INT_SOURCE] |= DATA_READY_BIT
-        if g_new:
-            gregs[_G0:_G0 + 6] = g
-            gregs[REG_INT_STATUS] |= RAW_DATA_RDY_BIT
+        ga, gg = self._held_cols
+        ra = [raw[o:o + 6] for o in ga]
+        rg = [raw[o:o + 6] for o in gg]
         sim.clock._now_us = end_us           # SimClock.advance over the passes (forward only)
         mag = board.mag
         due = mag._due_us                    # a conversion lands: the chip measures that pass's view
@@ -328,9 +322,11 @@ class FrameBurst:
             self._noise_arrays[c] = np.array(g._buf, dtype=np.float64)
             self._noise = np.concatenate(self._noise_arrays)
         gyro_base = len(self._noise_arrays[0])
+        data, status, ready = (_A0, REG_INT_SOURCE, DATA_READY_BIT) if kind == BK.KIND_ADXL345 else \
+            (_G0, REG_INT_STATUS, RAW_DATA_RDY_BIT)
         self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
                         g._i, 0 if c == 0 else gyro_base, bool(enabled), bool(fs_ok),
-                        f.cutoff_hz is not None, shift, lo, hi, kind)
+                        f.cutoff_hz is not None, shift, lo, hi, kind, data, status, ready)
         self._ist[1, BK.I_NOISE_BASE] = gyro_base      # (a new accel block moves the gyro's)
         self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
                                         off[0], off[1], off[2])

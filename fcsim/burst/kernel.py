@@ -21,15 +21,21 @@ Layouts (written by ``FrameBurst``):
 
 * ``ist`` row 2 (:data:`CTL_ROW`) int64: plant time µs (in/out), plant step µs, frame start µs,
   frame µs, passes, delay-ring head (in/out), passes completed (out), stop reason (out: 0 none,
-  1 NaN, 2 infinite), the chip that stopped (out: 0 accel, 1 gyro).
+  1 NaN, 2 infinite), the chip that stopped (out: 0 accel, 1 gyro), lay (in: 1 = on a frame
+  that completes, leave the chips' registers as the frame's last pass leaves them and hand back
+  every pass's data-register bytes, see :func:`_lay_registers`).
 * ``ist`` rows 0, 1 int64 (:data:`I_LEN`), ``fst`` rows 0, 1 float64 (:data:`F_LEN`): the accel's
   and the gyro's low-pass, timing, scale and noise-cursor state (slots below).
 * ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs;
   rows 3 … 3 + passes − 1 (out, from :data:`MAG_ROW`): the magnetometer's input per pass (chip axes).
 * ``noise`` float64: the accel's noise block, then the gyro's (each chip's block starts at its
   ``I_NOISE_BASE``; its cursor ``I_NOISE_I`` counts from there as ``GaussianBlock._i`` does).
-* ``out`` uint8 (passes × 14): accel flag + 6 bytes (DATAX0..DATAZ1, little-endian), gyro flag
-  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian).
+* ``out`` uint8 (passes × 26): accel flag + 6 bytes (DATAX0..DATAZ1, little-endian), gyro flag
+  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian) of the pass's new sample; with ``lay``, then
+  the accel's and the gyro's six data-register bytes as they stand at the pass (the last new
+  sample's up to it, or the registers' bytes before the frame).
+* ``aregs``, ``gregs`` uint8 (256): the accel's and the gyro's register files (views of the
+  chips' bytearrays), written only with ``lay``.
 """
 from __future__ import annotations
 
@@ -41,20 +47,24 @@ from fcsim.plant.jit import jit
 from fcsim.plant.vehicle import _B_VIEW, _advance_buf, _imu_view_buf
 
 # control slots
-C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP = range(9)
-C_LEN = 9
+C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP, C_LAY = \
+    range(10)
+C_LEN = 10
 STOP_NONE, STOP_NAN, STOP_INF = 0, 1, 2
 # per-chip int64 slots
 (I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_BASE,
- I_ENABLED, I_FS_OK, I_CUTOFF_SET, I_SHIFT, I_LO, I_HI, I_KIND) = range(15)
-I_LEN = 15
+ I_ENABLED, I_FS_OK, I_CUTOFF_SET, I_SHIFT, I_LO, I_HI, I_KIND, I_REG_DATA, I_REG_STATUS,
+ I_READY_BIT) = range(18)
+I_LEN = 18
 CTL_ROW = MOUNT_ROW = 2
 MAG_ROW = 3
 # per-chip float64 slots
 F_CUTOFF_HZ, F_Y0, F_Y1, F_Y2, F_ALPHA, F_SIGMA, F_K, F_OFF0, F_OFF1, F_OFF2 = range(10)
 F_LEN = 18                    # 10 used by a chip, 18 by the mount row
 KIND_ADXL345, KIND_ITG3200 = 0, 1
-OUT_COLS = 14
+OUT_COLS = 26
+#: with ``lay``: the first column of the accel's and of the gyro's per-pass register bytes
+HELD_COL = (14, 20)
 TWO_PI = 2.0 * math.pi
 
 
@@ -133,7 +143,25 @@ def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
 
 
 @jit
-def frame_burst(b, delay, ist, fst, noise, out):
+def _lay_registers(ist, out, regs, c, passes):
+    """Chip ``c``'s data registers pass by pass as the per-pass loop lays them (a pass's new
+    sample's bytes, the data-ready bit set), handing back each pass's register bytes."""
+    base, col, held = ist[c, I_REG_DATA], 7 * c, HELD_COL[c]
+    new = False
+    for k in range(passes):
+        if out[k, col] != 0:
+            new = True
+            for j in range(6):
+                regs[base + j] = out[k, col + 1 + j]
+        for j in range(6):
+            out[k, held + j] = regs[base + j]
+    if new:
+        st = ist[c, I_REG_STATUS]
+        regs[st] = regs[st] | ist[c, I_READY_BIT]
+
+
+@jit
+def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs):
     """Every pass of one frame on the simulated side (see the module's docstring)."""
     ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]
     plant_us, dt_us, start, frame_us, passes = ctl[C_PLANT_US], ctl[C_DT_US], ctl[C_START_US], \
@@ -171,3 +199,6 @@ def frame_burst(b, delay, ist, fst, noise, out):
                 ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, k
                 return
     ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, passes
+    if ctl[C_LAY] != 0:
+        _lay_registers(ist, out, aregs, 0, passes)
+        _lay_registers(ist, out, gregs, 1, passes)
