@@ -20,6 +20,18 @@ def c_div(total: int, count: int) -> int:
     return q if total >= 0 else -q
 
 
+def _axis_sums(fmt: str, pair: tuple[int, int, int], n: int) -> Callable[[bytes], tuple[int, int, int]]:
+    """A function summing ``n`` bursts of three int16 (``fmt``, e.g. ``"<hhh"``, one burst)
+    laid end to end, per body axis (``pair[i]`` is the pair holding body axis i): one unpack and
+    the additions written out (generated once per count, as ``dataclasses`` generates code)."""
+    unpack = struct.Struct(fmt[0] + fmt[1:] * n).unpack
+    terms = ["+".join(f"r[{3 * k + p}]" for k in range(n)) for p in pair]
+    src = f"def sums(data):\n    r = unpack(data)\n    return ({terms[0]}, {terms[1]}, {terms[2]})\n"
+    env = {"unpack": unpack}
+    exec(src, env)  # noqa: S102 - generated from the count and the axis order alone
+    return env["sums"]
+
+
 class I2cDeviceDriver:
     """A chip on the bus with AeroQuad's detect-then-init start-up."""
 
@@ -70,7 +82,7 @@ class OversampledAxes(I2cDeviceDriver):
         self._count = 0
         #: the bus engine's handle of this driver's burst (:meth:`register_periodic`), or None
         self.periodic = None
-        self._unpack_n: dict[int, Callable] = {}
+        self._sums_n: dict[int, Callable[[bytes], tuple[int, int, int]]] = {}
 
     def read_raw(self) -> tuple[int, int, int] | None:
         """One burst: raw counts re-ordered into body axes (no sign, no scale)."""
@@ -111,21 +123,22 @@ class OversampledAxes(I2cDeviceDriver):
         """The engine's bursts of several passes (in order) added as :meth:`measure` adds one:
         the same sums, count and health as one :meth:`measure` per pass."""
         n = len(results)
-        if n == 0:
-            return
-        data = b"".join(results) if None not in results else b""
-        if len(data) != 6 * n:           # a NACK or a short burst among them: pass by pass
+        try:
+            data = b"".join(results)
+        except TypeError:                # a NACKed pass among them
+            data = None
+        if data is None or len(data) != 6 * n:   # (or a short burst): pass by pass
             for d in results:
                 self._add(d)
             return
-        unpack = self._unpack_n.get(n)
-        if unpack is None:
-            f = self._layout.format
-            unpack = self._unpack_n[n] = struct.Struct(f[0] + f[1:] * n).unpack
-        r = unpack(data)
-        p0, p1, p2 = self._pair
+        if not n:
+            return
+        sums = self._sums_n.get(n)
+        if sums is None:
+            sums = self._sums_n[n] = _axis_sums(self._layout.format, self._pair, n)
+        g0, g1, g2 = sums(data)
         s = self._sum
-        s[0], s[1], s[2] = s[0] + sum(r[p0::3]), s[1] + sum(r[p1::3]), s[2] + sum(r[p2::3])
+        s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
         self._count += n
         if not self.healthy:
             self.consecutive_failures = 0
