@@ -16,11 +16,20 @@ passes exactly as on the per-pass path, through its drivers, ``SimI2cBus.read`` 
 register bytes (tests/perf/test_spin_paths.py).  The magnetometer measures itself from
 the pass's view the burst hands back (its conversion and data lock follow the bus).
 
-The chip objects stay the truth: their low-pass, timing and noise-cursor state is written back
-from the burst's arrays at every burst frame's end, and read into them again only when the
-chip changed since (a register write, a per-pass frame, a new noise sigma), so the per-pass
-path can take over on any frame (it does whenever the burst does not apply).  Flights are
-bit-identical on both paths (tests/perf/test_frame_burst.py).
+Between burst frames the kernel's arrays hold the chips' low-pass, timing and noise-cursor
+state; each chip's ``held_by`` names the burst, and the chip's own code (``sample``,
+``set_input``, ``write_registers``) has the state written back into the chip object first, so
+the per-pass path can take over on any frame (it does whenever the burst does not apply).  The
+state is read into the arrays again only when the chip changed since (a register write, a
+per-pass frame, a new noise sigma).  Flights are bit-identical on both paths
+(tests/perf/test_frame_burst.py).
+
+When the firmware's IMU bursts are registered with the bus as periodic reads
+(``firmware_model.hal.PeriodicI2c``) and nothing can run between the passes (no fault update
+with work to do), the kernel also lays the registers as the frame's last pass leaves them and
+hands back each pass's register bytes; the bus serves every pass's read from them
+(``SimI2cBus.serve_periodic``: transactions, NACKs, data-ready clears) and the firmware's one
+``spin`` sums them (tests/perf/test_pass_batch.py).
 """
 from __future__ import annotations
 
@@ -82,11 +91,17 @@ class FrameBurst:
         self.frames_engine = 0
         #: False: the firmware's passes always read the bus themselves (the burst's per-pass loop)
         self.engine = True
+        #: the chips whose signal state the kernel's arrays hold since the last burst frame
+        #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
+        self._held: tuple | None = None
+        self._release_cb = self._release
+        self._noise_i = [0, 0]               # the held chips' noise cursors
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
         """The structural conditions and per-simulation constants (kept until the plant, HAL,
         board or firmware object changes: a reboot builds a new firmware)."""
+        self._release()
         pl, hal = sim.plant, sim.hal
         board = hal.board
         self._bound = (pl, hal, board, sim.firmware, sim.clock)
@@ -159,11 +174,13 @@ class FrameBurst:
                 return False
         # a noise-block refill inside the frame falls on the per-pass path
         draws, accel, gyro = self._draws, board.accel, board.gyro
-        g = accel._noise
-        if accel.noise_m_s2 > 0.0 and g._i + draws > len(g._buf):
+        if self._held is None:
+            ia, ig = accel._noise._i, gyro._noise._i
+        else:                                # (the cursors the kernel's arrays hold)
+            ia, ig = self._noise_i
+        if accel.noise_m_s2 > 0.0 and ia + draws > len(accel._noise._buf):
             return False
-        g = gyro._noise
-        return gyro.noise_rad_s <= 0.0 or g._i + draws <= len(g._buf)
+        return gyro.noise_rad_s <= 0.0 or ig + draws <= len(gyro._noise._buf)
 
     # -- one frame --------------------------------------------------------------------------
     def run(self, sim, start_us: int) -> bool:
@@ -186,12 +203,19 @@ class FrameBurst:
         ctl = self._ctl
         ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
-        if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
-                or sa[2] != accel.noise_m_s2:
-            self._load_chip(0, accel, BK.KIND_ADXL345)
-        if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us \
-                or sg[2] != gyro.noise_rad_s:
-            self._load_chip(1, gyro, BK.KIND_ITG3200)
+        held = self._held
+        if held is not None and (held[0] is not accel or held[1] is not gyro
+                                 or sa[2] != accel.noise_m_s2 or sg[2] != gyro.noise_rad_s):
+            self._release()                  # (other chips, or a new noise sigma: reload)
+            held = None
+        if held is None:                     # the chip objects hold the state: (re)load if changed
+            sa, sg = self._synced
+            if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
+                    or sa[2] != accel.noise_m_s2:
+                self._load_chip(0, accel, BK.KIND_ADXL345)
+            if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us \
+                    or sg[2] != gyro.noise_rad_s:
+                self._load_chip(1, gyro, BK.KIND_ITG3200)
         regs = self._regs
         if regs[0] is not accel._regs or regs[1] is not gyro._regs:
             regs = self._regs = (accel._regs, gyro._regs, np.frombuffer(accel._regs, dtype=np.uint8),
@@ -202,12 +226,14 @@ class FrameBurst:
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3])
-        ia, ig, ctl_l = self._ist.tolist()
-        fa, fg = self._fst[:2].tolist()
+        ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
-        self._store_chip(0, accel, ia, fa)
-        self._store_chip(1, gyro, ig, fg)
+        # the chips' signal state stays in the arrays until a chip's own code needs it
+        self._noise_i = self._ist[:2, _I_NOISE_I].tolist()
+        if held is None:
+            self._held = (accel, gyro)
+            accel.held_by = gyro.held_by = self._release_cb
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         raw = self._out.tobytes()
         if lay and stop == _STOP_NONE:
@@ -331,6 +357,21 @@ class FrameBurst:
         self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
                                         off[0], off[1], off[2])
         self._synced[c] = (chip.writes, t0, sigma)
+
+    def _release(self) -> None:
+        """The held chips' signal state written back into the chip objects (a chip calls this
+        through its ``held_by`` before its own code touches that state; the burst before it
+        binds to other objects or reloads)."""
+        held = self._held
+        if held is None:
+            return
+        self._held = None
+        accel, gyro = held
+        accel.held_by = gyro.held_by = None
+        ia, ig = self._ist[:2].tolist()
+        fa, fg = self._fst[:2].tolist()
+        self._store_chip(0, accel, ia, fa)
+        self._store_chip(1, gyro, ig, fg)
 
     def _store_chip(self, c: int, chip, i: list, y: list) -> None:
         """The kernel's state back into the chip object (which stays the truth)."""

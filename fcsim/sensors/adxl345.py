@@ -102,6 +102,8 @@ class Adxl345Chip(BurstReadChip):
     # -- I2cDevice ----------------------------------------------------------
     def write_registers(self, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register`` on; a write to BW_RATE, DATA_FORMAT or OFSx reconfigures; ``False`` = NACK."""
+        if self.held_by is not None:        # (before the count: the holder reloads after a write)
+            self.held_by()
         self.writes += 1
         addrs = self._file.write(register, data)
         if addrs is None:
@@ -117,6 +119,8 @@ class Adxl345Chip(BurstReadChip):
     # -- physics side ---------------------------------------------------------
     def set_input(self, value_si: tuple[float, float, float], t_us: int) -> None:
         """Apply specific force ``value_si`` (m/s², chip axes) at time ``t_us``."""
+        if self.held_by is not None:
+            self.held_by()
         y = self._lpf.step(value_si, t_us)
         regs = self._file.regs
         if not regs[REG_POWER_CTL] & MEASURE_BIT:
@@ -146,6 +150,8 @@ class Adxl345Chip(BurstReadChip):
         inline here on plain floats, in the same order and with the same
         arithmetic, so the register bytes are identical (tests/perf).
         """
+        if self.held_by is not None:
+            self.held_by()
         f = self._lpf
         t0 = f._t_us
         f._t_us = t_us

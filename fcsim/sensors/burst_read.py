@@ -37,6 +37,11 @@ class BurstReadChip:
         #: register writes attempted so far (configuration may have changed when it moved;
         #: the runner's frame burst reloads the chip's state then)
         self.writes = 0
+        #: None, or the callable of whoever holds this chip's signal state (low-pass, output
+        #: timing, noise cursor) between frames -- the runner's frame burst, which writes it back
+        #: when called; the chip calls it before its own code reads or changes that state
+        #: (``sample``, ``set_input``, ``write_registers``)
+        self.held_by = None
 
     def _burst_clears(self, addresses: list[int]) -> bool:
         """Whether a burst over ``addresses`` clears the data-ready flag (chip-specific)."""

@@ -97,6 +97,8 @@ class Itg3200Chip(BurstReadChip):
     # -- I2cDevice ----------------------------------------------------------
     def write_registers(self, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register`` on; H_RESET powers the chip on again, DLPF_FS / SMPLRT_DIV reconfigure; ``False`` = NACK."""
+        if self.held_by is not None:        # (before the count: the holder reloads after a write)
+            self.held_by()
         self.writes += 1
         addrs = self._file.write(register, data)
         if addrs is None:
@@ -115,6 +117,8 @@ class Itg3200Chip(BurstReadChip):
     # -- physics side ---------------------------------------------------------
     def set_input(self, value_si: tuple[float, float, float], t_us: int) -> None:
         """Apply angular rate ``value_si`` (rad/s, chip axes, right-handed) at ``t_us``."""
+        if self.held_by is not None:
+            self.held_by()
         y = self._lpf.step(value_si, t_us)
         regs = self._file.regs
         if regs[REG_PWR_MGM] & SLEEP_BIT:
@@ -144,6 +148,8 @@ class Itg3200Chip(BurstReadChip):
         written out inline on plain floats, same order and arithmetic
         (tests/perf proves the register bytes and flights identical).
         """
+        if self.held_by is not None:
+            self.held_by()
         f = self._lpf
         t0 = f._t_us
         f._t_us = t_us
