@@ -61,8 +61,10 @@ class PeriodicRead(Protocol):
     active: bool
 
     def take(self) -> "list[bytes | None]":
-        """The engine's results since the last call, one per pass in order (``None`` for a
-        NACKed pass); empty when the engine did not run (the loop's passes read themselves)."""
+        """The engine's results since the last call, in pass order: ``None`` for a NACKed pass,
+        or the bytes of one or more consecutive passes' bursts end to end (as a sensor FIFO
+        read hands over several samples); empty when the engine did not run (the loop's
+        passes read themselves)."""
         ...
 
 

@@ -48,8 +48,9 @@ from firmware_model.firmware import Firmware
 
 _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
 #: the kernel's row and column indices the per-frame code uses (module constants: no lookup)
-_C_DONE, _C_HEAD, _C_LAY, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
-    BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP, BK.STOP_NONE)
+_C_DONE, _C_HEAD, _C_LAY, _C_NOISE_OK, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
+    BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_NOISE_OK, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP,
+    BK.STOP_NONE)
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
@@ -72,6 +73,7 @@ class FrameBurst:
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
         self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
+        self._held_bytes = np.zeros((2, 6 * self.passes), dtype=np.uint8)
         self._noise_lists: list = [None, None]
         self._noise_arrays = [np.zeros(0), np.zeros(0)]
         self._noise = np.zeros(0)          # both blocks end to end (the kernel's argument)
@@ -95,7 +97,7 @@ class FrameBurst:
         #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
         self._held: tuple | None = None
         self._release_cb = self._release
-        self._noise_i = [0, 0]               # the held chips' noise cursors
+        self._noise_ok = False               # the held chips' noise blocks last another frame
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
@@ -128,8 +130,7 @@ class FrameBurst:
         fw = sim.firmware
         self._spin_is_imu = type(fw).spin is Firmware.spin and "spin" not in vars(fw)
         self._engine_key = None
-        self._held_cols = tuple([BK.HELD_COL[c] + o for o in range(0, passes * _COLS, _COLS)]
-                                for c in (0, 1))
+        self._split = 6 * passes             # the accel's bytes of all passes, then the gyro's
         self._pass_us = offsets[1:]          # each pass's instant after the frame start
 
     def _engine_plan(self, bus, board):
@@ -173,14 +174,19 @@ class FrameBurst:
             if not keys.isdisjoint(names):
                 return False
         # a noise-block refill inside the frame falls on the per-pass path
-        draws, accel, gyro = self._draws, board.accel, board.gyro
-        if self._held is None:
-            ia, ig = accel._noise._i, gyro._noise._i
-        else:                                # (the cursors the kernel's arrays hold)
-            ia, ig = self._noise_i
-        if accel.noise_m_s2 > 0.0 and ia + draws > len(accel._noise._buf):
+        accel, gyro = board.accel, board.gyro
+        held = self._held
+        if held is not None:                 # the kernel said whether the held cursors have room
+            if self._noise_ok and held[0] is accel and held[1] is gyro \
+                    and self._synced[0][2] == accel.noise_m_s2 and self._synced[1][2] == gyro.noise_rad_s:
+                return True
+            self._release()
+        draws = self._draws
+        g = accel._noise
+        if accel.noise_m_s2 > 0.0 and g._i + draws > len(g._buf):
             return False
-        return gyro.noise_rad_s <= 0.0 or ig + draws <= len(gyro._noise._buf)
+        g = gyro._noise
+        return gyro.noise_rad_s <= 0.0 or g._i + draws <= len(g._buf)
 
     # -- one frame --------------------------------------------------------------------------
     def run(self, sim, start_us: int) -> bool:
@@ -225,12 +231,13 @@ class FrameBurst:
         quiet, registry = faults.quiet_version(), faults.registry
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
-        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3])
+        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
+                       self._held_bytes)
         ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
         # the chips' signal state stays in the arrays until a chip's own code needs it
-        self._noise_i = self._ist[:2, _I_NOISE_I].tolist()
+        self._noise_ok = ctl_l[_C_NOISE_OK]
         if held is None:
             self._held = (accel, gyro)
             accel.held_by = gyro.held_by = self._release_cb
@@ -296,9 +303,9 @@ class FrameBurst:
         same sums as a read per pass)."""
         hg, ha, sg, sa = engine
         board = sim.hal.board
-        ga, gg = self._held_cols
-        ra = [raw[o:o + 6] for o in ga]
-        rg = [raw[o:o + 6] for o in gg]
+        held = self._held_bytes.tobytes()    # every pass's register bytes: one chunk per chip
+        k = self._split
+        ra, rg = held[:k], held[k:]
         sim.clock._now_us = end_us           # SimClock.advance over the passes (forward only)
         mag = board.mag
         due = mag._due_us                    # a conversion lands: the chip measures that pass's view
@@ -314,8 +321,8 @@ class FrameBurst:
         if self.passes > 1:                  # the last pass's fault update, which would only note it
             sim.faults.note_update(start_us + self._pass_us[-2])
         bus = sim.hal.i2c                    # the passes' reads: gyro, then accel, at every pass
-        bus.serve_periodic(hg, rg, sg)
-        bus.serve_periodic(ha, ra, sa)
+        bus.serve_periodic(hg, rg, self.passes, sg)
+        bus.serve_periodic(ha, ra, self.passes, sa)
         spin = sim.firmware.imu.spin         # (the firmware's spin is its IMU's: _spin_is_imu)
         spin()
 

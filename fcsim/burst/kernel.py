@@ -23,17 +23,19 @@ Layouts (written by ``FrameBurst``):
   frame µs, passes, delay-ring head (in/out), passes completed (out), stop reason (out: 0 none,
   1 NaN, 2 infinite), the chip that stopped (out: 0 accel, 1 gyro), lay (in: 1 = on a frame
   that completes, leave the chips' registers as the frame's last pass leaves them and hand back
-  every pass's data-register bytes, see :func:`_lay_registers`).
+  every pass's data-register bytes, see :func:`_lay_registers`), noise ok (out: 1 when both
+  chips' noise blocks last another frame from where this one left their cursors).
 * ``ist`` rows 0, 1 int64 (:data:`I_LEN`), ``fst`` rows 0, 1 float64 (:data:`F_LEN`): the accel's
   and the gyro's low-pass, timing, scale and noise-cursor state (slots below).
 * ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs;
   rows 3 … 3 + passes − 1 (out, from :data:`MAG_ROW`): the magnetometer's input per pass (chip axes).
 * ``noise`` float64: the accel's noise block, then the gyro's (each chip's block starts at its
   ``I_NOISE_BASE``; its cursor ``I_NOISE_I`` counts from there as ``GaussianBlock._i`` does).
-* ``out`` uint8 (passes × 26): accel flag + 6 bytes (DATAX0..DATAZ1, little-endian), gyro flag
-  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian) of the pass's new sample; with ``lay``, then
-  the accel's and the gyro's six data-register bytes as they stand at the pass (the last new
-  sample's up to it, or the registers' bytes before the frame).
+* ``out`` uint8 (passes × 14): accel flag + 6 bytes (DATAX0..DATAZ1, little-endian), gyro flag
+  + 6 bytes (GYRO_XOUT_H..GYRO_ZOUT_L, big-endian) of the pass's new sample.
+* ``held`` uint8 (2 × 6·passes, out with ``lay``): per chip (accel, gyro), its six data-register
+  bytes as they stand at each pass, end to end (the last new sample's up to the pass, or the
+  registers' bytes before the frame).
 * ``aregs``, ``gregs`` uint8 (256): the accel's and the gyro's register files (views of the
   chips' bytearrays), written only with ``lay``.
 """
@@ -47,9 +49,9 @@ from fcsim.plant.jit import jit
 from fcsim.plant.vehicle import _B_VIEW, _advance_buf, _imu_view_buf
 
 # control slots
-C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP, C_LAY = \
-    range(10)
-C_LEN = 10
+(C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP, C_LAY,
+ C_NOISE_OK) = range(11)
+C_LEN = 11
 STOP_NONE, STOP_NAN, STOP_INF = 0, 1, 2
 # per-chip int64 slots
 (I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_BASE,
@@ -62,9 +64,7 @@ MAG_ROW = 3
 F_CUTOFF_HZ, F_Y0, F_Y1, F_Y2, F_ALPHA, F_SIGMA, F_K, F_OFF0, F_OFF1, F_OFF2 = range(10)
 F_LEN = 18                    # 10 used by a chip, 18 by the mount row
 KIND_ADXL345, KIND_ITG3200 = 0, 1
-OUT_COLS = 26
-#: with ``lay``: the first column of the accel's and of the gyro's per-pass register bytes
-HELD_COL = (14, 20)
+OUT_COLS = 14
 TWO_PI = 2.0 * math.pi
 
 
@@ -143,10 +143,10 @@ def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
 
 
 @jit
-def _lay_registers(ist, out, regs, c, passes):
+def _lay_registers(ist, out, regs, c, passes, held):
     """Chip ``c``'s data registers pass by pass as the per-pass loop lays them (a pass's new
     sample's bytes, the data-ready bit set), handing back each pass's register bytes."""
-    base, col, held = ist[c, I_REG_DATA], 7 * c, HELD_COL[c]
+    base, col = ist[c, I_REG_DATA], 7 * c
     new = False
     for k in range(passes):
         if out[k, col] != 0:
@@ -154,20 +154,21 @@ def _lay_registers(ist, out, regs, c, passes):
             for j in range(6):
                 regs[base + j] = out[k, col + 1 + j]
         for j in range(6):
-            out[k, held + j] = regs[base + j]
+            held[c, 6 * k + j] = regs[base + j]
     if new:
         st = ist[c, I_REG_STATUS]
         regs[st] = regs[st] | ist[c, I_READY_BIT]
 
 
 @jit
-def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs):
+def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held):
     """Every pass of one frame on the simulated side (see the module's docstring)."""
     ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]
     plant_us, dt_us, start, frame_us, passes = ctl[C_PLANT_US], ctl[C_DT_US], ctl[C_START_US], \
         ctl[C_FRAME_US], ctl[C_PASSES]
     head = ctl[C_HEAD]
     ctl[C_STOP] = STOP_NONE
+    ctl[C_NOISE_OK] = 0
     v = _B_VIEW
     for k in range(passes):
         target = start + frame_us * (k + 1) // passes
@@ -200,5 +201,13 @@ def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs):
                 return
     ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, passes
     if ctl[C_LAY] != 0:
-        _lay_registers(ist, out, aregs, 0, passes)
-        _lay_registers(ist, out, gregs, 1, passes)
+        _lay_registers(ist, out, aregs, 0, passes, held)
+        _lay_registers(ist, out, gregs, 1, passes, held)
+    # whether the next frame's draws fit the blocks (the accel's ends where the gyro's begins)
+    gyro_base = ist[1, I_NOISE_BASE]
+    ok = 1
+    if fst[0, F_SIGMA] > 0.0 and ist[0, I_NOISE_I] + 3 * passes > gyro_base:
+        ok = 0
+    if fst[1, F_SIGMA] > 0.0 and ist[1, I_NOISE_I] + 3 * passes > len(noise) - gyro_base:
+        ok = 0
+    ctl[C_NOISE_OK] = ok

@@ -48,7 +48,8 @@ _NO_SLICES: Mapping[tuple[int, int], bool] = {}
 class SimPeriodicRead:
     """A burst registered with :meth:`SimI2cBus.register_periodic`
     (:class:`firmware_model.hal.PeriodicRead`): what the bus engine read for the driver since
-    its last :meth:`take`, one entry per pass (``None``: the pass's read was NACKed)."""
+    its last :meth:`take`, in pass order (``None``: a NACKed pass; bytes: one or more passes'
+    bursts end to end)."""
 
     __slots__ = ("address", "register", "count", "active", "results")
 
@@ -168,27 +169,24 @@ class SimI2cBus:
             return False
         return hit[3], hit[4], hit[5], clears
 
-    def serve_periodic(self, handle: SimPeriodicRead, data: list[bytes], served) -> None:
-        """The engine ran ``handle``'s burst at ``len(data)`` passes, the chip's registers holding
-        ``data[k]`` at pass k; ``served`` is :meth:`periodic_slice`'s answer.  Counts what each
-        pass's :meth:`read` would have counted (transactions, NACKs), clears the data-ready flag
-        as the last pass's read would, and hands the bytes (or the NACKs) to the driver."""
-        n = len(data)
-        self.transactions += n
+    def serve_periodic(self, handle: SimPeriodicRead, data: bytes, passes: int, served) -> None:
+        """The engine ran ``handle``'s burst at ``passes`` passes, the chip's registers holding
+        ``data[count*k : count*(k+1)]`` at pass k; ``served`` is :meth:`periodic_slice`'s answer.
+        Counts what each pass's :meth:`read` would have counted (transactions, NACKs), clears the
+        data-ready flag as the last pass's read would, and hands the driver the passes' bytes as
+        one chunk (or a NACK per pass)."""
+        self.transactions += passes
         st = self.stats(handle.address)
-        st.transactions += n
+        st.transactions += passes
         if served is None:
-            self.nacks += n
-            st.nacks += n
-            data = [None] * n
-        else:
-            regs, status, mask, clears = served
-            if clears:
-                regs[status] &= mask
-        if handle.results:
-            handle.results.extend(data)
-        else:
-            handle.results = data
+            self.nacks += passes
+            st.nacks += passes
+            handle.results.extend([None] * passes)
+            return
+        regs, status, mask, clears = served
+        if clears:
+            regs[status] &= mask
+        handle.results.append(data)
 
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:

@@ -120,29 +120,31 @@ class OversampledAxes(I2cDeviceDriver):
         return self.periodic
 
     def add_samples(self, results: Sequence[bytes | None]) -> None:
-        """The engine's bursts of several passes (in order) added as :meth:`measure` adds one:
-        the same sums, count and health as one :meth:`measure` per pass."""
-        n = len(results)
-        try:
-            data = b"".join(results)
-        except TypeError:                # a NACKed pass among them
-            data = None
-        if data is None or len(data) != 6 * n:   # (or a short burst): pass by pass
-            for d in results:
-                self._add(d)
-            return
-        if not n:
-            return
-        sums = self._sums_n.get(n)
-        if sums is None:
-            sums = self._sums_n[n] = _axis_sums(self._layout.format, self._pair, n)
-        g0, g1, g2 = sums(data)
-        s = self._sum
-        s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
-        self._count += n
-        if not self.healthy:
-            self.consecutive_failures = 0
-            self.healthy = True
+        """The engine's results of several passes (:class:`firmware_model.hal.PeriodicRead`:
+        ``None`` for a NACKed pass, else one or more passes' 6-byte bursts end to end) added
+        as :meth:`measure` adds one burst: the same sums, count and health as a measure per pass.
+        An entry whose length is not a multiple of 6 counts as one failed pass (a short burst)."""
+        if len(results) == 1:
+            data = results[0]
+            if data is not None and len(data) % 6 == 0 and data:
+                n = len(data) // 6
+                sums = self._sums_n.get(n)
+                if sums is None:
+                    sums = self._sums_n[n] = _axis_sums(self._layout.format, self._pair, n)
+                g0, g1, g2 = sums(data)
+                s = self._sum
+                s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
+                self._count += n
+                if not self.healthy:
+                    self.consecutive_failures = 0
+                    self.healthy = True
+                return
+        for data in results:             # NACKs among them, several chunks: pass by pass
+            if data is not None and len(data) > 6 and len(data) % 6 == 0:
+                for i in range(0, len(data), 6):
+                    self._add(data[i:i + 6])
+            else:
+                self._add(data)
 
     def _add(self, data: bytes | None) -> bool:
         """:meth:`measure`'s work on one burst's result."""

@@ -52,17 +52,18 @@ def test_serving_n_passes_counts_and_clears_as_n_reads(quiet_board):
         board.accel._regs[REG_INT_SOURCE] |= DATA_READY_BIT
         h = bus.register_periodic(0x53, REG_DATAX0, 6)
         if engine:
-            data = [bytes(board.accel._regs[REG_DATAX0:REG_DATAX0 + 6])] * 4
-            bus.serve_periodic(h, data, bus.periodic_slice(h))
+            data = bytes(board.accel._regs[REG_DATAX0:REG_DATAX0 + 6]) * 4
+            bus.serve_periodic(h, data, 4, bus.periodic_slice(h))
             got = h.take()
-            assert h.take() == []
+            assert len(got) == 1 and h.take() == []
+            got = [got[0][i:i + 6] for i in range(0, 24, 6)]
         else:
             got = [bus.read(0x53, REG_DATAX0, 6) for _ in range(4)]
         out.append((got, bus.transactions, bus.nacks, bus.stats(0x53).transactions,
                     bytes(board.accel._regs)))
         bus.set_nack(0x53, True)
         if engine:
-            bus.serve_periodic(h, [b"\0" * 6] * 3, bus.periodic_slice(h))
+            bus.serve_periodic(h, b"\0" * 18, 3, bus.periodic_slice(h))
             got = h.take()
         else:
             got = [bus.read(0x53, REG_DATAX0, 6) for _ in range(3)]
@@ -96,11 +97,25 @@ def test_add_samples_equals_one_measure_per_pass_with_nacks_and_short_bursts():
     for cls, fmt in ((Itg3200, ">hhh"), (Adxl345, "<hhh")):
         for script in ([struct.pack(fmt, *rng.integers(-32768, 32768, 3)) for _ in range(5)],
                        [struct.pack(fmt, -1, 2, -3), None, None, struct.pack(fmt, 7, -8, 9)],
-                       [None] * 12, [b"\x01\x02\x03", struct.pack(fmt, 4, 5, 6)], []):
+                       [None] * 12, [b"\x01\x02\x03", struct.pack(fmt, 4, 5, 6)],
+                       [b"\x01\x02\x03", b"\x04\x05\x06"], []):
             ref = cls(_ScriptedBus(script))
             for _ in script:
                 ref.measure()
             batched = cls(_ScriptedBus([]))
             batched.add_samples(script)
             assert _driver_state(batched) == _driver_state(ref), (cls.__name__, script)
+            # consecutive good bursts handed over as one chunk, as the engine does
+            chunked, run = [], b""
+            for d in script:
+                if d is not None and len(d) == 6:
+                    run += d
+                    continue
+                chunked += [run] if run else []
+                chunked.append(d)
+                run = b""
+            chunked += [run] if run else []
+            batched = cls(_ScriptedBus([]))
+            batched.add_samples(chunked)
+            assert _driver_state(batched) == _driver_state(ref), (cls.__name__, chunked)
             assert ref.sample_count == sum(1 for d in script if d is not None and len(d) == 6)
