@@ -98,6 +98,7 @@ class FrameBurst:
         self._held: tuple | None = None
         self._release_cb = self._release
         self._noise_ok = False               # the held chips' noise blocks last another frame
+        self._quiet = None                   # this frame's SimFaults.quiet_version (applies)
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
@@ -168,7 +169,10 @@ class FrameBurst:
         if not self._structural:
             return False
         faults = sim.faults
-        if sim.physics_hooks or faults.imu_active or faults.turbulent or board._reference:
+        # (turbulence or a gust left to clear means no quiet version: asked once, kept for run)
+        quiet = self._quiet = faults.quiet_version()
+        if sim.physics_hooks or faults.imu_active or (quiet is None and faults.turbulent) \
+                or board._reference:
             return False
         for keys, names in self._shadows:
             if not keys.isdisjoint(names):
@@ -228,7 +232,7 @@ class FrameBurst:
                                  np.frombuffer(gyro._regs, dtype=np.uint8))
         # with the engine serving the passes' reads (and nothing else running between them) the
         # kernel leaves the registers as the last pass would and hands back every pass's bytes
-        quiet, registry = faults.quiet_version(), faults.registry
+        quiet, registry = self._quiet, faults.registry       # (applies asked for this frame)
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
