@@ -246,12 +246,12 @@ class FrameBurst:
             self._held = (accel, gyro)
             accel.held_by = gyro.held_by = self._release_cb
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
-        raw = self._out.tobytes()
         if lay and stop == _STOP_NONE:
-            self._engine_frame(sim, engine, raw, start_us, end_us)
+            self._engine_frame(sim, engine, start_us, end_us)
             self.frames_burst += 1
             self.frames_engine += 1
             return True
+        raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
         update, clock, steps = faults.update, sim.clock, self._steps
@@ -295,7 +295,7 @@ class FrameBurst:
         self.frames_burst += 1
         return True
 
-    def _engine_frame(self, sim, engine, raw: bytes, start_us: int, end_us: int) -> None:
+    def _engine_frame(self, sim, engine, start_us: int, end_us: int) -> None:
         """The frame's passes with the bus engine serving the firmware's periodic bursts: what
         the per-pass loop leaves behind, without a pass of Python.  The firmware's reads only
         see register bytes and nothing else runs between the passes (no hook, no fault update
