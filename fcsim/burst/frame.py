@@ -16,11 +16,20 @@ passes exactly as on the per-pass path, through its drivers, ``SimI2cBus.read`` 
 register bytes (tests/perf/test_spin_paths.py).  The magnetometer measures itself from
 the pass's view the burst hands back (its conversion and data lock follow the bus).
 
-The chip objects stay the truth: their low-pass, timing and noise-cursor state is written back
-from the burst's arrays at every burst frame's end, and read into them again only when the
-chip changed since (a register write, a per-pass frame, a new noise sigma), so the per-pass
-path can take over on any frame (it does whenever the burst does not apply).  Flights are
-bit-identical on both paths (tests/perf/test_frame_burst.py).
+Between burst frames the kernel's arrays hold the chips' low-pass, timing and noise-cursor
+state; each chip's ``held_by`` names the burst, and the chip's own code (``sample``,
+``set_input``, ``write_registers``) has the state written back into the chip object first, so
+the per-pass path can take over on any frame (it does whenever the burst does not apply).  The
+state is read into the arrays again only when the chip changed since (a register write, a
+per-pass frame, a new noise sigma).  Flights are bit-identical on both paths
+(tests/perf/test_frame_burst.py).
+
+When the firmware's IMU bursts are registered with the bus as periodic reads
+(``firmware_model.hal.PeriodicI2c``) and nothing can run between the passes (no fault update
+with work to do), the kernel also lays the registers as the frame's last pass leaves them and
+hands back each pass's register bytes; the bus serves every pass's read from them
+(``SimI2cBus.serve_periodic``: transactions, NACKs, data-ready clears) and the firmware's one
+``spin`` sums them (tests/perf/test_pass_batch.py).
 """
 from __future__ import annotations
 
@@ -31,6 +40,7 @@ from fcsim.clock import SimClock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
+from fcsim.sensors.i2c_bus import SimI2cBus
 from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
                                    REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
@@ -38,8 +48,9 @@ from firmware_model.firmware import Firmware
 
 _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
 #: the kernel's row and column indices the per-frame code uses (module constants: no lookup)
-_C_DONE, _C_HEAD, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
-    BK.C_DONE, BK.C_HEAD, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP, BK.STOP_NONE)
+_C_DONE, _C_HEAD, _C_LAY, _C_NOISE_OK, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
+    BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_NOISE_OK, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP,
+    BK.STOP_NONE)
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
@@ -62,6 +73,7 @@ class FrameBurst:
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
         self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
+        self._held_bytes = np.zeros((2, 6 * self.passes), dtype=np.uint8)
         self._noise_lists: list = [None, None]
         self._noise_arrays = [np.zeros(0), np.zeros(0)]
         self._noise = np.zeros(0)          # both blocks end to end (the kernel's argument)
@@ -70,16 +82,29 @@ class FrameBurst:
         #: register write or a per-pass frame (which sets a new time object) means a reload
         self._synced: list = [None, None]
         self._bound = None
+        self._regs: tuple = (None, None)     # the chips' register bytearrays and their views
+        self._engine = self._engine_key = None
         self._checks: tuple = ()
         self._compiled = compiled()
         #: frames flown on the burst path, and on the per-pass path (since construction)
         self.frames_burst = 0
         self.frames_per_pass = 0
+        #: of the burst frames, those whose passes' reads the bus engine served
+        self.frames_engine = 0
+        #: False: the firmware's passes always read the bus themselves (the burst's per-pass loop)
+        self.engine = True
+        #: the chips whose signal state the kernel's arrays hold since the last burst frame
+        #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
+        self._held: tuple | None = None
+        self._release_cb = self._release
+        self._noise_ok = False               # the held chips' noise blocks last another frame
+        self._quiet = None                   # this frame's SimFaults.quiet_version (applies)
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
         """The structural conditions and per-simulation constants (kept until the plant, HAL,
         board or firmware object changes: a reboot builds a new firmware)."""
+        self._release()
         pl, hal = sim.plant, sim.hal
         board = hal.board
         self._bound = (pl, hal, board, sim.firmware, sim.clock)
@@ -105,6 +130,33 @@ class FrameBurst:
         # unless a subclass or an instance attribute replaced it
         fw = sim.firmware
         self._spin_is_imu = type(fw).spin is Firmware.spin and "spin" not in vars(fw)
+        self._engine_key = None
+        self._split = 6 * passes             # the accel's bytes of all passes, then the gyro's
+        self._pass_us = offsets[1:]          # each pass's instant after the frame start
+
+    def _engine_plan(self, bus, board):
+        """The bus engine's part of a frame (the firmware's periodic bursts served here instead
+        of read by ``spin`` at each pass), or None when the passes must read: (the gyro's and
+        the accel's handles, and how the bus serves each: :meth:`SimI2cBus.periodic_slice`).
+        Kept while the bus's registration and reader versions stay and both are served."""
+        key = (bus.periodic_version, bus.readers_version)
+        if key == self._engine_key:
+            return self._engine
+        plan = None
+        hs = bus.periodic_reads()
+        if self._spin_is_imu and len(hs) == 2 and type(bus) is SimI2cBus:
+            hg, ha = hs
+            gyro, accel = board.gyro, board.accel
+            if (hg.address, hg.register, hg.count) == (gyro.address, _G0, 6) and \
+                    (ha.address, ha.register, ha.count) == (accel.address, _A0, 6):
+                sg, sa = bus.periodic_slice(hg), bus.periodic_slice(ha)
+                if sg is not False and sa is not False and \
+                        (sg is None or sg[0] is gyro._regs) and (sa is None or sa[0] is accel._regs):
+                    plan = (hg, ha, sg, sa)
+        self._engine = plan
+        # (a burst not yet read once is not a slice yet: asked again next frame)
+        self._engine_key = key if plan is not None else None
+        return plan
 
     def applies(self, sim) -> bool:
         """Whether this frame may run on the burst (asked after the frame's first fault update)."""
@@ -117,13 +169,23 @@ class FrameBurst:
         if not self._structural:
             return False
         faults = sim.faults
-        if sim.physics_hooks or faults.imu_active or faults.turbulent or board._reference:
+        # (turbulence or a gust left to clear means no quiet version: asked once, kept for run)
+        quiet = self._quiet = faults.quiet_version()
+        if sim.physics_hooks or faults.imu_active or (quiet is None and faults.turbulent) \
+                or board._reference:
             return False
         for keys, names in self._shadows:
             if not keys.isdisjoint(names):
                 return False
         # a noise-block refill inside the frame falls on the per-pass path
-        draws, accel, gyro = self._draws, board.accel, board.gyro
+        accel, gyro = board.accel, board.gyro
+        held = self._held
+        if held is not None:                 # the kernel said whether the held cursors have room
+            if self._noise_ok and held[0] is accel and held[1] is gyro \
+                    and self._synced[0][2] == accel.noise_m_s2 and self._synced[1][2] == gyro.noise_rad_s:
+                return True
+            self._release()
+        draws = self._draws
         g = accel._noise
         if accel.noise_m_s2 > 0.0 and g._i + draws > len(g._buf):
             return False
@@ -145,30 +207,57 @@ class FrameBurst:
         if end_us > pl.time_us and faults.plant_epoch != pl._fault_epoch:
             pl._apply_faults(faults)         # as the frame's first plant advance does
         plant_epoch, nack_epoch = faults.plant_epoch, faults.nack_epoch
+        engine = self._engine_plan(hal.i2c, board) if self.engine else None
+        if engine is not None and not (engine[0].active and engine[1].active):
+            engine = None
         ctl = self._ctl
         ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
         sa, sg = self._synced
-        if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
-                or sa[2] != accel.noise_m_s2:
-            self._load_chip(0, accel, BK.KIND_ADXL345)
-        if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us \
-                or sg[2] != gyro.noise_rad_s:
-            self._load_chip(1, gyro, BK.KIND_ITG3200)
-        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out)
-        ia, ig, ctl_l = self._ist.tolist()
-        fa, fg = self._fst[:2].tolist()
+        held = self._held
+        if held is not None and (held[0] is not accel or held[1] is not gyro
+                                 or sa[2] != accel.noise_m_s2 or sg[2] != gyro.noise_rad_s):
+            self._release()                  # (other chips, or a new noise sigma: reload)
+            held = None
+        if held is None:                     # the chip objects hold the state: (re)load if changed
+            sa, sg = self._synced
+            if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \
+                    or sa[2] != accel.noise_m_s2:
+                self._load_chip(0, accel, BK.KIND_ADXL345)
+            if sg is None or sg[0] != gyro.writes or sg[1] is not gyro._lpf._t_us \
+                    or sg[2] != gyro.noise_rad_s:
+                self._load_chip(1, gyro, BK.KIND_ITG3200)
+        regs = self._regs
+        if regs[0] is not accel._regs or regs[1] is not gyro._regs:
+            regs = self._regs = (accel._regs, gyro._regs, np.frombuffer(accel._regs, dtype=np.uint8),
+                                 np.frombuffer(gyro._regs, dtype=np.uint8))
+        # with the engine serving the passes' reads (and nothing else running between them) the
+        # kernel leaves the registers as the last pass would and hands back every pass's bytes
+        quiet, registry = self._quiet, faults.registry       # (applies asked for this frame)
+        lay = engine is not None and quiet is not None and registry.version == quiet
+        ctl[_C_LAY] = lay
+        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
+                       self._held_bytes)
+        ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
-        self._store_chip(0, accel, ia, fa)
-        self._store_chip(1, gyro, ig, fg)
+        # the chips' signal state stays in the arrays until a chip's own code needs it
+        self._noise_ok = ctl_l[_C_NOISE_OK]
+        if held is None:
+            self._held = (accel, gyro)
+            accel.held_by = gyro.held_by = self._release_cb
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
+        if lay and stop == _STOP_NONE:
+            self._engine_frame(sim, engine, start_us, end_us)
+            self.frames_burst += 1
+            self.frames_engine += 1
+            return True
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
         update, clock, steps = faults.update, sim.clock, self._steps
         spin = fw.imu.spin if self._spin_is_imu else fw.spin
         # the fault update of each later pass, skipped while it would only note its time
-        quiet, registry, noted = faults.quiet_version(), faults.registry, None
+        noted = None
         t = start_us
         o = 0
         for k in range(done if stop == _STOP_NONE else done + 1):
@@ -206,6 +295,41 @@ class FrameBurst:
         self.frames_burst += 1
         return True
 
+    def _engine_frame(self, sim, engine, start_us: int, end_us: int) -> None:
+        """The frame's passes with the bus engine serving the firmware's periodic bursts: what
+        the per-pass loop leaves behind, without a pass of Python.  The firmware's reads only
+        see register bytes and nothing else runs between the passes (no hook, no fault update
+        with work: :meth:`run`'s conditions), so pass k's read would have returned the data
+        registers as the last sample up to pass k left them (the kernel hands these back); the
+        registers end as the last pass leaves them (the kernel laid the last sample's bytes and
+        set the data-ready flag; the bus clears it as the last read would); the bus counts every
+        pass's transaction or NACK; the firmware's one ``spin`` takes the passes' results (the
+        same sums as a read per pass)."""
+        hg, ha, sg, sa = engine
+        board = sim.hal.board
+        held = self._held_bytes.tobytes()    # every pass's register bytes: one chunk per chip
+        k = self._split
+        ra, rg = held[:k], held[k:]
+        sim.clock._now_us = end_us           # SimClock.advance over the passes (forward only)
+        mag = board.mag
+        due = mag._due_us                    # a conversion lands: the chip measures that pass's view
+        if due is not None and due <= end_us:
+            fst = self._fst
+            for k, t in enumerate(self._pass_us):
+                t += start_us
+                due = mag._due_us
+                if due is not None and t >= due:
+                    u = fst[BK.MAG_ROW + k, :3].tolist()
+                    mag.sample(u[0], u[1], u[2], t)
+        mag._t_us = end_us
+        if self.passes > 1:                  # the last pass's fault update, which would only note it
+            sim.faults.note_update(start_us + self._pass_us[-2])
+        bus = sim.hal.i2c                    # the passes' reads: gyro, then accel, at every pass
+        bus.serve_periodic(hg, rg, self.passes, sg)
+        bus.serve_periodic(ha, ra, self.passes, sa)
+        spin = sim.firmware.imu.spin         # (the firmware's spin is its IMU's: _spin_is_imu)
+        spin()
+
     @staticmethod
     def _stop(stop: int) -> None:
         # what Python's math.floor says about the value the chip's quantise was handed
@@ -235,13 +359,30 @@ class FrameBurst:
             self._noise_arrays[c] = np.array(g._buf, dtype=np.float64)
             self._noise = np.concatenate(self._noise_arrays)
         gyro_base = len(self._noise_arrays[0])
+        data, status, ready = (_A0, REG_INT_SOURCE, DATA_READY_BIT) if kind == BK.KIND_ADXL345 else \
+            (_G0, REG_INT_STATUS, RAW_DATA_RDY_BIT)
         self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
                         g._i, 0 if c == 0 else gyro_base, bool(enabled), bool(fs_ok),
-                        f.cutoff_hz is not None, shift, lo, hi, kind)
+                        f.cutoff_hz is not None, shift, lo, hi, kind, data, status, ready)
         self._ist[1, BK.I_NOISE_BASE] = gyro_base      # (a new accel block moves the gyro's)
         self._fst[c, :BK.F_OFF2 + 1] = (f.cutoff_hz or 0.0, f._y0, f._y1, f._y2, f._alpha, sigma, k,
                                         off[0], off[1], off[2])
         self._synced[c] = (chip.writes, t0, sigma)
+
+    def _release(self) -> None:
+        """The held chips' signal state written back into the chip objects (a chip calls this
+        through its ``held_by`` before its own code touches that state; the burst before it
+        binds to other objects or reloads)."""
+        held = self._held
+        if held is None:
+            return
+        self._held = None
+        accel, gyro = held
+        accel.held_by = gyro.held_by = None
+        ia, ig = self._ist[:2].tolist()
+        fa, fg = self._fst[:2].tolist()
+        self._store_chip(0, accel, ia, fa)
+        self._store_chip(1, gyro, ig, fg)
 
     def _store_chip(self, c: int, chip, i: list, y: list) -> None:
         """The kernel's state back into the chip object (which stays the truth)."""

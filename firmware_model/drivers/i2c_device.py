@@ -20,6 +20,18 @@ def c_div(total: int, count: int) -> int:
     return q if total >= 0 else -q
 
 
+def _axis_sums(fmt: str, pair: tuple[int, int, int], n: int) -> Callable[[bytes], tuple[int, int, int]]:
+    """A function summing ``n`` bursts of three int16 (``fmt``, e.g. ``"<hhh"``, one burst)
+    laid end to end, per body axis (``pair[i]`` is the pair holding body axis i): one unpack and
+    the additions written out (generated once per count, as ``dataclasses`` generates code)."""
+    unpack = struct.Struct(fmt[0] + fmt[1:] * n).unpack
+    terms = ["+".join(f"r[{3 * k + p}]" for k in range(n)) for p in pair]
+    src = f"def sums(data):\n    r = unpack(data)\n    return ({terms[0]}, {terms[1]}, {terms[2]})\n"
+    env = {"unpack": unpack}
+    exec(src, env)  # noqa: S102 - generated from the count and the axis order alone
+    return env["sums"]
+
+
 class I2cDeviceDriver:
     """A chip on the bus with AeroQuad's detect-then-init start-up."""
 
@@ -63,10 +75,14 @@ class OversampledAxes(I2cDeviceDriver):
         super().__init__(bus, address)
         self.integer_mean = integer_mean
         self._reg = data_register
+        self._layout = layout
         self._unpack = layout.unpack
         self._pair = pair
         self._sum = [0, 0, 0]
         self._count = 0
+        #: the bus engine's handle of this driver's burst (:meth:`register_periodic`), or None
+        self.periodic = None
+        self._sums_n: dict[int, Callable[[bytes], tuple[int, int, int]]] = {}
 
     def read_raw(self) -> tuple[int, int, int] | None:
         """One burst: raw counts re-ordered into body axes (no sign, no scale)."""
@@ -88,6 +104,56 @@ class OversampledAxes(I2cDeviceDriver):
             self._record(False)
             return False
         if not self.healthy:            # (healthy implies no failure counted: see _record)
+            self.consecutive_failures = 0
+            self.healthy = True
+        p0, p1, p2 = self._pair
+        s = self._sum
+        s[0], s[1], s[2] = s[0] + r[p0], s[1] + r[p1], s[2] + r[p2]
+        self._count += 1
+        return True
+
+    def register_periodic(self):
+        """Register the per-pass burst with the bus engine when the bus offers it
+        (:class:`firmware_model.hal.PeriodicI2c`); the handle, or None."""
+        reg = getattr(self.bus, "register_periodic", None)
+        self.periodic = None if reg is None else reg(self.address, self._reg, 6)
+        return self.periodic
+
+    def add_samples(self, results: Sequence[bytes | None]) -> None:
+        """The engine's results of several passes (:class:`firmware_model.hal.PeriodicRead`:
+        ``None`` for a NACKed pass, else one or more passes' 6-byte bursts end to end) added
+        as :meth:`measure` adds one burst: the same sums, count and health as a measure per pass.
+        An entry whose length is not a multiple of 6 counts as one failed pass (a short burst)."""
+        if len(results) == 1:
+            data = results[0]
+            if data is not None and len(data) % 6 == 0 and data:
+                n = len(data) // 6
+                sums = self._sums_n.get(n)
+                if sums is None:
+                    sums = self._sums_n[n] = _axis_sums(self._layout.format, self._pair, n)
+                g0, g1, g2 = sums(data)
+                s = self._sum
+                s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
+                self._count += n
+                if not self.healthy:
+                    self.consecutive_failures = 0
+                    self.healthy = True
+                return
+        for data in results:             # NACKs among them, several chunks: pass by pass
+            if data is not None and len(data) > 6 and len(data) % 6 == 0:
+                for i in range(0, len(data), 6):
+                    self._add(data[i:i + 6])
+            else:
+                self._add(data)
+
+    def _add(self, data: bytes | None) -> bool:
+        """:meth:`measure`'s work on one burst's result."""
+        try:
+            r = self._unpack(data)
+        except (TypeError, struct.error):
+            self._record(False)
+            return False
+        if not self.healthy:
             self.consecutive_failures = 0
             self.healthy = True
         p0, p1, p2 = self._pair
