@@ -129,6 +129,8 @@ class Simulation:
         self._step_index = 0
         self._ramps: list[tuple[int, int, int, int, int]] = []  # channel, from, to, t0, t1
         self._gesture_end_us: int | None = None
+        #: sim µs from which the scenario has work (see _apply_scenario); 0: at once
+        self._scenario_due_us: float = 0
         self.outcome = SimOutcome.RUNNING
         self.frames = 0
         #: (sim time s, impact speed m/s) of the crash, None while intact
@@ -157,8 +159,9 @@ class Simulation:
     def step_frame(self) -> SimOutcome:
         """Advance one firmware frame."""
         pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
-        self._apply_scenario()
         start = clock.now_us()
+        if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
+            self._apply_scenario()
         self.faults.update(start)                # the first pass's, before either path
         burst = self.burst
         if burst is None or not burst.run(self, start):   # the same passes, the sim side in one call
@@ -170,10 +173,13 @@ class Simulation:
         if fw.reboot_requested:
             self.reboot()
             return self.outcome
-        pulses = hal.pwm.pulses_us
-        for f in self.pwm_filters:
-            pulses = f(list(pulses))
-        pl.set_pwm_channels(pulses)
+        if self.pwm_filters:
+            pulses = hal.pwm.pulses_us
+            for f in self.pwm_filters:
+                pulses = f(list(pulses))
+            pl.set_pwm_channels(pulses)
+        else:
+            pl.set_pwm_channels(hal.pwm.pulses_us)
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)
@@ -184,7 +190,7 @@ class Simulation:
                 self.crash = (self.time_s, pl.last_impact_m_s)
                 fw.crash_detected(*self.crash)
             self.outcome = SimOutcome.CRASHED
-        elif not math.isfinite(pl.x.sum()):
+        elif not pl.state_finite():
             self.outcome = SimOutcome.NAN
         return self.outcome
 
@@ -261,6 +267,11 @@ class Simulation:
             self.hal.rc.set(CHANNELS[name], v)
 
     def _apply_scenario(self) -> None:
+        """The scenario's steps that are due, the ramps under way and a gesture's release.
+
+        Afterwards ``_scenario_due_us`` is the next instant at which any of them has work
+        (the next step's time, the gesture's end, now while a ramp runs): the frame calls
+        this only from then on (a call before it would change nothing)."""
         now = self.clock.now_us()
         steps = self.scenario.steps
         while self._step_index < len(steps) and steps[self._step_index].t_us <= now:
@@ -277,6 +288,10 @@ class Simulation:
             if f < 1.0:
                 keep.append((ch, a, b, t0, t1))
         self._ramps = keep
+        due = steps[self._step_index].t_us if self._step_index < len(steps) else math.inf
+        if self._gesture_end_us is not None:
+            due = min(due, self._gesture_end_us)
+        self._scenario_due_us = now if keep else due
 
     def _apply_step(self, s: Step, now: int) -> None:
         rc = self.hal.rc

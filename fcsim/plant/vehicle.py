@@ -148,6 +148,10 @@ class Plant:
         b[_B_DT] = self.dt_s
         self.n_motors = len(cfg.frame.motors)
         self._channel_of_motor = [m.pwm_channel for m in cfg.frame.motors]
+        #: (motor index, channel) pairs and the highest channel, for set_pwm_channels
+        self._motor_channels = tuple(enumerate(self._channel_of_motor))
+        self._top_channel = max(self._channel_of_motor, default=-1)
+        self._ones_x = np.ones(len(self.x))
         self._delay = np.zeros((delay_steps(cfg) + 1, L.MAX_MOTORS))
         self._delay_head = 0
         self._pwm[:] = float(cfg.esc.pwm_min_us)
@@ -194,9 +198,24 @@ class Plant:
         self._pwm[:self.n_motors] = pwm_us
 
     def set_pwm_channels(self, channel_pulses_us: Sequence[int]) -> None:
-        """Flight-controller output pulses by channel, routed per ``frame.motors.pwm_channel``."""
+        """Flight-controller output pulses by channel, routed per ``frame.motors.pwm_channel``
+        (a motor whose channel the outputs lack gets ``esc.pwm_min_us``)."""
+        pwm = self._pwm
+        if len(channel_pulses_us) > self._top_channel:      # every motor's channel is there
+            for i, ch in self._motor_channels:
+                pwm[i] = channel_pulses_us[ch]
+            return
         for i, ch in enumerate(self._channel_of_motor):
-            self._pwm[i] = channel_pulses_us[ch] if ch < len(channel_pulses_us) else self.cfg.esc.pwm_min_us
+            pwm[i] = channel_pulses_us[ch] if ch < len(channel_pulses_us) else self.cfg.esc.pwm_min_us
+
+    def state_finite(self) -> bool:
+        """False when the state holds a NaN or an infinity (the integration blew up).
+
+        The sum of the state times one, as ``math.isfinite(x.sum())`` asks: a non-finite
+        element makes the product sum NaN or infinite, finite elements below 1e306 in
+        magnitude cannot overflow it (one BLAS dot on a preallocated vector of ones,
+        0.5 µs, where ``x.sum()``'s reduction costs 1.2 µs)."""
+        return math.isfinite(self.x.dot(self._ones_x))
 
     def set_wind_ned(self, wind_ned_m_s: Vec3) -> None:
         """Wind added to any constant ``wind`` effect (turbulence, fault injection)."""
