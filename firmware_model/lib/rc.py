@@ -121,6 +121,10 @@ class ReceiverProcessor:
             cmd[ch] = int((s - MIDCOMMAND_US) * xf + MIDCOMMAND_US) if ch < _THROTTLE else s
         return list(cmd)
 
+    def smooth_state(self) -> tuple[int, ...]:
+        """The smoothing history (``receiverData`` smoothed per channel), a copy."""
+        return tuple(self._smooth)
+
     def reset(self) -> None:
         """Forget the smoothing history."""
         self._smooth[:] = [0] * len(self.cals)

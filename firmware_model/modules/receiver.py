@@ -43,6 +43,10 @@ class ReceiverModule:
         self._manual: ManualControl | None = None
         self.rc_seen = False
         self.rc_lost = False
+        #: the inputs of the last run (raw pulses as read, rc_seen, rc_lost, the commands
+        #: list it left) when that run was at a fixed point (see run); None: the next run
+        #: goes the whole way
+        self._still_key: tuple | None = None
 
     def set_override(self, channels_us: Sequence[int]) -> None:
         vals = [int(c) if 800 <= c <= 2200 else 0 for c in list(channels_us)[:CHANNELS]]
@@ -62,16 +66,37 @@ class ReceiverModule:
         self._timeout_us = int(p.get("FS_RC_TIMEOUT") * 1e6)
 
     def run(self) -> None:
-        """50 Hz ``readPilotCommands`` front half: read, merge overrides, smooth."""
+        """50 Hz ``readPilotCommands`` front half: read, merge overrides, smooth.
+
+        A run whose inputs equal those of a run that changed nothing (no ground-station
+        override or joystick within the timeout, the same pulses read, the same
+        rc_seen/rc_lost, the commands and the smoothing state out equal to those in, the
+        same parameter version) would compute the same again: it keeps its results."""
         if self._params.version != self._version:
             self._refresh_params()
+            self._still_key = None
         hal = self._hal
         now = hal.clock.now_us()
-        raw = list(hal.rc.channels_us())[:CHANNELS]
+        src = hal.rc.channels_us()
+        last = hal.rc.last_frame_us()
+        rc_seen = self.rc_seen or last > 0
+        self.rc_seen = rc_seen
+        key = self._still_key
+        if key is not None and now - self._override_us > OVERRIDE_TIMEOUT_US and (
+                self._manual is None or now - self._manual.timestamp_us > OVERRIDE_TIMEOUT_US):
+            thr = src[_THROTTLE] if len(src) > _THROTTLE else 0
+            rc_lost = rc_seen and (now - last > self._timeout_us or 0 < thr < FS_THROTTLE_US)
+            if (rc_lost is key[2] and rc_seen is key[1] and self.commands_us is key[3]
+                    and src == key[0]):
+                self.rc_lost = rc_lost
+                return                       # a fixed point: the same inputs give the same outputs
+        self._full_run(now, src, last)
+
+    def _full_run(self, now: int, src: Sequence[int], last: int) -> None:
+        """The whole run (see :meth:`run`); notes whether it was a fixed point."""
+        raw = list(src)[:CHANNELS]
         if len(raw) < CHANNELS:
             raw += [0] * (CHANNELS - len(raw))
-        last = hal.rc.last_frame_us()
-        self.rc_seen = self.rc_seen or last > 0
         thr = raw[_THROTTLE]
         self.rc_lost = self.rc_seen and (now - last > self._timeout_us or 0 < thr < FS_THROTTLE_US)
         # a channel without a valid pulse holds its last value once frames were seen
@@ -93,7 +118,13 @@ class ReceiverModule:
         self.gcs_controlled = gcs
         self.joystick_throttle = joystick
         self.raw_us = raw
-        self.commands_us = self._proc.process(merged)
+        before = self.commands_us
+        proc = self._proc
+        smooth_in = proc.smooth_state()
+        out = proc.process(merged)
+        still = not gcs and out == before and proc.smooth_state() == smooth_in
+        self.commands_us = before if still else out
+        self._still_key = (list(src), self.rc_seen, self.rc_lost, before) if still else None
 
     gcs_controlled = False
     joystick_throttle = False      # the throttle is a ground station's MANUAL_CONTROL z
