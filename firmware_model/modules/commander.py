@@ -39,8 +39,9 @@ _ROLL, _PITCH, _YAW, _THROTTLE, _MODE, _AUX1, _AUX2, _AUX3 = (int(c) for c in (
     Channel.AUX2, Channel.AUX3))
 
 #: flight modes run_sticks compares every 50 Hz frame, bound once (enum attributes are slow)
-_FM_ATTITUDE, _FM_RATE, _FM_ALT_HOLD, _FM_AUTO_MISSION, _FM_POSITION = (
-    FlightMode.ATTITUDE, FlightMode.RATE, FlightMode.ALT_HOLD, FlightMode.AUTO_MISSION, FlightMode.POSITION)
+_FM_ATTITUDE, _FM_RATE, _FM_ALT_HOLD, _FM_AUTO_MISSION, _FM_POSITION, _FM_OFFBOARD = (
+    FlightMode.ATTITUDE, FlightMode.RATE, FlightMode.ALT_HOLD, FlightMode.AUTO_MISSION,
+    FlightMode.POSITION, FlightMode.OFFBOARD)
 
 class Commander:
     """Owns ``armed``, the flight mode and the failsafe state.
@@ -61,6 +62,8 @@ class Commander:
         self._cal_gesture = False
         self._last_switch_mode: FlightMode | None = None
         self._gcs_seen_us: int | None = None
+        self._stick_version = -1             # parameter version run_sticks' settings are from
+        self._fs_version = -1                # ... and check_failsafes' settings
         self.texts: collections.deque[StatusText] = collections.deque(maxlen=64)
         # hooks set by the composition root
         self.prearm_inputs: Callable[[], dict] = lambda: {}
@@ -175,10 +178,12 @@ class Commander:
         The mode switch is read only from a receiver that delivers frames: without
         one (a ground station flying alone) its neutral pulses must not pick a mode.
         """
+        if self._params.version != self._stick_version:
+            self._bind_stick_params()
         throttle = commands_us[_THROTTLE]
         yaw = commands_us[_YAW]
         cal = (throttle < MINCHECK_US and yaw < MINCHECK_US and commands_us[_ROLL] > MAXCHECK_US
-               and commands_us[_PITCH] < MINCHECK_US and bool(self._params.get("RC_CAL_GESTURE")))
+               and commands_us[_PITCH] < MINCHECK_US and self._cal_gesture_on)
         if throttle < MINCHECK_US:
             if yaw < MINCHECK_US and self.armed:
                 self.disarm(force=True, source="rc")
@@ -196,20 +201,20 @@ class Commander:
         if not rc_present:
             return
         switch_mode = _FM_ATTITUDE if commands_us[_MODE] > 1500 else _FM_RATE
-        if int(self._params.get("ALT_HOLD_TYPE")) == 1:
+        if self._aq_alt_hold:
             # AeroQuad isPositionHoldEnabledByUser: AUX1 below 1750, in rate or attitude mode
             if commands_us[_AUX1] < 1750:
                 switch_mode = _FM_ALT_HOLD
         elif switch_mode is _FM_ATTITUDE and commands_us[_AUX1] > 1500:
             switch_mode = _FM_ALT_HOLD
-        if int(self._params.get("AQ_NAV")) == 1:
+        if self._aq_nav:
             # AeroQuad processGpsNavigationStateFromReceiverCommand: AUX2 < 1750 flies the
             # mission (then home), else AUX1 < 1250 holds the position (both on the altitude hold)
             if commands_us[_AUX2] < 1750:
                 switch_mode = _FM_AUTO_MISSION
             elif commands_us[_AUX1] < 1250:
                 switch_mode = _FM_POSITION
-        if (self._params.get("ALT_AUTOLAND") and commands_us[_AUX3] < 1750
+        if (self._alt_autoland and commands_us[_AUX3] < 1750
                 and switch_mode in (_FM_RATE, _FM_ATTITUDE)):
             switch_mode = _FM_ALT_HOLD       # AeroQuad AUX3 auto-land runs on the altitude hold
         if switch_mode is not self._last_switch_mode:
@@ -220,6 +225,15 @@ class Commander:
                 out = self.set_mode(switch_mode, source="rc")
                 if not out.accepted:
                     self.say(SEV_WARNING, out.reason)
+
+    def _bind_stick_params(self) -> None:
+        """run_sticks' parameters as it tests them, read once per parameter version."""
+        p = self._params
+        self._stick_version = p.version
+        self._cal_gesture_on = bool(p.get("RC_CAL_GESTURE"))
+        self._aq_alt_hold = int(p.get("ALT_HOLD_TYPE")) == 1
+        self._aq_nav = int(p.get("AQ_NAV")) == 1
+        self._alt_autoland = bool(p.get("ALT_AUTOLAND"))
 
     def gcs_heartbeat(self) -> None:
         self._gcs_seen_us = self._now()
@@ -243,9 +257,10 @@ class Commander:
                         battery_alarm: bool, gyro_ok: bool, accel_ok: bool, in_flight: bool,
                         pilot_present: bool = True) -> None:
         """Decide the failsafe of this frame; the first that triggers wins."""
-        p = self._params.get
         if not self.armed:
             return
+        if self._params.version != self._fs_version:
+            self._bind_failsafe_params()
         if in_flight and not gyro_ok:
             self.say(SEV_EMERGENCY, "Gyro failed in flight: motors stopped")
             self.failsafe = "gyro_failure"
@@ -253,26 +268,28 @@ class Commander:
             return
         if in_flight and not accel_ok and self.failsafe != "accel_failure":
             self._trigger("accel_failure", FlightMode.AUTO_LAND, "Accelerometer failed: landing")
-        if rc_lost and rc_in_control and p("FS_RC_ENABLE") and self.failsafe != "rc_loss":
+        fs_rc = self._fs_rc_enable
+        if rc_lost and rc_in_control and fs_rc and self.failsafe != "rc_loss":
             if in_flight:
                 self._trigger("rc_loss", FlightMode.AUTO_LAND, "Receiver lost: level and descend")
             else:
                 self.disarm(force=True, source="failsafe")
-        if (not pilot_present and self.mode in PILOT_MODES and in_flight and p("FS_RC_ENABLE")
+        if (not pilot_present and self.mode in PILOT_MODES and in_flight and fs_rc
                 and self.failsafe not in ("rc_loss", "pilot_loss")):
             self._trigger("pilot_loss", FlightMode.AUTO_LAND, "No RC or MANUAL_CONTROL: landing")
-        gcs_action = int(p("FS_GCS_ENABLE"))
+        gcs_action = self._fs_gcs_action
         if (gcs_action and self._gcs_seen_us is not None and self.failsafe != "gcs_loss"
-                and self._now() - self._gcs_seen_us > p("FS_GCS_TIMEOUT") * 1e6 and in_flight):
+                and self._now() - self._gcs_seen_us > self._fs_gcs_timeout_us and in_flight):
             self._trigger("gcs_loss", _action_mode(gcs_action), "Ground station lost")
-        if (self.mode is FlightMode.OFFBOARD and offboard_age_s is not None
-                and offboard_age_s > p("FS_OFFB_TIMEOUT")):
-            self._trigger("offboard_timeout", _action_mode(int(p("FS_OFFB_ACTION"))),
+        if (self.mode is _FM_OFFBOARD and offboard_age_s is not None
+                and offboard_age_s > self._fs_offb_timeout_s):
+            self._trigger("offboard_timeout", _action_mode(self._fs_offb_action),
                           "Offboard setpoints stopped")
-        if battery_alarm and self.failsafe is None and int(p("FS_BAT_ACTION")):
-            if int(p("FS_BAT_ACTION")) == 3:
+        bat_action = self._fs_bat_action
+        if battery_alarm and self.failsafe is None and bat_action:
+            if bat_action == 3:
                 self._trigger("battery", FlightMode.AUTO_RTL, "Battery low: returning")
-            elif int(p("FS_BAT_ACTION")) == 2:
+            elif bat_action == 2:
                 self._trigger("battery", FlightMode.AUTO_LAND, "Battery low: landing")
             elif self.mode in ALTITUDE_MODES and not self._aq_hold_descends():
                 # the throttle cap of AeroQuad's auto-descent means nothing to an altitude
@@ -281,6 +298,17 @@ class Commander:
             else:
                 self.failsafe = "battery"
                 self.say(SEV_CRITICAL, "Battery low: auto-descent")
+
+    def _bind_failsafe_params(self) -> None:
+        """check_failsafes' parameters as it tests them, read once per parameter version."""
+        p = self._params.get
+        self._fs_version = self._params.version
+        self._fs_rc_enable = p("FS_RC_ENABLE")
+        self._fs_gcs_action = int(p("FS_GCS_ENABLE"))
+        self._fs_gcs_timeout_us = p("FS_GCS_TIMEOUT") * 1e6
+        self._fs_offb_timeout_s = p("FS_OFFB_TIMEOUT")
+        self._fs_offb_action = int(p("FS_OFFB_ACTION"))
+        self._fs_bat_action = int(p("FS_BAT_ACTION"))
 
     def _aq_hold_descends(self) -> bool:
         """AeroQuad's altitude-hold form of the auto-descent (FS_BAT_STEP_M > 0): the hold's target descends."""
