@@ -330,6 +330,11 @@ class SimFaults:
         """SIM_RNGF_FAIL 2: the range finder's pin reads 0 V."""
         return self._rngf_dead
 
+    def rangefinder_filtered(self) -> bool:
+        """True while :meth:`filter_rangefinder_v` changes or holds the voltage (bias, noise
+        or a stuck value configured); otherwise it returns its input and draws nothing."""
+        return self._rngf.active
+
     def filter_rangefinder_v(self, volts: float, volts_per_m: float) -> float:
         """The range finder's output voltage after bias, noise or a stuck value."""
         r = self._rngf

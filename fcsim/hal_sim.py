@@ -60,6 +60,9 @@ class DeviceFaults(Protocol):
     def rangefinder_dead(self) -> bool:
         """True while the range finder's pin reads 0 V."""
 
+    def rangefinder_filtered(self) -> bool:
+        """True while :meth:`filter_rangefinder_v` is more than its input unchanged."""
+
     def filter_rangefinder_v(self, volts: float, volts_per_m: float) -> float:
         """The range finder's output voltage as the faulty sensor shows it."""
 
@@ -145,7 +148,17 @@ class SimRc:
 
 
 class SimAnalog:
-    """Analog pins: battery volts and amps, the MaxSonar's output voltage."""
+    """Analog pins: battery volts and amps, the MaxSonar's output voltage.
+
+    The pins are sampled once per frame (:meth:`update`).  A sample is a pure function of
+    the plant's state, the fault state's settings and the next range-finder deviate, so
+    while the fault state passes the range finder's voltage through unchanged it is taken
+    when first read (the plant does not move between a frame's :meth:`update` and the
+    firmware's task table); a frame nobody read skips its deviate, so every sample is the
+    one the per-frame sampling gives.  With a range-finder bias, noise or stuck value
+    configured every frame is sampled at once (the fault state's draws and held value
+    stay in their order).
+    """
 
     def __init__(self, plant: Plant, rng: np.random.Generator, rangefinder_noise_m: float,
                  rangefinder_max_m: float, faults: DeviceFaults) -> None:
@@ -154,11 +167,14 @@ class SimAnalog:
         self._noise = rangefinder_noise_m
         self._max = rangefinder_max_m
         self._faults = faults
-        self.volts = {PIN_BATTERY_V: 0.0, PIN_BATTERY_A: 0.0, PIN_RANGEFINDER: 0.0}
+        self._volts = {PIN_BATTERY_V: 0.0, PIN_BATTERY_A: 0.0, PIN_RANGEFINDER: 0.0}
         # the range finder's deviates, drawn a block at a time: the same sequence as one
         # ``standard_normal()`` per frame (this generator serves nothing else)
         self._deviates: list[float] = []
         self._next_deviate = 0
+        #: plant time of the frame whose sample is still to be taken (None: taken)
+        self._pending_us: int | None = None
+        self._pending_draws = False      # that sample draws a range-finder deviate
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -169,15 +185,27 @@ class SimAnalog:
         return self._deviates[i]
 
     def update(self) -> None:
-        """Sample the pins from the plant (once per frame)."""
-        pl, faults = self._plant, self._faults
+        """Sample the pins from the plant (once per frame; see the class notes)."""
+        if self._pending_us is not None and self._pending_draws:
+            self._standard_normal()          # the unread frame's deviate
+        faults = self._faults
+        if faults.rangefinder_filtered():
+            self._pending_us = None
+            self._sample()
+            return
+        self._pending_us = self._plant.time_us
+        self._pending_draws = not faults.rangefinder_dead()
+
+    def _sample(self) -> None:
+        """The pins' values from the plant now."""
+        pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
         y, x = pl.y, pl.x
         v = y.item(L.Y_VBAT)
-        self.volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
-        self.volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
+        volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
+        volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
         if faults.rangefinder_dead():
-            self.volts[PIN_RANGEFINDER] = 0.0
+            volts[PIN_RANGEFINDER] = 0.0
             return
         # the sonar looks along body z from the centre-of-mass plane; the quaternion's x, y
         # read as Python floats (q_ned_frd's tuple of numpy scalars cost 4 µs a frame here)
@@ -190,12 +218,29 @@ class SimAnalog:
         height = max(0.0, -x.item(L.X_PD))
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
         dist = min(self._max, max(0.0, dist + self._noise * self._standard_normal()))
-        self.volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
+        volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
             max(1e-4, dist * SONAR_VOLTS_PER_M), SONAR_VOLTS_PER_M)
+
+    def _take_pending(self) -> None:
+        if self._plant.time_us != self._pending_us:
+            raise RuntimeError("SimAnalog: pins read after the plant moved past the frame "
+                               "they were due in (read them between update and the next "
+                               "plant advance)")
+        self._pending_us = None
+        self._sample()
 
     def read_volts(self, pin: int) -> float:
         """The last sample of ``pin`` (0 V for an unknown pin)."""
-        return self.volts.get(pin, 0.0)
+        if self._pending_us is not None:
+            self._take_pending()
+        return self._volts.get(pin, 0.0)
+
+    @property
+    def volts(self) -> dict[int, float]:
+        """Every pin's last sample (a copy), volts by pin."""
+        if self._pending_us is not None:
+            self._take_pending()
+        return dict(self._volts)
 
 
 class SimGps:
