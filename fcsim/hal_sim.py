@@ -256,6 +256,8 @@ class SimGps:
         self._faults = faults
         h = plant.cfg.home
         self._lat0, self._lon0, self._alt0 = h.latitude_deg, h.longitude_deg, h.altitude_m
+        #: metres east per radian of longitude at home
+        self._east_m_per_rad = EARTH_RADIUS_M * math.cos(math.radians(self._lat0))
         self._fix: GpsFix | None = None
         self._next_us = 0
 
@@ -268,12 +270,16 @@ class SimGps:
         if now < self._next_us:
             return
         self._next_us = now + self.PERIOD_US
-        n, e, d = self._plant.position_ned_m
-        noise = self._rng.standard_normal(3) * (0.3, 0.3, 0.5)
-        lat = self._lat0 + math.degrees((n + noise[0]) / EARTH_RADIUS_M)
-        lon = self._lon0 + math.degrees((e + noise[1]) / (EARTH_RADIUS_M * math.cos(math.radians(self._lat0))))
-        vel = tuple(float(v) for v in self._plant.velocity_ned_m_s)
-        self._fix = GpsFix(now, 3, lat, lon, self._alt0 - d + noise[2], vel, 10, 0.8, 1.2)
+        # the plant's position and velocity and the deviates as Python floats: the same
+        # IEEE operations as on numpy scalars, without their cost (and the fix's altitude a
+        # float like its other fields)
+        x = self._plant.x
+        n, e, d = x.item(L.X_PN), x.item(L.X_PE), x.item(L.X_PD)
+        z0, z1, z2 = self._rng.standard_normal(3).tolist()
+        lat = self._lat0 + math.degrees((n + z0 * 0.3) / EARTH_RADIUS_M)
+        lon = self._lon0 + math.degrees((e + z1 * 0.3) / self._east_m_per_rad)
+        vel = (x.item(L.X_VN), x.item(L.X_VE), x.item(L.X_VD))
+        self._fix = GpsFix(now, 3, lat, lon, self._alt0 - d + z2 * 0.5, vel, 10, 0.8, 1.2)
 
     def latest(self) -> GpsFix | None:
         """The fix the firmware reads, as the fault state lets it through."""
