@@ -132,8 +132,9 @@ class SimRc:
     def update(self) -> None:
         """A new frame every 20 ms while a receiver is wired and receiving."""
         now = self._clock.now_us()
-        if self.present and not self.lost and self._faults.rc_fail_mode() != RC_FAIL_NO_PULSES \
-                and now - self._last_frame_us >= self.FRAME_US:
+        # the frame time first: it fails on most calls (the other tests only read state)
+        if now - self._last_frame_us >= self.FRAME_US and self.present and not self.lost \
+                and self._faults.rc_fail_mode() != RC_FAIL_NO_PULSES:
             self._last_frame_us = now
 
     def channels_us(self) -> Sequence[int]:

@@ -57,6 +57,9 @@ class SimOutcome(enum.Enum):
     STOPPED = "stopped"        # a predicate asked to stop
 
 
+_RUNNING, _NAN, _CRASHED = SimOutcome.RUNNING, SimOutcome.NAN, SimOutcome.CRASHED
+
+
 class Simulation:
     """One vehicle in lockstep.
 
@@ -237,9 +240,12 @@ class Simulation:
         dur = self.scenario.duration_s if duration_s is None else duration_s
         end_us = self.clock.now_us() + int(round(dur * 1e6)) if math.isfinite(dur) else None
         self.outcome = SimOutcome.RUNNING
-        while end_us is None or self.clock.now_us() < end_us:
-            out = self.step_frame()
-            if out in (SimOutcome.NAN,) or (out is SimOutcome.CRASHED and stop_on_crash):
+        clock, step = self.clock, self.step_frame
+        while end_us is None or clock.now_us() < end_us:
+            out = step()
+            if out is _RUNNING:
+                pass
+            elif out is _NAN or (out is _CRASHED and stop_on_crash):
                 return out
             if until is not None and until(self):
                 self.outcome = SimOutcome.STOPPED
