@@ -69,21 +69,17 @@ class PositionModule:
             ae = vy + w * ty + (z * tx - x * tz)
         else:
             an = ae = 0.0
-        # the state on locals, read and written once (the same operations in the same order)
-        vn, ve = self.vn, self.ve
-        n = self.n + (vn * dt + 0.5 * an * dt * dt)
-        e = self.e + (ve * dt + 0.5 * ae * dt * dt)
-        vn += an * dt
-        ve += ae * dt
+        self.n += self.vn * dt + 0.5 * an * dt * dt
+        self.e += self.ve * dt + 0.5 * ae * dt * dt
+        self.vn += an * dt
+        self.ve += ae * dt
         if fix is not None and fix.fix_type >= 3 and fix.timestamp_us != self._fix_us:
             self._fix_us = fix.timestamp_us
             gn, ge = self.to_local(fix.latitude_deg, fix.longitude_deg)
-            n += K_POS * (gn - n)
-            e += K_POS * (ge - e)
-            vel = fix.velocity_ned_m_s
-            vn += K_VEL * (vel[0] - vn)
-            ve += K_VEL * (vel[1] - ve)
-        self.n, self.e, self.vn, self.ve = n, e, vn, ve
+            self.n += K_POS * (gn - self.n)
+            self.e += K_POS * (ge - self.e)
+            self.vn += K_VEL * (fix.velocity_ned_m_s[0] - self.vn)
+            self.ve += K_VEL * (fix.velocity_ned_m_s[1] - self.ve)
         valid = fix is not None and fix.fix_type >= 3 and now - self._fix_us <= FIX_STALE_US \
-            and math.isfinite(n + e)
-        self._out.publish(new_position_estimate(now, n, e, vn, ve, valid))
+            and math.isfinite(self.n + self.e)
+        self._out.publish(new_position_estimate(now, self.n, self.e, self.vn, self.ve, valid))
