@@ -20,7 +20,6 @@ propagates out of ``tick()`` (the frame is left half done, like a crash).
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Callable, Iterable
@@ -59,36 +58,15 @@ class TaskStats:
 
     ``runs`` always counts; ``max_us``, ``total_us`` and ``overruns``
     (run time above a non-zero budget) stay 0 without a stopwatch.
-
-    ``runs`` is not incremented per run: the task runs on every frame ``f`` with
-    ``f % divisor == phase``, so the count since the table was (re)built at frame ``f0``
-    is a difference of two floor divisions, computed when read; a run that raised (and
-    the rows after it in its frame) is taken off when the exception passes.
     """
 
-    __slots__ = ("_base", "_div", "_phase", "_f0", "_sched", "max_us", "total_us", "overruns")
+    __slots__ = ("runs", "max_us", "total_us", "overruns")
 
     def __init__(self) -> None:
-        self._base = 0                   # runs counted up to frame _f0
-        self._div, self._phase, self._f0 = 1, 0, 0
-        self._sched: Scheduler | None = None
+        self.runs = 0
         self.max_us = 0
         self.total_us = 0
         self.overruns = 0
-
-    @property
-    def runs(self) -> int:
-        """Completed runs of the task."""
-        s = self._sched
-        if s is None:
-            return self._base
-        d, ph = self._div, self._phase
-        return self._base + (s.frame - ph) // d - (self._f0 - ph) // d
-
-    def _rebase(self, sched: "Scheduler", divisor: int, phase: int) -> None:
-        """Fold the runs so far into the base; count from ``sched``'s frame on."""
-        self._base = self.runs
-        self._sched, self._div, self._phase, self._f0 = sched, divisor, phase, sched.frame
 
     def __repr__(self) -> str:
         return (f"TaskStats(runs={self.runs}, max_us={self.max_us}, "
@@ -116,7 +94,7 @@ class Scheduler:
         budget, non-callable ``fn``.
     """
 
-    __slots__ = ("loop_rate_hz", "frame", "_tasks", "_divisors", "_stats", "_slots", "_slot_fns",
+    __slots__ = ("loop_rate_hz", "frame", "_tasks", "_divisors", "_stats", "_slots",
                  "_period", "_stopwatch")
 
     def __init__(self, loop_rate_hz: int, tasks: Iterable[Task],
@@ -175,23 +153,12 @@ class Scheduler:
         self._tasks: tuple[Task, ...] = tuple(ordered)
         self._divisors: tuple[int, ...] = tuple(divisors)
         self._stats = {t.name: self._stats.get(t.name) or TaskStats() for t in ordered}
-        for t, d in zip(ordered, divisors):
-            self._stats[t.name]._rebase(self, d, t.phase)
         # Precomputed due-lists over one hyper-period (lcm of divisors, which
         # divides loop_rate_hz), so a tick is one modulo and one list walk.
         period = math.lcm(*divisors) if divisors else 1
         self._slots: tuple[tuple[tuple[Callable[[], object], TaskStats, int], ...], ...] = tuple(
             tuple((t.fn, self._stats[t.name], t.budget_us)
                   for t, d in zip(ordered, divisors) if k % d == t.phase)
-            for k in range(period))
-        #: the same slots' callables alone (the walk without a stopwatch); a callable in
-        #: two rows is called through a partial per row, so that the one that raised is
-        #: known by identity (see _uncount)
-        ids = [id(t.fn) for t in ordered]
-        own = {t.name: (functools.partial(t.fn) if ids.count(id(t.fn)) > 1 else t.fn)
-               for t in ordered}
-        self._slot_fns: tuple[tuple[Callable[[], object], ...], ...] = tuple(
-            tuple(own[t.name] for t, d in zip(ordered, divisors) if k % d == t.phase)
             for k in range(period))
         self._period = period
 
@@ -208,39 +175,23 @@ class Scheduler:
         """Advance one frame and run the tasks due in it, in priority order."""
         frame = self.frame + 1
         self.frame = frame
-        k = frame % self._period
+        due = self._slots[frame % self._period]
         sw = self._stopwatch
         if sw is None:
-            fn = None
-            try:
-                for fn in self._slot_fns[k]:
-                    fn()
-            except BaseException:
-                self._uncount(k, fn)
-                raise
-            return
-        i = 0
-        try:
-            for fn, st, budget in self._slots[k]:
-                t0 = sw()
+            for fn, st, _ in due:
                 fn()
-                elapsed = sw() - t0
-                i += 1
-                st.total_us += elapsed
-                if elapsed > st.max_us:
-                    st.max_us = elapsed
-                if budget and elapsed > budget:
-                    st.overruns += 1
-        except BaseException:
-            for _, st, _ in self._slots[k][i:]:
-                st._base -= 1
-            raise
-
-    def _uncount(self, k: int, failed) -> None:
-        """A row of slot ``k`` raised: it and the rows after it did not complete this frame."""
-        i = next((j for j, fn in enumerate(self._slot_fns[k]) if fn is failed), 0)
-        for _, st, _ in self._slots[k][i:]:
-            st._base -= 1
+                st.runs += 1
+            return
+        for fn, st, budget in due:
+            t0 = sw()
+            fn()
+            elapsed = sw() - t0
+            st.runs += 1
+            st.total_us += elapsed
+            if elapsed > st.max_us:
+                st.max_us = elapsed
+            if budget and elapsed > budget:
+                st.overruns += 1
 
     def table(self) -> str:
         """Printable task table (name, rate, phase, budget, priority, runs)."""
