@@ -176,6 +176,7 @@ class SimAnalog:
         #: plant time of the frame whose sample is still to be taken (None: taken)
         self._pending_us: int | None = None
         self._pending_draws = False      # that sample draws a range-finder deviate
+        self._skipped = 0                # deviates of unread frames not yet passed over
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -185,10 +186,23 @@ class SimAnalog:
         self._next_deviate = i + 1
         return self._deviates[i]
 
+    def _skip_deviates(self) -> None:
+        """Pass over the deviates of the frames nobody read, as drawing them one by one."""
+        k, i, block = self._skipped, self._next_deviate, self._deviates
+        self._skipped = 0
+        while k > 0:
+            if i >= len(block):
+                block = self._deviates = self._rng.standard_normal(NOISE_BLOCK).tolist()
+                i = 0
+            step = min(k, len(block) - i)
+            i += step
+            k -= step
+        self._next_deviate = i
+
     def update(self) -> None:
         """Sample the pins from the plant (once per frame; see the class notes)."""
         if self._pending_us is not None and self._pending_draws:
-            self._standard_normal()          # the unread frame's deviate
+            self._skipped += 1               # the unread frame's deviate
         faults = self._faults
         if faults.rangefinder_filtered():
             self._pending_us = None
@@ -199,6 +213,8 @@ class SimAnalog:
 
     def _sample(self) -> None:
         """The pins' values from the plant now."""
+        if self._skipped:
+            self._skip_deviates()
         pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
         y, x = pl.y, pl.x

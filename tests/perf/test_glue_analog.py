@@ -4,7 +4,8 @@ Two pin sets on one flying plant, each with its own fault state and generator of
 seeds: one as the HAL builds it (taken at the first read while the fault state passes the
 range finder's voltage through), one told the filter is always on (so it samples every
 frame, the per-frame form).  Read on random frames (none, one or several reads), through
-a dead, noisy, stuck and biased range finder and a battery-voltage override."""
+a dead, noisy, stuck and biased range finder and a battery-voltage override, and across
+more than a block of unread frames."""
 from __future__ import annotations
 
 import numpy as np
@@ -56,7 +57,7 @@ def test_pins_read_lazily_equal_the_per_frame_samples():
     every = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, _EveryFrame(fb))
     rng = np.random.default_rng(12)
     reads = 0
-    for k in range(700):
+    for k in range(2400):
         sim.step_frame()
         for name, value in SETS.get(k, {}).items():
             assert pa.set(name, value).name == "OK" and pb.set(name, value).name == "OK"
@@ -65,13 +66,16 @@ def test_pins_read_lazily_equal_the_per_frame_samples():
         fb.update(now)
         lazy.update()
         every.update()
-        for _ in range(int(rng.choice([0, 0, 0, 1, 2]))):
+        quiet = 1000 <= k < 2200                           # 1200 unread frames: a block passed over
+        for _ in range(0 if quiet else int(rng.choice([0, 0, 0, 1, 2]))):
             pin = PINS[int(rng.integers(0, len(PINS)))]
             assert lazy.read_volts(pin) == every.read_volts(pin), (k, pin)
             reads += 1
-        if k % 97 == 0:
+        if k % 97 == 0 and not quiet:
             assert lazy.volts == every.volts, k
     assert reads > 300
+    assert lazy.read_volts(PIN_RANGEFINDER) == every.read_volts(PIN_RANGEFINDER)  # the last one taken
+    assert lazy._next_deviate == every._next_deviate and lazy._deviates == every._deviates
     assert sim.plant.position_ned_m[2] < -0.5              # it flew: the sonar saw heights
 
 
