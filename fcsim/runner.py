@@ -134,6 +134,8 @@ class Simulation:
         self._gesture_end_us: int | None = None
         #: sim µs from which the scenario has work (see _apply_scenario); 0: at once
         self._scenario_due_us: float = 0
+        #: registry version at which the fault state's update only notes its time (None: not quiet)
+        self._faults_quiet_version: int | None = None
         self.outcome = SimOutcome.RUNNING
         self.frames = 0
         #: (sim time s, impact speed m/s) of the crash, None while intact
@@ -165,7 +167,14 @@ class Simulation:
         start = clock.now_us()
         if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
             self._apply_scenario()
-        self.faults.update(start)                # the first pass's, before either path
+        # the first pass's fault update, before either path; while the registry stays at the
+        # version the fault state called quiet it would only note the time
+        faults = self.faults
+        if self.params.version == self._faults_quiet_version:
+            faults.note_update(start)
+        else:
+            faults.update(start)
+            self._faults_quiet_version = faults.quiet_version()
         burst = self.burst
         if burst is None or not burst.run(self, start):   # the same passes, the sim side in one call
             self._passes(start)

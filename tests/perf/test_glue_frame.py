@@ -78,3 +78,31 @@ def test_set_pwm_channels_routes_as_the_bounds_checked_form():
         pl.set_pwm_channels(pulses)
         want = [pulses[ch] if ch < n else pwm_min for ch in pl._channel_of_motor]
         assert pl._pwm[:pl.n_motors].tolist() == want, n
+
+
+def _fault_scenario() -> Scenario:
+    return Scenario("glue-faults", 3.0, (
+        Step(200_000, command="force_arm"),
+        Step(300_000, rc=((3, 1450),)),
+        Step(500_000, fault=(("SIM_WIND_TURB", 2.0),)),
+        Step(1_200_000, fault=(("SIM_WIND_TURB", 0.0),)),        # a gust left to clear
+        Step(1_500_000, fault=(("SIM_GCS_FAIL_S", 0.3),)),       # an outage that ends by itself
+        Step(2_000_000, fault=(("SIM_WIND_SPD", 3.0), ("SIM_RNGF_RND", 0.02))),
+    ))
+
+
+def test_first_fault_update_skipped_while_quiet_equals_updating():
+    vehicle = load_vehicle()
+    fast = Simulation(vehicle, seed=8, scenario=_fault_scenario())
+    ref = Simulation(vehicle, seed=8, scenario=_fault_scenario())
+    skipped = 0
+    while fast.clock.now_us() < 3_000_000:
+        ref._faults_quiet_version = -2                # never the registry's: always update
+        skipped += fast.params.version == fast._faults_quiet_version
+        fast.step_frame()
+        ref.step_frame()
+        assert fast.plant.x.tobytes() == ref.plant.x.tobytes(), fast.clock.now_us()
+        assert fast.faults.link_open() == ref.faults.link_open()
+        assert fast.params.get("SIM_GCS_FAIL_S") == ref.params.get("SIM_GCS_FAIL_S")
+    assert fast.faults.wind_ned_m_s() == ref.faults.wind_ned_m_s()
+    assert 100 < skipped < 290                        # quiet frames skipped, the windy ones not
