@@ -60,6 +60,9 @@ class DeviceFaults(Protocol):
     def rangefinder_dead(self) -> bool:
         """True while the range finder's pin reads 0 V."""
 
+    def rangefinder_filtered(self) -> bool:
+        """True while :meth:`filter_rangefinder_v` is more than its input unchanged."""
+
     def filter_rangefinder_v(self, volts: float, volts_per_m: float) -> float:
         """The range finder's output voltage as the faulty sensor shows it."""
 
@@ -129,8 +132,9 @@ class SimRc:
     def update(self) -> None:
         """A new frame every 20 ms while a receiver is wired and receiving."""
         now = self._clock.now_us()
-        if self.present and not self.lost and self._faults.rc_fail_mode() != RC_FAIL_NO_PULSES \
-                and now - self._last_frame_us >= self.FRAME_US:
+        # the frame time first: it fails on most calls (the other tests only read state)
+        if now - self._last_frame_us >= self.FRAME_US and self.present and not self.lost \
+                and self._faults.rc_fail_mode() != RC_FAIL_NO_PULSES:
             self._last_frame_us = now
 
     def channels_us(self) -> Sequence[int]:
@@ -145,7 +149,17 @@ class SimRc:
 
 
 class SimAnalog:
-    """Analog pins: battery volts and amps, the MaxSonar's output voltage."""
+    """Analog pins: battery volts and amps, the MaxSonar's output voltage.
+
+    The pins are sampled once per frame (:meth:`update`).  A sample is a pure function of
+    the plant's state, the fault state's settings and the next range-finder deviate, so
+    while the fault state passes the range finder's voltage through unchanged it is taken
+    when first read (the plant does not move between a frame's :meth:`update` and the
+    firmware's task table); a frame nobody read skips its deviate, so every sample is the
+    one the per-frame sampling gives.  With a range-finder bias, noise or stuck value
+    configured every frame is sampled at once (the fault state's draws and held value
+    stay in their order).
+    """
 
     def __init__(self, plant: Plant, rng: np.random.Generator, rangefinder_noise_m: float,
                  rangefinder_max_m: float, faults: DeviceFaults) -> None:
@@ -154,11 +168,15 @@ class SimAnalog:
         self._noise = rangefinder_noise_m
         self._max = rangefinder_max_m
         self._faults = faults
-        self.volts = {PIN_BATTERY_V: 0.0, PIN_BATTERY_A: 0.0, PIN_RANGEFINDER: 0.0}
+        self._volts = {PIN_BATTERY_V: 0.0, PIN_BATTERY_A: 0.0, PIN_RANGEFINDER: 0.0}
         # the range finder's deviates, drawn a block at a time: the same sequence as one
         # ``standard_normal()`` per frame (this generator serves nothing else)
         self._deviates: list[float] = []
         self._next_deviate = 0
+        #: plant time of the frame whose sample is still to be taken (None: taken)
+        self._pending_us: int | None = None
+        self._pending_draws = False      # that sample draws a range-finder deviate
+        self._skipped = 0                # deviates of unread frames not yet passed over
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -168,16 +186,43 @@ class SimAnalog:
         self._next_deviate = i + 1
         return self._deviates[i]
 
+    def _skip_deviates(self) -> None:
+        """Pass over the deviates of the frames nobody read, as drawing them one by one."""
+        k, i, block = self._skipped, self._next_deviate, self._deviates
+        self._skipped = 0
+        while k > 0:
+            if i >= len(block):
+                block = self._deviates = self._rng.standard_normal(NOISE_BLOCK).tolist()
+                i = 0
+            step = min(k, len(block) - i)
+            i += step
+            k -= step
+        self._next_deviate = i
+
     def update(self) -> None:
-        """Sample the pins from the plant (once per frame)."""
-        pl, faults = self._plant, self._faults
+        """Sample the pins from the plant (once per frame; see the class notes)."""
+        if self._pending_us is not None and self._pending_draws:
+            self._skipped += 1               # the unread frame's deviate
+        faults = self._faults
+        if faults.rangefinder_filtered():
+            self._pending_us = None
+            self._sample()
+            return
+        self._pending_us = self._plant.time_us
+        self._pending_draws = not faults.rangefinder_dead()
+
+    def _sample(self) -> None:
+        """The pins' values from the plant now."""
+        if self._skipped:
+            self._skip_deviates()
+        pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
         y, x = pl.y, pl.x
         v = y.item(L.Y_VBAT)
-        self.volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
-        self.volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
+        volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
+        volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
         if faults.rangefinder_dead():
-            self.volts[PIN_RANGEFINDER] = 0.0
+            volts[PIN_RANGEFINDER] = 0.0
             return
         # the sonar looks along body z from the centre-of-mass plane; the quaternion's x, y
         # read as Python floats (q_ned_frd's tuple of numpy scalars cost 4 µs a frame here)
@@ -190,12 +235,29 @@ class SimAnalog:
         height = max(0.0, -x.item(L.X_PD))
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
         dist = min(self._max, max(0.0, dist + self._noise * self._standard_normal()))
-        self.volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
+        volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
             max(1e-4, dist * SONAR_VOLTS_PER_M), SONAR_VOLTS_PER_M)
+
+    def _take_pending(self) -> None:
+        if self._plant.time_us != self._pending_us:
+            raise RuntimeError("SimAnalog: pins read after the plant moved past the frame "
+                               "they were due in (read them between update and the next "
+                               "plant advance)")
+        self._pending_us = None
+        self._sample()
 
     def read_volts(self, pin: int) -> float:
         """The last sample of ``pin`` (0 V for an unknown pin)."""
-        return self.volts.get(pin, 0.0)
+        if self._pending_us is not None:
+            self._take_pending()
+        return self._volts.get(pin, 0.0)
+
+    @property
+    def volts(self) -> dict[int, float]:
+        """Every pin's last sample (a copy), volts by pin."""
+        if self._pending_us is not None:
+            self._take_pending()
+        return dict(self._volts)
 
 
 class SimGps:
@@ -211,6 +273,8 @@ class SimGps:
         self._faults = faults
         h = plant.cfg.home
         self._lat0, self._lon0, self._alt0 = h.latitude_deg, h.longitude_deg, h.altitude_m
+        #: metres east per radian of longitude at home
+        self._east_m_per_rad = EARTH_RADIUS_M * math.cos(math.radians(self._lat0))
         self._fix: GpsFix | None = None
         self._next_us = 0
 
@@ -223,12 +287,16 @@ class SimGps:
         if now < self._next_us:
             return
         self._next_us = now + self.PERIOD_US
-        n, e, d = self._plant.position_ned_m
-        noise = self._rng.standard_normal(3) * (0.3, 0.3, 0.5)
-        lat = self._lat0 + math.degrees((n + noise[0]) / EARTH_RADIUS_M)
-        lon = self._lon0 + math.degrees((e + noise[1]) / (EARTH_RADIUS_M * math.cos(math.radians(self._lat0))))
-        vel = tuple(float(v) for v in self._plant.velocity_ned_m_s)
-        self._fix = GpsFix(now, 3, lat, lon, self._alt0 - d + noise[2], vel, 10, 0.8, 1.2)
+        # the plant's position and velocity and the deviates as Python floats: the same
+        # IEEE operations as on numpy scalars, without their cost (and the fix's altitude a
+        # float like its other fields)
+        x = self._plant.x
+        n, e, d = x.item(L.X_PN), x.item(L.X_PE), x.item(L.X_PD)
+        z0, z1, z2 = self._rng.standard_normal(3).tolist()
+        lat = self._lat0 + math.degrees((n + z0 * 0.3) / EARTH_RADIUS_M)
+        lon = self._lon0 + math.degrees((e + z1 * 0.3) / self._east_m_per_rad)
+        vel = (x.item(L.X_VN), x.item(L.X_VE), x.item(L.X_VD))
+        self._fix = GpsFix(now, 3, lat, lon, self._alt0 - d + z2 * 0.5, vel, 10, 0.8, 1.2)
 
     def latest(self) -> GpsFix | None:
         """The fix the firmware reads, as the fault state lets it through."""

@@ -57,6 +57,9 @@ class SimOutcome(enum.Enum):
     STOPPED = "stopped"        # a predicate asked to stop
 
 
+_RUNNING, _NAN, _CRASHED = SimOutcome.RUNNING, SimOutcome.NAN, SimOutcome.CRASHED
+
+
 class Simulation:
     """One vehicle in lockstep.
 
@@ -129,6 +132,10 @@ class Simulation:
         self._step_index = 0
         self._ramps: list[tuple[int, int, int, int, int]] = []  # channel, from, to, t0, t1
         self._gesture_end_us: int | None = None
+        #: sim µs from which the scenario has work (see _apply_scenario); 0: at once
+        self._scenario_due_us: float = 0
+        #: registry version at which the fault state's update only notes its time (None: not quiet)
+        self._faults_quiet_version: int | None = None
         self.outcome = SimOutcome.RUNNING
         self.frames = 0
         #: (sim time s, impact speed m/s) of the crash, None while intact
@@ -157,9 +164,17 @@ class Simulation:
     def step_frame(self) -> SimOutcome:
         """Advance one firmware frame."""
         pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
-        self._apply_scenario()
         start = clock.now_us()
-        self.faults.update(start)                # the first pass's, before either path
+        if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
+            self._apply_scenario()
+        # the first pass's fault update, before either path; while the registry stays at the
+        # version the fault state called quiet it would only note the time
+        faults = self.faults
+        if self.params.version == self._faults_quiet_version:
+            faults.note_update(start)
+        else:
+            faults.update(start)
+            self._faults_quiet_version = faults.quiet_version()
         burst = self.burst
         if burst is None or not burst.run(self, start):   # the same passes, the sim side in one call
             self._passes(start)
@@ -170,10 +185,13 @@ class Simulation:
         if fw.reboot_requested:
             self.reboot()
             return self.outcome
-        pulses = hal.pwm.pulses_us
-        for f in self.pwm_filters:
-            pulses = f(list(pulses))
-        pl.set_pwm_channels(pulses)
+        if self.pwm_filters:
+            pulses = hal.pwm.pulses_us
+            for f in self.pwm_filters:
+                pulses = f(list(pulses))
+            pl.set_pwm_channels(pulses)
+        else:
+            pl.set_pwm_channels(hal.pwm.pulses_us)
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)
@@ -184,7 +202,7 @@ class Simulation:
                 self.crash = (self.time_s, pl.last_impact_m_s)
                 fw.crash_detected(*self.crash)
             self.outcome = SimOutcome.CRASHED
-        elif not math.isfinite(pl.x.sum()):
+        elif not pl.state_finite():
             self.outcome = SimOutcome.NAN
         return self.outcome
 
@@ -231,9 +249,12 @@ class Simulation:
         dur = self.scenario.duration_s if duration_s is None else duration_s
         end_us = self.clock.now_us() + int(round(dur * 1e6)) if math.isfinite(dur) else None
         self.outcome = SimOutcome.RUNNING
-        while end_us is None or self.clock.now_us() < end_us:
-            out = self.step_frame()
-            if out in (SimOutcome.NAN,) or (out is SimOutcome.CRASHED and stop_on_crash):
+        clock, step = self.clock, self.step_frame
+        while end_us is None or clock.now_us() < end_us:
+            out = step()
+            if out is _RUNNING:
+                pass
+            elif out is _NAN or (out is _CRASHED and stop_on_crash):
                 return out
             if until is not None and until(self):
                 self.outcome = SimOutcome.STOPPED
@@ -261,6 +282,11 @@ class Simulation:
             self.hal.rc.set(CHANNELS[name], v)
 
     def _apply_scenario(self) -> None:
+        """The scenario's steps that are due, the ramps under way and a gesture's release.
+
+        Afterwards ``_scenario_due_us`` is the next instant at which any of them has work
+        (the next step's time, the gesture's end, now while a ramp runs): the frame calls
+        this only from then on (a call before it would change nothing)."""
         now = self.clock.now_us()
         steps = self.scenario.steps
         while self._step_index < len(steps) and steps[self._step_index].t_us <= now:
@@ -277,6 +303,10 @@ class Simulation:
             if f < 1.0:
                 keep.append((ch, a, b, t0, t1))
         self._ramps = keep
+        due = steps[self._step_index].t_us if self._step_index < len(steps) else math.inf
+        if self._gesture_end_us is not None:
+            due = min(due, self._gesture_end_us)
+        self._scenario_due_us = now if keep else due
 
     def _apply_step(self, s: Step, now: int) -> None:
         rc = self.hal.rc
