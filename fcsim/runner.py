@@ -6,9 +6,11 @@ that instant and the IMU chips are shown its truth, then the firmware
 oversamples (``spin``).  At the frame boundary the slow devices update, the
 firmware runs its task table (``tick``) and its PWM outputs go to the plant.
 Whenever it applies, the frame burst (:mod:`fcsim.burst.frame`) computes the
-simulated side of all the frame's passes in one compiled call, and the firmware's
-passes read its results as they would the per-pass loop's, bit for bit; the
-per-pass loop is the reference and runs on every other frame.
+simulated side of all the frame's passes in one compiled call; the bus then serves
+the firmware's registered periodic reads of every pass (``PeriodicI2c`` in
+:mod:`firmware_model.hal`) and the firmware takes them in one ``spin``, bit for bit
+what the per-pass loop's reads return.  The per-pass loop is the reference and runs
+on every other frame.
 Nothing here reads the wall clock: real-time pacing is an optional
 ``WallPacer``, and the same seed gives an identical recording.
 
