@@ -154,9 +154,14 @@ _ENCODERS: dict[type, Callable[..., Frame]] = {}
 _CLASS_BY_ENCODE = {f"{cls.msgname.lower()}_encode": cls for cls in mavlink.mavlink_map.values()}
 
 
-class FrameEncoder:
-    """The ``<name>_encode`` methods of a ``MAVLink`` object, returning :class:`Frame` objects;
-    anything else (and an encode of a message outside the dialect) is the wrapped object's."""
+class _GeneratedEncoders:
+    """A ``MAVLink`` object's ``<name>_encode`` methods replaced by generated functions, each
+    built on its first look-up (once per process, in the subclass's ``_built``: they hold no
+    encoder state); anything else, and an encode of a message outside the dialect, is the
+    wrapped object's."""
+
+    _built: dict[type, Callable]
+    _build: Callable[[type], Callable]
 
     def __init__(self, mav: mavlink.MAVLink) -> None:
         self._mav = mav
@@ -165,11 +170,19 @@ class FrameEncoder:
         cls = _CLASS_BY_ENCODE.get(name)
         if cls is None:
             return getattr(self._mav, name)
-        fn = _ENCODERS.get(cls)
-        if fn is None:                   # built once per process: a Frame holds no encoder state
-            fn = _ENCODERS[cls] = _encoder_for(cls)
+        built = self._built
+        fn = built.get(cls)
+        if fn is None:
+            fn = built[cls] = type(self)._build(cls)
         setattr(self, name, fn)          # later look-ups find it in the instance
         return fn
+
+
+class FrameEncoder(_GeneratedEncoders):
+    """The ``<name>_encode`` methods of a ``MAVLink`` object, returning :class:`Frame` objects."""
+
+    _built = _ENCODERS
+    _build = staticmethod(_encoder_for)
 
 
 def _payload_encoder_for(cls) -> Callable[..., bytes]:
@@ -208,24 +221,14 @@ def _payload_encoder_for(cls) -> Callable[..., bytes]:
 _PAYLOAD_ENCODERS: dict[type, Callable[..., bytes]] = {}
 
 
-class PayloadEncoder:
+class PayloadEncoder(_GeneratedEncoders):
     """The ``<name>_encode`` methods of a ``MAVLink`` object returning the message's payload
     bytes (before MAVLink 2 truncation) instead of a message: what the bridge's telemetry tick
     frames itself (:func:`frame_payload`) when it knows which message a builder encodes (the
-    streams table's id). Anything else is the wrapped object's."""
+    streams table's id)."""
 
-    def __init__(self, mav: mavlink.MAVLink) -> None:
-        self._mav = mav
-
-    def __getattr__(self, name: str):
-        cls = _CLASS_BY_ENCODE.get(name)
-        if cls is None:
-            return getattr(self._mav, name)
-        fn = _PAYLOAD_ENCODERS.get(cls)
-        if fn is None:
-            fn = _PAYLOAD_ENCODERS[cls] = _payload_encoder_for(cls)
-        setattr(self, name, fn)          # later look-ups find it in the instance
-        return fn
+    _built = _PAYLOAD_ENCODERS
+    _build = staticmethod(_payload_encoder_for)
 
 
 #: message id -> (name, msgid low 16 bits, msgid high 8 bits, CRC_EXTRA as a byte)
