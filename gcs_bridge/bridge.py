@@ -50,7 +50,7 @@ from gcs_bridge.streams import STREAMS, StreamScheduler
 from gcs_bridge.telemetry import TelemetryContext
 from gcs_bridge.tlog import TlogWriter
 from gcs_bridge.transport import Transport
-from gcs_bridge.wire_pack import _CRC, _HEADER, _MAGIC, Frame, crc_x25, pack as _pack_frame
+from gcs_bridge.wire_pack import Frame, pack as _pack_frame
 
 STATUSTEXT_LEN = 50
 STATUSTEXT_REPEAT_US = 1_000_000
@@ -689,7 +689,7 @@ class MavlinkBridge:
         ctx.memo_status(True, now)
         mav, out, tx, tlog, specs = self._mav, self._out, self._tx, self._tlog, self._wire
         src, comp = mav.srcSystem, mav.srcComponent
-        head, crc_of, crc_pack, magic = _HEADER.pack, crc_x25, _CRC.pack, _MAGIC
+        frame = wire_pack.frame_payload
         logged: list[bytes] | None = [] if tlog is not None else None   # this tick's records
         try:
             for sd in due:
@@ -710,10 +710,8 @@ class MavlinkBridge:
                 if spec is None:
                     spec = specs[sd.msg_id] = wire_pack.wire_spec(sd.msg_id)
                 name, lo, hi, extra = spec
-                body = p.rstrip(b"\0") or p[:1]  # MAVLink 2 truncation keeps one byte
                 seq = mav.seq
-                frame = head(len(body), 0, 0, seq, src, comp, lo, hi) + body
-                buf = magic + frame + crc_pack(crc_of(frame + extra, 0xFFFF))
+                buf = frame(p, lo, hi, extra, seq, src, comp)
                 mav.seq = (seq + 1) % 256
                 if out and self._out_len + len(buf) > MAX_DATAGRAM_BYTES:
                     self._flush()

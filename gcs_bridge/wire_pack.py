@@ -24,7 +24,7 @@ is answered by the pymavlink message built from the same arguments on first use.
 :class:`PayloadEncoder` goes one step further for the bridge's telemetry tick, which knows from
 the streams table which message each builder encodes: its ``<name>_encode`` returns the payload
 bytes themselves (the same ``struct`` over the same arguments), and the tick frames them
-(:func:`frame_payload`'s lines, with :func:`wire_spec`'s id and CRC_EXTRA); tests check every
+(:func:`frame_payload`, with :func:`wire_spec`'s id and CRC_EXTRA); tests check every
 message of the dialect this way too.
 """
 from __future__ import annotations
@@ -126,14 +126,12 @@ class Frame:
         return str(self.message())
 
 
-def _encoder_for(cls) -> Callable[..., Frame]:
-    """``<name>_encode`` with the signature of ``MAVLink.<name>_encode`` (its defaults too:
-    HEARTBEAT's ``mavlink_version=3`` is the encode method's, not the class's), returning a
-    :class:`Frame` of the arguments (the generated encode passes them to ``cls`` in this
-    order)."""
+def _encode_signature(cls, scope: dict) -> tuple[list[inspect.Parameter], list[str]]:
+    """The parameters of ``MAVLink.<name>_encode`` (its defaults too: HEARTBEAT's
+    ``mavlink_version=3`` is the encode method's, not the class's; the class's ``__init__``
+    without one) and the generated function's signature, each default bound in ``scope``."""
     encode = getattr(mavlink.MAVLink, f"{cls.msgname.lower()}_encode", None)
     params = list(inspect.signature(encode or cls.__init__).parameters.values())[1:]
-    scope: dict = {"Frame": Frame, "cls": cls}
     sig = []
     for i, p in enumerate(params):
         if p.default is inspect.Parameter.empty:
@@ -141,6 +139,16 @@ def _encoder_for(cls) -> Callable[..., Frame]:
         else:
             scope[f"_d{i}"] = p.default
             sig.append(f"{p.name}=_d{i}")
+    return params, sig
+
+
+def _encoder_for(cls) -> Callable[..., Frame]:
+    """``<name>_encode`` with the signature of ``MAVLink.<name>_encode`` (its defaults too:
+    HEARTBEAT's ``mavlink_version=3`` is the encode method's, not the class's), returning a
+    :class:`Frame` of the arguments (the generated encode passes them to ``cls`` in this
+    order)."""
+    scope: dict = {"Frame": Frame, "cls": cls}
+    params, sig = _encode_signature(cls, scope)
     names = ", ".join(p.name for p in params)
     src = (f"def encode({', '.join(sig)}):\n"
            f"    return Frame(cls, ({names}{',' if len(params) == 1 else ''}))\n")
@@ -191,19 +199,11 @@ def _payload_encoder_for(cls) -> Callable[..., bytes]:
     ``ordered_fieldnames`` order, numeric arrays spread, ``char`` arrays raw, as
     :func:`_args_payload_source` serialises a :class:`Frame`'s arguments (same expression per
     field, from the parameter at the same position)."""
-    encode = getattr(mavlink.MAVLink, f"{cls.msgname.lower()}_encode", None)
-    params = list(inspect.signature(encode or cls.__init__).parameters.values())[1:]
+    scope: dict = {"pack": cls.unpacker.pack}
+    params, sig = _encode_signature(cls, scope)
     if len(params) != len(cls.fieldnames):
         raise TypeError(f"wire_pack: {cls.msgname}: encode takes {len(params)} arguments, "
                         f"the message has {len(cls.fieldnames)} fields")
-    scope: dict = {"pack": cls.unpacker.pack}
-    sig = []
-    for i, p in enumerate(params):
-        if p.default is inspect.Parameter.empty:
-            sig.append(p.name)
-        else:
-            scope[f"_d{i}"] = p.default
-            sig.append(f"{p.name}=_d{i}")
     name_at = {name: params[i].name for i, name in enumerate(cls.fieldnames)}
     types = dict(zip(cls.fieldnames, cls.fieldtypes))
     args = []
@@ -257,9 +257,8 @@ crc_x25: Callable[[bytes, int], int] = (_mcrf4xx if _mcrf4xx is not None
 def frame_payload(payload: bytes, lo: int, hi: int, extra: bytes, seq: int, sysid: int,
                   compid: int) -> bytes:
     """The unsigned MAVLink 2 frame of a message's whole ``payload`` (what :func:`pack` builds
-    from the same payload): truncated, header, X.25 CRC over header, body and CRC_EXTRA. The
-    bridge's telemetry tick runs these lines inline."""
-    body = payload.rstrip(b"\0") or payload[:1]
+    from the same payload): truncated, header, X.25 CRC over header, body and CRC_EXTRA."""
+    body = payload.rstrip(b"\0") or payload[:1]      # MAVLink 2 truncation keeps one byte
     frame = _HEADER.pack(len(body), 0, 0, seq, sysid, compid, lo, hi) + body
     return _MAGIC + frame + _CRC.pack(crc_x25(frame + extra, 0xFFFF))
 
@@ -284,12 +283,7 @@ def pack(msg, mav: mavlink.MAVLink) -> bytes:
         if spec is None:
             spec = _frame_spec(msg.cls)
         fn, lo, hi, extra = spec
-        payload = fn(msg.args)
-        body = payload.rstrip(b"\0") or payload[:1]   # MAVLink 2 truncation keeps one byte
-        frame = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
-                             lo, hi) + body
-        crc = _mcrf4xx(frame + extra, 0xFFFF) if _mcrf4xx is not None else _crc16(frame + extra)
-        return _MAGIC + frame + _CRC.pack(crc)
+        return frame_payload(fn(msg.args), lo, hi, extra, mav.seq, mav.srcSystem, mav.srcComponent)
     else:
         cls = type(msg)
         mid = cls.id
@@ -299,8 +293,5 @@ def pack(msg, mav: mavlink.MAVLink) -> bytes:
         if fn is None:
             fn = _PAYLOAD[mid] = _payload_for(mid)
         payload = fn(msg)
-    body = payload.rstrip(b"\0") or payload[:1]       # MAVLink 2 truncation keeps one byte
-    head = _HEADER.pack(len(body), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
-                        mid & 0xFFFF, mid >> 16)
-    frame = head + body
-    return _MAGIC + frame + _CRC.pack(_crc16(frame + _EXTRA[cls.crc_extra]))
+    return frame_payload(payload, mid & 0xFFFF, mid >> 16, _EXTRA[cls.crc_extra], mav.seq,
+                         mav.srcSystem, mav.srcComponent)
