@@ -212,12 +212,8 @@ class FrameBurst:
             engine = None
         ctl = self._ctl
         ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
-        sa, sg = self._synced
+        # (applies kept the held state only for these chips, their noise sigmas unchanged)
         held = self._held
-        if held is not None and (held[0] is not accel or held[1] is not gyro
-                                 or sa[2] != accel.noise_m_s2 or sg[2] != gyro.noise_rad_s):
-            self._release()                  # (other chips, or a new noise sigma: reload)
-            held = None
         if held is None:                     # the chip objects hold the state: (re)load if changed
             sa, sg = self._synced
             if sa is None or sa[0] != accel.writes or sa[1] is not accel._lpf._t_us \

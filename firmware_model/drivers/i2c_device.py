@@ -97,20 +97,7 @@ class OversampledAxes(I2cDeviceDriver):
 
     def measure(self) -> bool:
         """Add one burst to the oversampling sums (runs on every main-loop pass)."""
-        data = self.bus.read(self.address, self._reg, 6)
-        try:
-            r = self._unpack(data)          # a NACK (None) or a short burst raises
-        except (TypeError, struct.error):
-            self._record(False)
-            return False
-        if not self.healthy:            # (healthy implies no failure counted: see _record)
-            self.consecutive_failures = 0
-            self.healthy = True
-        p0, p1, p2 = self._pair
-        s = self._sum
-        s[0], s[1], s[2] = s[0] + r[p0], s[1] + r[p1], s[2] + r[p2]
-        self._count += 1
-        return True
+        return self._add(self.bus.read(self.address, self._reg, 6))
 
     def register_periodic(self):
         """Register the per-pass burst with the bus engine when the bus offers it
@@ -147,13 +134,13 @@ class OversampledAxes(I2cDeviceDriver):
                 self._add(data)
 
     def _add(self, data: bytes | None) -> bool:
-        """:meth:`measure`'s work on one burst's result."""
+        """One burst's result (the bytes, or None for a NACK) added to the sums."""
         try:
-            r = self._unpack(data)
+            r = self._unpack(data)          # a NACK (None) or a short burst raises
         except (TypeError, struct.error):
             self._record(False)
             return False
-        if not self.healthy:
+        if not self.healthy:            # (healthy implies no failure counted: see _record)
             self.consecutive_failures = 0
             self.healthy = True
         p0, p1, p2 = self._pair

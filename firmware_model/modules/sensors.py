@@ -146,10 +146,9 @@ class ImuModule:
     def start_calibration(self, gyro: bool, accel: bool) -> None:
         """The calibrate gesture / MAV_CMD_PREFLIGHT_CALIBRATION (vehicle at rest)."""
         if gyro:
-            self._gyro_cal = GyroCalibration()
+            self.gyro_cal = GyroCalibration()
         if accel:
-            self._accel_cal = AccelCalibration(self.accel.scale_m_s2_per_lsb)
-        self._sync_engine()
+            self.accel_cal = AccelCalibration(self.accel.scale_m_s2_per_lsb)
 
     def spin(self) -> None:
         """One pass of the main loop: one burst per chip (or a calibration sample).  When the bus
@@ -178,9 +177,8 @@ class ImuModule:
         if raw is not None:
             if self._gyro_cal.feed(raw, self._hal.clock.now_us()):
                 self.gyro.zero = self._gyro_cal.result
-                self._gyro_cal = None
+                self.gyro_cal = None
                 self._gyro_zero_known = True
-                self._sync_engine()
 
     def _accel_cal_sample(self) -> None:
         """An accelerometer calibration sample (the bias stored once it completes)."""
@@ -192,8 +190,7 @@ class ImuModule:
                     self._params.set(name, v)
                 self._load_bias()
                 self._filter.reset()
-                self._accel_cal = None
-                self._sync_engine()
+                self.accel_cal = None
 
     def run_frame(self) -> None:
         """100 Hz: evaluate the sums, filter, publish (not while the gyro is uncalibrated)."""
