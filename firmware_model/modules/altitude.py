@@ -87,34 +87,6 @@ class HeightKalman:
         self.p11 = a11 - a10 * k1 + k1 * r_m2 * k1
 
 
-    def step(self, u_m_s2: float, z_m: float | None, r_m2: float) -> None:
-        """:meth:`predict` then, unless ``z_m`` is None, :meth:`update`: the same operations
-        in the same order on local floats, the state read and written once."""
-        dt = self._dt
-        x1 = self.x1
-        x0 = self.x0 + dt * x1 + self._b0 * u_m_s2
-        x1 = x1 + self._b1 * u_m_s2
-        p10, p11 = self.p10, self.p11
-        f00, f01 = self.p00 + dt * p10, self.p01 + dt * p11
-        p00 = f00 + dt * f01 + self._q00
-        p01 = f01 + self._q01
-        p10 = p10 + dt * p11 + self._q10
-        p11 = p11 + self._q11
-        if z_m is not None:
-            y = z_m - x0
-            si = 1.0 / (p00 + r_m2)
-            k0, k1 = p00 * si, p10 * si
-            x0 += k0 * y
-            x1 += k1 * y
-            a00, a01 = (1.0 - k0) * p00, (1.0 - k0) * p01
-            a10, a11 = p10 - k1 * p00, p11 - k1 * p01
-            p00 = a00 * (1.0 - k0) + k0 * r_m2 * k0
-            p01 = a01 - a00 * k1 + k0 * r_m2 * k1
-            p10 = a10 * (1.0 - k0) + k1 * r_m2 * k0
-            p11 = a11 - a10 * k1 + k1 * r_m2 * k1
-        self.x0, self.x1, self.p00, self.p01, self.p10, self.p11 = x0, x1, p00, p01, p10, p11
-
-
 class AltitudeModule:
     def __init__(self, hal: Hal, imu: Topic[ImuSample], attitude: Topic[AttitudeEstimate],
                  out: Topic[AltitudeEstimate], rate_hz: int = 50) -> None:
@@ -152,6 +124,7 @@ class AltitudeModule:
             up_accel = -((vz + w * tz + (x * ty - y * tx)) + 9.8065)
             cos_tilt = 1.0 - 2.0 * (x * x + y * y)
         kf = self._kf
+        kf.predict(up_accel)
         rng = range_from_volts(self._hal.analog.read_volts(PIN_RANGEFINDER))
         self.range_m = rng
         valid = 0.02 < rng < RANGE_MAX_M * 0.98 and cos_tilt > 0.7
@@ -159,25 +132,17 @@ class AltitudeModule:
         fix = self._hal.gps.latest()
         if fix is not None and fix.fix_type >= 3 and self._gps_ref_m is None:
             self._gps_ref_m = fix.altitude_msl_m
-        z = None                             # this run's height measurement and its variance
-        r = 0.0
         if valid:
             h = rng * cos_tilt
             if self._ground_range_m is None:
                 self._ground_range_m = h
-            z, r = h - self._ground_range_m, self._r_range
+            kf.update(h - self._ground_range_m, self._r_range)
         elif fix is not None and self._gps_ref_m is not None and fix.timestamp_us != self._gps_seen_us:
             self._gps_seen_us = fix.timestamp_us
-            z, r = fix.altitude_msl_m - self._gps_ref_m, self._r_gps
+            kf.update(fix.altitude_msl_m - self._gps_ref_m, self._r_gps)
             valid, source = True, "gps"
         elif fix is not None and now - self._gps_seen_us < 500_000:
             valid, source = True, "gps"
-        if type(kf) is HeightKalman:
-            kf.step(up_accel, z, r)          # predict with this run's acceleration, then fuse
-        else:                                # another filter behind the same interface
-            kf.predict(up_accel)
-            if z is not None:
-                kf.update(z, r)
         height, climb = kf.x0, kf.x1
         self._out.publish(new_altitude_estimate(now, height, climb, source,
                                                 bool(valid) and (self.present or source == "gps")
