@@ -99,12 +99,16 @@ class FrameBurst:
         self._release_cb = self._release
         self._noise_ok = False               # the held chips' noise blocks last another frame
         self._quiet = None                   # this frame's SimFaults.quiet_version (applies)
+        #: what the last engine frame found true, for :meth:`run`'s fast check (see
+        #: :meth:`_stamp`), or None: the next frame asks :meth:`applies`
+        self._fast: tuple | None = None
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
         """The structural conditions and per-simulation constants (kept until the plant, HAL,
         board or firmware object changes: a reboot builds a new firmware)."""
         self._release()
+        self._fast = None
         pl, hal = sim.plant, sim.hal
         board = hal.board
         self._bound = (pl, hal, board, sim.firmware, sim.clock)
@@ -133,6 +137,7 @@ class FrameBurst:
         self._engine_key = None
         self._split = 6 * passes             # the accel's bytes of all passes, then the gyro's
         self._pass_us = offsets[1:]          # each pass's instant after the frame start
+        self._frame_us = offsets[-1]
 
     def _engine_plan(self, bus, board):
         """The bus engine's part of a frame (the firmware's periodic bursts served here instead
@@ -196,6 +201,53 @@ class FrameBurst:
     def run(self, sim, start_us: int) -> bool:
         """The frame's passes from ``start_us`` (its first fault update done) when the burst
         :meth:`applies`; False (nothing done) when it does not."""
+        fast = self._fast
+        if fast is not None:
+            (pl, fw, hal, board, clock, faults, registry, version, accel, gyro, mag, bus, pver, rver,
+             hg, ha, plan, sig_a, sig_g, nack_epoch, fault_epoch, ar, gr, av, gv, note, note_off,
+             d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+            # everything applies() and the engine plan depend on, as the engine frame that
+            # stamped it found it: the same objects, the registry at the version the fault state
+            # was quiet at (so no IMU fault, turbulence, NACK or plant-fault change since), no
+            # hook, no shadowing attribute, the held chips and noise, the bus's same plan
+            if sim.plant is pl and sim.firmware is fw and sim.hal is hal and sim.clock is clock \
+                    and sim.faults is faults and registry.version == version and self._noise_ok \
+                    and not sim.physics_hooks and hal.board is board and not board._reference \
+                    and self._held is not None and board.accel is accel and board.gyro is gyro \
+                    and board.mag is mag and accel.noise_m_s2 == sig_a and gyro.noise_rad_s == sig_g \
+                    and hal.i2c is bus and bus.periodic_version == pver and bus.readers_version == rver \
+                    and hg.active and ha.active and self.engine and hal._nack_epoch == nack_epoch \
+                    and pl._fault_epoch == fault_epoch and accel._regs is ar and gyro._regs is gr \
+                    and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
+                ctl = self._ctl
+                ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
+                BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, av, gv,
+                               self._held_bytes)        # (C_LAY is still set from the stamping frame)
+                ctl_l = ctl.tolist()
+                pl.time_us = ctl_l[_C_PLANT_US]
+                pl._delay_head = ctl_l[_C_HEAD]
+                self._noise_ok = ctl_l[_C_NOISE_OK]
+                end_us = start_us + self._frame_us
+                stop = ctl_l[_C_STOP]
+                if stop != _STOP_NONE:
+                    self._fast = None
+                    return self._pass_tail(sim, start_us, end_us, ctl_l[_C_DONE], stop, version, registry,
+                                           faults.plant_epoch, faults.nack_epoch)
+                held = self._held_bytes.tobytes()
+                k = self._split
+                clock._now_us = end_us       # SimClock.advance over the passes (forward only)
+                due = mag._due_us
+                if due is not None and due <= end_us:
+                    self._mag_passes(mag, start_us)
+                mag._t_us = end_us
+                if note is not None:         # the last pass's fault update, which would only note it
+                    note(start_us + note_off)
+                bus.serve_periodic_frame(plan, (held[k:], held[:k]))
+                fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
+                self.frames_burst += 1
+                self.frames_engine += 1
+                return True
+            self._fast = None
         if not self.applies(sim):
             return False
         pl, fw, hal, faults = sim.plant, sim.firmware, sim.hal, sim.faults
@@ -246,7 +298,18 @@ class FrameBurst:
             self._engine_frame(sim, engine, start_us, end_us)
             self.frames_burst += 1
             self.frames_engine += 1
+            self._stamp(sim, engine, quiet, plant_epoch, nack_epoch)
             return True
+        return self._pass_tail(sim, start_us, end_us, done, stop, quiet, registry, plant_epoch, nack_epoch)
+
+    def _pass_tail(self, sim, start_us: int, end_us: int, done: int, stop: int, quiet, registry,
+                   plant_epoch: int, nack_epoch: int) -> bool:
+        """After the kernel, on a frame whose passes read the bus themselves (or that stopped at
+        pass ``done``): per pass, the fault update, the clock, the pass's bytes laid into the
+        chips' registers, the magnetometer and the firmware's spin."""
+        fw, faults = sim.firmware, sim.faults
+        board = sim.hal.board
+        accel, gyro, mag = board.accel, board.gyro, board.mag
         raw = self._out.tobytes()
         aregs, gregs = accel._regs, gyro._regs
         writes = accel.writes, gyro.writes
@@ -310,13 +373,7 @@ class FrameBurst:
         mag = board.mag
         due = mag._due_us                    # a conversion lands: the chip measures that pass's view
         if due is not None and due <= end_us:
-            fst = self._fst
-            for k, t in enumerate(self._pass_us):
-                t += start_us
-                due = mag._due_us
-                if due is not None and t >= due:
-                    u = fst[BK.MAG_ROW + k, :3].tolist()
-                    mag.sample(u[0], u[1], u[2], t)
+            self._mag_passes(mag, start_us)
         mag._t_us = end_us
         if self.passes > 1:                  # the last pass's fault update, which would only note it
             sim.faults.note_update(start_us + self._pass_us[-2])
@@ -325,6 +382,42 @@ class FrameBurst:
         bus.serve_periodic(ha, ra, self.passes, sa)
         spin = sim.firmware.imu.spin         # (the firmware's spin is its IMU's: _spin_is_imu)
         spin()
+
+    def _mag_passes(self, mag, start_us: int) -> None:
+        """A conversion lands in this frame: the chip measures that pass's view (engine frames)."""
+        fst = self._fst
+        for k, t in enumerate(self._pass_us):
+            t += start_us
+            due = mag._due_us
+            if due is not None and t >= due:
+                u = fst[BK.MAG_ROW + k, :3].tolist()
+                mag.sample(u[0], u[1], u[2], t)
+
+    def _stamp(self, sim, engine, quiet: int, plant_epoch: int, nack_epoch: int) -> None:
+        """After an engine frame: what it found true, so that the next frames' :meth:`run` checks
+        it in one expression instead of asking :meth:`applies` and the engine plan again.  Every
+        input of those verdicts is either in the stamp (compared by identity or value) or cannot
+        move while the parameter registry stays at ``quiet`` (the fault state's IMU faults, NACK
+        and plant epochs, turbulence and link outage move only on a registry change)."""
+        pl, fw, hal, faults = sim.plant, sim.firmware, sim.hal, sim.faults
+        board, bus, registry = hal.board, hal.i2c, faults.registry
+        hg, ha = engine[0], engine[1]
+        plan = bus.periodic_frame_plan((hg, ha), self.passes)
+        if plan is None or quiet != registry.version or faults.plant_epoch != plant_epoch \
+                or faults.nack_epoch != nack_epoch or self._held is None:
+            self._fast = None
+            return
+        accel, gyro = board.accel, board.gyro
+        regs = self._regs
+        shadows = []
+        for keys, names in self._shadows:
+            shadows += [keys.isdisjoint, names]
+        note = faults.note_update if self.passes > 1 else None
+        self._fast = (pl, fw, hal, board, sim.clock, faults, registry, quiet, accel, gyro, board.mag,
+                      bus, bus.periodic_version, bus.readers_version, hg, ha, plan,
+                      self._synced[0][2], self._synced[1][2], nack_epoch, plant_epoch,
+                      regs[0], regs[1], regs[2], regs[3], note,
+                      self._pass_us[-2] if self.passes > 1 else 0, *shadows)
 
     @staticmethod
     def _stop(stop: int) -> None:

@@ -188,6 +188,38 @@ class SimI2cBus:
             regs[status] &= mask
         handle.results.append(data)
 
+    def periodic_frame_plan(self, handles, passes: int):
+        """What :meth:`serve_periodic_frame` needs to serve ``handles`` at ``passes`` passes
+        each, bound once: (the bus's transactions per frame, per handle (the handle, its address's
+        counters, the cached slice's register bytes, status register, clear mask and whether the
+        burst clears it, or None for a handle whose device does not answer)); None when a handle's
+        passes must read themselves (:meth:`periodic_slice` False).  Valid while
+        :attr:`periodic_version` and :attr:`readers_version` stay."""
+        rows = []
+        for h in handles:
+            served = self.periodic_slice(h)
+            if served is False:
+                return None
+            rows.append((h, self.stats(h.address)) + (served if served is not None else (None,) * 4))
+        return passes * len(rows), passes, tuple(rows)
+
+    def serve_periodic_frame(self, plan, chunks) -> None:
+        """:meth:`serve_periodic` of every handle of ``plan`` (:meth:`periodic_frame_plan`) in one
+        call, ``chunks[i]`` being handle i's bytes of all passes: the same counters, NACKs,
+        data-ready clears and results."""
+        total, passes, rows = plan
+        self.transactions += total
+        for (h, st, regs, status, mask, clears), data in zip(rows, chunks):
+            st.transactions += passes
+            if regs is None:
+                self.nacks += passes
+                st.nacks += passes
+                h.results.extend([None] * passes)
+                continue
+            if clears:
+                regs[status] &= mask
+            h.results.append(data)
+
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register``; ``False`` on NACK (absent, forced, refused)."""
