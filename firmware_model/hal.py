@@ -22,7 +22,7 @@ Conventions
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Callable, Protocol, Sequence, runtime_checkable
 
 if TYPE_CHECKING:
     from firmware_model.messages import GpsFix
@@ -59,6 +59,16 @@ class PeriodicRead(Protocol):
     #: False while the driver reads the chip itself (a calibration taking raw samples):
     #: then the engine leaves this burst, and every burst of its bus, to the loop's passes
     active: bool
+    #: None (the engine's results wait for :meth:`take`), or the driver's function the engine
+    #: hands each result to as it serves it, as AP_HAL runs a backend's periodic callback on the
+    #: bus side: ``deliver(data, passes, sums)`` with ``data`` the bytes of ``passes``
+    #: consecutive bursts end to end, or None for ``passes`` NACKed passes; ``sums`` None, or
+    #: (with :attr:`words` set and bytes delivered) the totals over the passes of each word of
+    #: the burst in register order, as a FIFO's accumulator would hand them over
+    deliver: "Callable[[bytes | None, int, Sequence[int] | None], None] | None"
+    #: None, or the burst's words as a ``struct`` format (``">hhh"``: three big-endian int16),
+    #: for an engine that may total them (:attr:`deliver`'s ``sums``)
+    words: "str | None"
 
     def take(self) -> "list[bytes | None]":
         """The engine's results since the last call, in pass order: ``None`` for a NACKed pass,

@@ -51,6 +51,7 @@ _A0, _G0, _COLS = REG_DATAX0, REG_GYRO_XOUT_H, BK.OUT_COLS
 _C_DONE, _C_HEAD, _C_LAY, _C_NOISE_OK, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_NONE = (
     BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_NOISE_OK, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP,
     BK.STOP_NONE)
+_C_SUM_A, _C_SUM_G = BK.C_SUM_A, BK.C_SUM_G
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
@@ -242,7 +243,10 @@ class FrameBurst:
                 mag._t_us = end_us
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
-                bus.serve_periodic_frame(plan, (held[k:], held[:k]))
+                # (the kernel totalled each chip's words in its byte order: the drivers' formats)
+                bus.serve_periodic_frame(plan, (held[k:], held[:k]),
+                                         (ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
+                                          ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None))
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
                 self.frames_burst += 1
                 self.frames_engine += 1

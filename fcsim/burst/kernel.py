@@ -24,7 +24,10 @@ Layouts (written by ``FrameBurst``):
   1 NaN, 2 infinite), the chip that stopped (out: 0 accel, 1 gyro), lay (in: 1 = on a frame
   that completes, leave the chips' registers as the frame's last pass leaves them and hand back
   every pass's data-register bytes, see :func:`_lay_registers`), noise ok (out: 1 when both
-  chips' noise blocks last another frame from where this one left their cursors).
+  chips' noise blocks last another frame from where this one left their cursors), then (out
+  with ``lay``) from :data:`C_SUM_A` the accel's and from :data:`C_SUM_G` the gyro's three
+  sums over the passes of the signed 16-bit words those bytes hold, in register order (the
+  ADXL345's little-endian, the ITG-3200's big-endian), as a FIFO's accumulator would total them.
 * ``ist`` rows 0, 1 int64 (:data:`I_LEN`), ``fst`` rows 0, 1 float64 (:data:`F_LEN`): the accel's
   and the gyro's low-pass, timing, scale and noise-cursor state (slots below).
 * ``fst`` row 2 (:data:`MOUNT_ROW`): for accel, gyro, mag, the chip axes' (body axis, sign) pairs;
@@ -50,8 +53,8 @@ from fcsim.plant.vehicle import _B_VIEW, _advance_buf, _imu_view_buf
 
 # control slots
 (C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP, C_LAY,
- C_NOISE_OK) = range(11)
-C_LEN = 11
+ C_NOISE_OK, C_SUM_A, C_SUM_G) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 14)
+C_LEN = 17
 STOP_NONE, STOP_NAN, STOP_INF = 0, 1, 2
 # per-chip int64 slots
 (I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_BASE,
@@ -145,8 +148,11 @@ def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
 @jit
 def _lay_registers(ist, out, regs, c, passes, held):
     """Chip ``c``'s data registers pass by pass as the per-pass loop lays them (a pass's new
-    sample's bytes, the data-ready bit set), handing back each pass's register bytes."""
+    sample's bytes, the data-ready bit set), handing back each pass's register bytes and the
+    sums of their three signed words."""
     base, col = ist[c, I_REG_DATA], 7 * c
+    little = ist[c, I_KIND] == KIND_ADXL345
+    s0 = s1 = s2 = 0
     new = False
     for k in range(passes):
         if out[k, col] != 0:
@@ -155,9 +161,23 @@ def _lay_registers(ist, out, regs, c, passes, held):
                 regs[base + j] = out[k, col + 1 + j]
         for j in range(6):
             held[c, 6 * k + j] = regs[base + j]
+        for j in range(3):
+            a, b = np.int64(regs[base + 2 * j]), np.int64(regs[base + 2 * j + 1])
+            w = (b << 8) | a if little else (a << 8) | b
+            if w >= 32768:
+                w -= 65536
+            if j == 0:
+                s0 += w
+            elif j == 1:
+                s1 += w
+            else:
+                s2 += w
     if new:
         st = ist[c, I_REG_STATUS]
         regs[st] = regs[st] | ist[c, I_READY_BIT]
+    at = C_SUM_A if c == 0 else C_SUM_G
+    ctl = ist[CTL_ROW]
+    ctl[at], ctl[at + 1], ctl[at + 2] = s0, s1, s2
 
 
 @jit

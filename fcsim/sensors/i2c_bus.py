@@ -49,14 +49,18 @@ class SimPeriodicRead:
     """A burst registered with :meth:`SimI2cBus.register_periodic`
     (:class:`firmware_model.hal.PeriodicRead`): what the bus engine read for the driver since
     its last :meth:`take`, in pass order (``None``: a NACKed pass; bytes: one or more passes'
-    bursts end to end)."""
+    bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served."""
 
-    __slots__ = ("address", "register", "count", "active", "results")
+    __slots__ = ("address", "register", "count", "active", "results", "deliver", "words")
 
     def __init__(self, address: int, register: int, count: int) -> None:
         self.address, self.register, self.count = address, register, count
         self.active = True
         self.results: list = []
+        #: the driver's ``deliver(data, passes, sums)`` and its burst's word format
+        #: (:class:`firmware_model.hal.PeriodicRead`), or None
+        self.deliver = None
+        self.words = None
 
     def take(self) -> list:
         """The results since the last call (in pass order), and none kept."""
@@ -169,24 +173,33 @@ class SimI2cBus:
             return False
         return hit[3], hit[4], hit[5], clears
 
-    def serve_periodic(self, handle: SimPeriodicRead, data: bytes, passes: int, served) -> None:
+    def serve_periodic(self, handle: SimPeriodicRead, data: bytes, passes: int, served,
+                       sums=None) -> None:
         """The engine ran ``handle``'s burst at ``passes`` passes, the chip's registers holding
         ``data[count*k : count*(k+1)]`` at pass k; ``served`` is :meth:`periodic_slice`'s answer.
         Counts what each pass's :meth:`read` would have counted (transactions, NACKs), clears the
         data-ready flag as the last pass's read would, and hands the driver the passes' bytes as
-        one chunk (or a NACK per pass)."""
+        one chunk (or a NACK per pass), with ``sums`` (the totals of the handle's :attr:`words`
+        over the passes, which the caller computed) to a driver that takes them."""
         self.transactions += passes
         st = self.stats(handle.address)
         st.transactions += passes
+        deliver = handle.deliver
         if served is None:
             self.nacks += passes
             st.nacks += passes
-            handle.results.extend([None] * passes)
+            if deliver is not None:
+                deliver(None, passes, None)
+            else:
+                handle.results.extend([None] * passes)
             return
         regs, status, mask, clears = served
         if clears:
             regs[status] &= mask
-        handle.results.append(data)
+        if deliver is not None:
+            deliver(data, passes, sums)
+        else:
+            handle.results.append(data)
 
     def periodic_frame_plan(self, handles, passes: int):
         """What :meth:`serve_periodic_frame` needs to serve ``handles`` at ``passes`` passes
@@ -203,22 +216,29 @@ class SimI2cBus:
             rows.append((h, self.stats(h.address)) + (served if served is not None else (None,) * 4))
         return passes * len(rows), passes, tuple(rows)
 
-    def serve_periodic_frame(self, plan, chunks) -> None:
+    def serve_periodic_frame(self, plan, chunks, sums) -> None:
         """:meth:`serve_periodic` of every handle of ``plan`` (:meth:`periodic_frame_plan`) in one
-        call, ``chunks[i]`` being handle i's bytes of all passes: the same counters, NACKs,
-        data-ready clears and results."""
+        call, ``chunks[i]`` being handle i's bytes of all passes and ``sums[i]`` its words' totals
+        (or None): the same counters, NACKs, data-ready clears and results."""
         total, passes, rows = plan
         self.transactions += total
-        for (h, st, regs, status, mask, clears), data in zip(rows, chunks):
+        for (h, st, regs, status, mask, clears), data, total in zip(rows, chunks, sums):
             st.transactions += passes
+            deliver = h.deliver
             if regs is None:
                 self.nacks += passes
                 st.nacks += passes
-                h.results.extend([None] * passes)
+                if deliver is not None:
+                    deliver(None, passes, None)
+                else:
+                    h.results.extend([None] * passes)
                 continue
             if clears:
                 regs[status] &= mask
-            h.results.append(data)
+            if deliver is not None:
+                deliver(data, passes, total)
+            else:
+                h.results.append(data)
 
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:

@@ -82,6 +82,8 @@ class OversampledAxes(I2cDeviceDriver):
         self._count = 0
         #: the bus engine's handle of this driver's burst (:meth:`register_periodic`), or None
         self.periodic = None
+        #: True once the engine delivered passes (:meth:`add_passes`); the loop's pass clears it
+        self.served = False
         self._sums_n: dict[int, Callable[[bytes], tuple[int, int, int]]] = {}
 
     def read_raw(self) -> tuple[int, int, int] | None:
@@ -103,8 +105,37 @@ class OversampledAxes(I2cDeviceDriver):
         """Register the per-pass burst with the bus engine when the bus offers it
         (:class:`firmware_model.hal.PeriodicI2c`); the handle, or None."""
         reg = getattr(self.bus, "register_periodic", None)
-        self.periodic = None if reg is None else reg(self.address, self._reg, 6)
-        return self.periodic
+        self.periodic = h = None if reg is None else reg(self.address, self._reg, 6)
+        if h is not None and hasattr(h, "deliver"):   # the engine hands each result over as served
+            h.words = self._layout.format
+            h.deliver = self.add_passes
+        return h
+
+    def add_passes(self, data: bytes | None, passes: int, sums=None) -> None:
+        """The engine's result of ``passes`` passes handed over as it served them
+        (:attr:`firmware_model.hal.PeriodicRead.deliver`): the bytes of that many bursts end to
+        end, or None for that many NACKs, and ``sums`` None or the totals of the burst's three
+        words over the passes in register order (what unpacking ``data`` and adding would give);
+        added as :meth:`add_samples` adds ``[data]`` (or ``[None] * passes``), and noted in
+        :attr:`served`."""
+        self.served = True
+        if data is not None and len(data) == 6 * passes:
+            p0, p1, p2 = self._pair
+            if sums is not None:
+                g0, g1, g2 = sums[p0], sums[p1], sums[p2]
+            else:
+                f = self._sums_n.get(passes)
+                if f is None:
+                    f = self._sums_n[passes] = _axis_sums(self._layout.format, self._pair, passes)
+                g0, g1, g2 = f(data)
+            s = self._sum
+            s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
+            self._count += passes
+            if not self.healthy:
+                self.consecutive_failures = 0
+                self.healthy = True
+            return
+        self.add_samples([None] * passes if data is None else [data])
 
     def add_samples(self, results: Sequence[bytes | None]) -> None:
         """The engine's results of several passes (:class:`firmware_model.hal.PeriodicRead`:

@@ -156,6 +156,10 @@ class ImuModule:
         results instead (the same sums, count and health as a read per pass)."""
         e = self._engine
         if e is not None:
+            g, a = self.gyro, self.accel
+            if g.served or a.served:         # the engine delivered the passes' bursts (add_passes)
+                g.served = a.served = False
+                return
             rg = e[0].take()
             ra = e[1].take()
             if rg or ra:

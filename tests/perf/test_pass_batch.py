@@ -137,3 +137,102 @@ def test_calibrations_started_mid_run_and_a_reboot_equal_the_per_pass_reads():
     assert sim.hal.i2c.stats(0x53).nacks == 12 * 5 and sim.hal.i2c.stats(0x68).nacks == 10 * 5
     # the accel calibration stored its bias through the parameters on every path alike
     assert sim.params.get("ACC_BIAS_Z") != 0.0
+
+
+def _set(name, value):
+    def act(sim):
+        assert sim.params.set(name, value) is SetResult.OK
+    return act
+
+
+def _hook(sim):
+    sim.physics_hooks.append(lambda s: None)
+
+
+def _unhook(sim):
+    sim.physics_hooks.clear()
+
+
+def _shadow(obj_of, name):
+    """An instance attribute calling the method it shadows (the flight is unchanged)."""
+    def act(sim):
+        obj = obj_of(sim)
+        setattr(obj, name, getattr(obj, name))
+    return act
+
+
+def _unshadow(obj_of, name):
+    return lambda sim: delattr(obj_of(sim), name)
+
+
+def _reference_board(on):
+    def act(sim):
+        sim.hal.board.reference = on
+    return act
+
+
+def _nack_on_the_bus(on):
+    def act(sim):
+        sim.hal.i2c.set_nack(0x68, on)
+    return act
+
+
+def _engine(on):
+    def act(sim):
+        if sim.burst is not None:
+            sim.burst.engine = on
+    return act
+
+
+#: frame -> (what is done before it, whether that frame may keep the last engine frame's stamp)
+_STAMP_BREAKERS = {
+    300: (_set("SIM_BATT_VOLTAGE", 12.5), False),        # the registry moved (still quiet)
+    303: (_hook, False), 305: (_unhook, False),
+    310: (_shadow(lambda s: s.plant, "advance"), False), 312: (_unshadow(lambda s: s.plant, "advance"), False),
+    320: (_shadow(lambda s: s.hal.board.gyro, "sample"), False),
+    322: (_unshadow(lambda s: s.hal.board.gyro, "sample"), False),
+    330: (_reference_board(True), False), 332: (_reference_board(False), False),
+    340: (_nack_on_the_bus(True), False), 343: (_nack_on_the_bus(False), False),
+    350: (_engine(False), False), 352: (_engine(True), False),
+    360: (lambda s: s.hal.board.accel.write_registers(0x2C, b"\x0b"), False),   # a register write
+    370: (lambda s: setattr(s.hal.board.gyro, "noise_rad_s", s.hal.board.gyro.noise_rad_s * 1.5), False),
+    380: (lambda s: s.firmware.imu.start_calibration(gyro=True, accel=False), False),
+    470: (lambda s: s.reboot(), False),
+}
+
+
+def test_the_engine_frames_stamp_is_kept_only_while_nothing_it_covers_moved():
+    """After an engine frame the next frames check its stamp instead of asking ``applies``.  Each
+    input of that verdict is moved once after a run of stamped frames (a parameter set, a hook, a
+    method shadowed on the plant and on a chip, the board's reference mode, a NACK set on the bus
+    itself, the engine switched off, a chip register write, a new noise sigma, a calibration, a
+    reboot): that frame must ask ``applies`` again, and every frame must equal the per-pass
+    reference exactly."""
+    actions = {k: a for k, (a, _) in _STAMP_BREAKERS.items()}
+    rows, asked = {}, {}
+    for path in PATHS:
+        sim = _sim(path, Scenario.empty(5.2), 100, 5, 13)
+        seen = set()
+        if sim.burst is not None:
+            applies = sim.burst.applies
+
+            def spy(s, _applies=applies, _seen=seen):
+                _seen.add(s.frames)
+                return _applies(s)
+            sim.burst.applies = spy
+        out = []
+        for k in range(520):
+            if k in actions:
+                actions[k](sim)
+            sim.step_frame()
+            out.append(_state(sim))
+        rows[path], asked[path] = out, seen
+        if path == "engine":
+            assert sim.reboots == 1 and sim.burst.frames_engine > 150
+    _same(rows)
+    seen = asked["engine"]
+    for k in _STAMP_BREAKERS:
+        assert k in seen, f"frame {k} kept the stamp after its input moved"
+    # between the breakers, engine frames follow each other on the stamp alone
+    stamped = [k for k in range(250, 300) if k not in seen]
+    assert len(stamped) > 40

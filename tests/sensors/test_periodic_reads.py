@@ -119,3 +119,57 @@ def test_add_samples_equals_one_measure_per_pass_with_nacks_and_short_bursts():
             batched.add_samples(chunked)
             assert _driver_state(batched) == _driver_state(ref), (cls.__name__, chunked)
             assert ref.sample_count == sum(1 for d in script if d is not None and len(d) == 6)
+
+
+def test_a_driver_registers_a_delivering_burst_and_delivery_equals_take_and_add_samples():
+    """The driver hands the bus its ``add_passes`` and its word format; the engine's delivered
+    result (bytes, or bytes with the words' totals, or NACKs) leaves the driver as ``take`` +
+    ``add_samples`` of the same result does, and marks it served."""
+    rng = np.random.default_rng(5)
+    for cls, fmt, address, register in ((Itg3200, ">hhh", 0x68, 0x1D), (Adxl345, "<hhh", 0x53, 0x32)):
+        bus = SimI2cBus()
+        d = cls(bus)
+        h = d.register_periodic()
+        assert h is bus.periodic_reads()[0] and (h.address, h.register, h.count) == (address, register, 6)
+        assert h.deliver == d.add_passes and h.words == fmt
+        for passes in (1, 3, 5):
+            words = rng.integers(-32768, 32768, (passes, 3))
+            data = b"".join(struct.pack(fmt, *w) for w in words)
+            totals = [int(v) for v in words.sum(axis=0)]
+            for result, sums in ((data, None), (data, totals), (None, None), (data[:5], None)):
+                ref = cls(_ScriptedBus([]))
+                ref.add_samples([None] * passes if result is None else [result])
+                got = cls(_ScriptedBus([]))
+                got.add_passes(result, passes, sums)
+                assert _driver_state(got) == _driver_state(ref), (cls.__name__, passes, result, sums)
+                assert got.served
+        # served through the bus: the delivery replaces the handle's results
+        d.served = False
+        bus.serve_periodic(h, data, 5, None)                    # nobody there: five NACKs
+        assert h.take() == [] and d.served and d.consecutive_failures == 5
+
+
+def test_the_frame_serve_counts_clears_and_delivers_as_one_serve_per_handle(quiet_board):
+    out = []
+    for frame in (False, True):
+        bus, board = _fresh_board()
+        for reg in (0x32, 0x1D):
+            bus.read(0x53 if reg == 0x32 else 0x68, reg, 6)    # cached slices now
+        board.accel._regs[REG_INT_SOURCE] |= DATA_READY_BIT
+        g, a = Itg3200(bus), Adxl345(bus)
+        hg, ha = g.register_periodic(), a.register_periodic()
+        bus.set_nack(0x68, True)                                # the gyro NACKs: None slice
+        dg, da = bytes(range(18)), bytes(range(40, 58))
+        if frame:
+            plan = bus.periodic_frame_plan((hg, ha), 3)
+            w = struct.unpack("<9h", da)                        # the accel's words' totals
+            bus.serve_periodic_frame(plan, (dg, da), (None, [sum(w[j::3]) for j in range(3)]))
+        else:
+            bus.serve_periodic(hg, dg, 3, bus.periodic_slice(hg))
+            bus.serve_periodic(ha, da, 3, bus.periodic_slice(ha))
+        out.append((bus.transactions, bus.nacks, bus.stats(0x53).transactions, bus.stats(0x68).nacks,
+                    bytes(board.accel._regs), _driver_state(g), _driver_state(a)))
+    assert out[0] == out[1]
+    assert out[1][3] == 3 and out[1][4][REG_INT_SOURCE] & DATA_READY_BIT == 0
+    bus, board = _fresh_board()
+    assert bus.periodic_frame_plan((bus.register_periodic(0x53, 0x32, 6),), 5) is None   # not read yet
