@@ -205,7 +205,7 @@ class FrameBurst:
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, board, clock, faults, registry, version, accel, gyro, mag, bus, pver, rver,
-             hg, ha, plan, sig_a, sig_g, nack_epoch, fault_epoch, ar, gr, av, gv, note, note_off,
+             hg, ha, plan, sig_a, sig_g, nack_epoch, fault_epoch, ar, gr, kargs, note, note_off,
              d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that
             # stamped it found it: the same objects, the registry at the version the fault state
@@ -222,8 +222,7 @@ class FrameBurst:
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
-                BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, av, gv,
-                               self._held_bytes)        # (C_LAY is still set from the stamping frame)
+                BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
                 ctl_l = ctl.tolist()
                 pl.time_us = ctl_l[_C_PLANT_US]
                 pl._delay_head = ctl_l[_C_HEAD]
@@ -420,7 +419,11 @@ class FrameBurst:
         self._fast = (pl, fw, hal, board, sim.clock, faults, registry, quiet, accel, gyro, board.mag,
                       bus, bus.periodic_version, bus.readers_version, hg, ha, plan,
                       self._synced[0][2], self._synced[1][2], nack_epoch, plant_epoch,
-                      regs[0], regs[1], regs[2], regs[3], note,
+                      regs[0], regs[1],
+                      # the kernel's arguments: the plant's buffers are its constructor's for
+                      # life; the noise array changes only in _load_chip, which drops the stamp
+                      (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
+                       self._held_bytes), note,
                       self._pass_us[-2] if self.passes > 1 else 0, *shadows)
 
     @staticmethod
@@ -435,6 +438,7 @@ class FrameBurst:
         self._fst[BK.MOUNT_ROW] = [float(v) for tbl in (board._a, board._g, board._m) for v in tbl]
 
     def _load_chip(self, c: int, chip, kind: int) -> None:
+        self._fast = None
         f, g = chip._lpf, chip._noise
         regs = chip._file.regs
         t0, nxt = f._t_us, chip._next_sample_us

@@ -9,6 +9,7 @@ A transaction that NACKs never raises: it clears :attr:`healthy` and counts
 from __future__ import annotations
 
 import struct
+from operator import itemgetter
 from typing import Callable, Sequence
 
 from firmware_model.hal import I2cBus
@@ -78,6 +79,7 @@ class OversampledAxes(I2cDeviceDriver):
         self._layout = layout
         self._unpack = layout.unpack
         self._pair = pair
+        self._body = itemgetter(*pair)       # register-order words -> body axes
         self._sum = [0, 0, 0]
         self._count = 0
         #: the bus engine's handle of this driver's burst (:meth:`register_periodic`), or None
@@ -119,15 +121,20 @@ class OversampledAxes(I2cDeviceDriver):
         added as :meth:`add_samples` adds ``[data]`` (or ``[None] * passes``), and noted in
         :attr:`served`."""
         self.served = True
+        if sums is not None:                 # (given with bytes of ``passes`` whole bursts only)
+            g0, g1, g2 = self._body(sums)
+            s = self._sum
+            s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
+            self._count += passes
+            if not self.healthy:
+                self.consecutive_failures = 0
+                self.healthy = True
+            return
         if data is not None and len(data) == 6 * passes:
-            p0, p1, p2 = self._pair
-            if sums is not None:
-                g0, g1, g2 = sums[p0], sums[p1], sums[p2]
-            else:
-                f = self._sums_n.get(passes)
-                if f is None:
-                    f = self._sums_n[passes] = _axis_sums(self._layout.format, self._pair, passes)
-                g0, g1, g2 = f(data)
+            f = self._sums_n.get(passes)
+            if f is None:
+                f = self._sums_n[passes] = _axis_sums(self._layout.format, self._pair, passes)
+            g0, g1, g2 = f(data)
             s = self._sum
             s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
             self._count += passes
