@@ -42,6 +42,7 @@ from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_
 from fcsim.sensors.hmc5883l import Hmc5883lChip
 from fcsim.sensors.i2c_bus import SimI2cBus
 from fcsim.sensors.imu_board import SparkfunImuBoard
+from fcsim.sensors.sim_epoch import SENSOR_EPOCH as _EPOCH
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
                                    REG_PWR_MGM, SLEEP_BIT, Itg3200Chip, LSB_PER_RAD_S)
 from firmware_model.firmware import Firmware
@@ -92,8 +93,7 @@ class FrameBurst:
         self.frames_per_pass = 0
         #: of the burst frames, those whose passes' reads the bus engine served
         self.frames_engine = 0
-        #: False: the firmware's passes always read the bus themselves (the burst's per-pass loop)
-        self.engine = True
+        self._engine_on = True
         #: the chips whose signal state the kernel's arrays hold since the last burst frame
         #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
         self._held: tuple | None = None
@@ -103,6 +103,16 @@ class FrameBurst:
         #: what the last engine frame found true, for :meth:`run`'s fast check (see
         #: :meth:`_stamp`), or None: the next frame asks :meth:`applies`
         self._fast: tuple | None = None
+
+    @property
+    def engine(self) -> bool:
+        """False: the firmware's passes always read the bus themselves (the burst's per-pass loop)."""
+        return self._engine_on
+
+    @engine.setter
+    def engine(self, on: bool) -> None:
+        self._engine_on = on
+        self._fast = None
 
     # -- when it applies ----------------------------------------------------------------
     def _bind(self, sim) -> None:
@@ -204,21 +214,19 @@ class FrameBurst:
         :meth:`applies`; False (nothing done) when it does not."""
         fast = self._fast
         if fast is not None:
-            (pl, fw, hal, board, clock, faults, registry, version, accel, gyro, mag, bus, pver, rver,
-             hg, ha, plan, sig_a, sig_g, nack_epoch, fault_epoch, ar, gr, kargs, note, note_off,
-             d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
-            # everything applies() and the engine plan depend on, as the engine frame that
-            # stamped it found it: the same objects, the registry at the version the fault state
-            # was quiet at (so no IMU fault, turbulence, NACK or plant-fault change since), no
-            # hook, no shadowing attribute, the held chips and noise, the bus's same plan
-            if sim.plant is pl and sim.firmware is fw and sim.hal is hal and sim.clock is clock \
-                    and sim.faults is faults and registry.version == version and self._noise_ok \
-                    and not sim.physics_hooks and hal.board is board and not board._reference \
-                    and self._held is not None and board.accel is accel and board.gyro is gyro \
-                    and board.mag is mag and accel.noise_m_s2 == sig_a and gyro.noise_rad_s == sig_g \
-                    and hal.i2c is bus and bus.periodic_version == pver and bus.readers_version == rver \
-                    and hg.active and ha.active and self.engine and hal._nack_epoch == nack_epoch \
-                    and pl._fault_epoch == fault_epoch and accel._regs is ar and gyro._regs is gr \
+            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, bus, hg,
+             ha, plan, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+            # everything applies() and the engine plan depend on, as the engine frame that stamped
+            # it found it: the registry at the version the fault state was quiet at (so no IMU
+            # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
+            # bus's registrations and answers, the bursts' activity, the board's reference mode),
+            # the held chips (a chip's own code releases them, which drops the stamp) and their
+            # noise, the same objects, no hook and no shadowing attribute
+            if registry.version == version and self._noise_ok and _EPOCH.value == e0 \
+                    and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
+                    and sim.hal is hal and sim.clock is clock and sim.faults is faults \
+                    and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
+                    and gyro.noise_rad_s == sig_g \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
@@ -401,7 +409,10 @@ class FrameBurst:
         it in one expression instead of asking :meth:`applies` and the engine plan again.  Every
         input of those verdicts is either in the stamp (compared by identity or value) or cannot
         move while the parameter registry stays at ``quiet`` (the fault state's IMU faults, NACK
-        and plant epochs, turbulence and link outage move only on a registry change)."""
+        and plant epochs, turbulence and link outage move only on a registry change), or moves
+        :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH`, or is fixed for its object's life (the
+        HAL's board and bus, the board's chips, a chip's register bytes, the plant's buffers),
+        or drops the stamp itself (a chip's release, a reload, :attr:`engine`, a rebind)."""
         pl, fw, hal, faults = sim.plant, sim.firmware, sim.hal, sim.faults
         board, bus, registry = hal.board, hal.i2c, faults.registry
         hg, ha = engine[0], engine[1]
@@ -416,15 +427,12 @@ class FrameBurst:
         for keys, names in self._shadows:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
-        self._fast = (pl, fw, hal, board, sim.clock, faults, registry, quiet, accel, gyro, board.mag,
-                      bus, bus.periodic_version, bus.readers_version, hg, ha, plan,
-                      self._synced[0][2], self._synced[1][2], nack_epoch, plant_epoch,
-                      regs[0], regs[1],
+        self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
+                      accel, gyro, board.mag, bus, hg, ha, plan, self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes), note,
-                      self._pass_us[-2] if self.passes > 1 else 0, *shadows)
+                       self._held_bytes), note, self._pass_us[-2] if self.passes > 1 else 0, *shadows)
 
     @staticmethod
     def _stop(stop: int) -> None:
@@ -474,6 +482,7 @@ class FrameBurst:
         if held is None:
             return
         self._held = None
+        self._fast = None
         accel, gyro = held
         accel.held_by = gyro.held_by = None
         ia, ig = self._ist[:2].tolist()

@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol, runtime_checkable
 
+from fcsim.sensors.sim_epoch import SENSOR_EPOCH
+
 
 @runtime_checkable
 class I2cDevice(Protocol):
@@ -51,16 +53,28 @@ class SimPeriodicRead:
     its last :meth:`take`, in pass order (``None``: a NACKed pass; bytes: one or more passes'
     bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served."""
 
-    __slots__ = ("address", "register", "count", "active", "results", "deliver", "words")
+    __slots__ = ("address", "register", "count", "_active", "results", "deliver", "words")
 
     def __init__(self, address: int, register: int, count: int) -> None:
         self.address, self.register, self.count = address, register, count
-        self.active = True
+        self._active = True
         self.results: list = []
         #: the driver's ``deliver(data, passes, sums)`` and its burst's word format
         #: (:class:`firmware_model.hal.PeriodicRead`), or None
         self.deliver = None
         self.words = None
+
+    @property
+    def active(self) -> bool:
+        """False while the driver reads the chip itself (:class:`firmware_model.hal.PeriodicRead`);
+        a change moves :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH`."""
+        return self._active
+
+    @active.setter
+    def active(self, value: bool) -> None:
+        if value != self._active:
+            self._active = value
+            SENSOR_EPOCH.bump()
 
     def take(self) -> list:
         """The results since the last call (in pass order), and none kept."""
@@ -95,7 +109,8 @@ class SimI2cBus:
         self._periodic: dict[tuple[int, int, int], SimPeriodicRead] = {}
         #: moves on every registration (an engine re-reads :meth:`periodic_reads` then)
         self.periodic_version = 0
-        #: moves whenever who answers changes (attach, detach, set_nack)
+        #: moves whenever who answers changes (attach, detach, set_nack); both versions move
+        #: :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH` too
         self.readers_version = 0
 
     # -- wiring ------------------------------------------------------------
@@ -124,6 +139,7 @@ class SimI2cBus:
                 readers[a] = (d.read_registers, self.stats(a), fast, regs, status, mask)
         self._readers = readers
         self.readers_version += 1
+        SENSOR_EPOCH.bump()
 
     def device(self, address: int) -> I2cDevice | None:
         """The device attached at ``address``, if any."""
@@ -152,6 +168,7 @@ class SimI2cBus:
         self._periodic.pop(key, None)
         handle = self._periodic[key] = SimPeriodicRead(address, register, count)
         self.periodic_version += 1
+        SENSOR_EPOCH.bump()
         return handle
 
     def periodic_reads(self) -> tuple[SimPeriodicRead, ...]:

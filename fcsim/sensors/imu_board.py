@@ -14,6 +14,7 @@ from fcsim.sensors.hmc5883l import Hmc5883lChip
 from fcsim.sensors.i2c_bus import SimI2cBus
 from fcsim.sensors.itg3200 import Itg3200Chip
 from fcsim.sensors.mount import SPARKFUN_9DOF_MOUNTS, AxisMount
+from fcsim.sensors.sim_epoch import SENSOR_EPOCH
 
 
 class SparkfunImuBoard:
@@ -97,6 +98,7 @@ class SparkfunImuBoard:
     @reference.setter
     def reference(self, value: bool) -> None:
         self._reference = bool(value)
+        SENSOR_EPOCH.bump()
         for chip in (self.accel, self.gyro):
             chip.cached_reads = not value
             chip._fast.clear()
