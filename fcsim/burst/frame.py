@@ -27,9 +27,19 @@ per-pass frame, a new noise sigma).  Flights are bit-identical on both paths
 When the firmware's IMU bursts are registered with the bus as periodic reads
 (``firmware_model.hal.PeriodicI2c``) and nothing can run between the passes (no fault update
 with work to do), the kernel also lays the registers as the frame's last pass leaves them and
-hands back each pass's register bytes; the bus serves every pass's read from them
-(``SimI2cBus.serve_periodic``: transactions, NACKs, data-ready clears) and the firmware's one
-``spin`` sums them (tests/perf/test_pass_batch.py).
+hands back each pass's register bytes, with the totals of each chip's three data words over
+the passes; the bus serves every pass's read from them (``SimI2cBus.serve_periodic``:
+transactions, NACKs, data-ready clears) and hands each driver its result as served
+(``PeriodicRead.deliver``, the driver's ``add_passes``: the totals when it declared its words'
+format, else the bytes); the firmware's one ``spin`` then has nothing left to read
+(tests/perf/test_pass_batch.py).
+
+An engine frame stamps what it found true (:meth:`FrameBurst._stamp`); while the stamp holds
+(one expression: the registry still at the version the fault state was quiet at, the sensor
+side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH``, the same objects, the held chips and
+their noise, no hook, no shadowing attribute) the next frame goes straight to the kernel and
+the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
+(tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
 """
 from __future__ import annotations
 

@@ -196,7 +196,10 @@ _STAMP_BREAKERS = {
     350: (_engine(False), False), 352: (_engine(True), False),
     360: (lambda s: s.hal.board.accel.write_registers(0x2C, b"\x0b"), False),   # a register write
     370: (lambda s: setattr(s.hal.board.gyro, "noise_rad_s", s.hal.board.gyro.noise_rad_s * 1.5), False),
-    380: (lambda s: s.firmware.imu.start_calibration(gyro=True, accel=False), False),
+    # the gyro's burst without a word format: its driver is handed the bytes alone and unpacks
+    # them (the stamp may stay: the format is read every frame)
+    380: (lambda s: setattr(s.hal.i2c.periodic_reads()[0], "words", None), True),
+    430: (lambda s: s.firmware.imu.start_calibration(gyro=True, accel=False), False),
     470: (lambda s: s.reboot(), False),
 }
 
@@ -231,8 +234,8 @@ def test_the_engine_frames_stamp_is_kept_only_while_nothing_it_covers_moved():
             assert sim.reboots == 1 and sim.burst.frames_engine > 150
     _same(rows)
     seen = asked["engine"]
-    for k in _STAMP_BREAKERS:
-        assert k in seen, f"frame {k} kept the stamp after its input moved"
+    for k, (_, may_keep) in _STAMP_BREAKERS.items():
+        assert may_keep or k in seen, f"frame {k} kept the stamp after its input moved"
     # between the breakers, engine frames follow each other on the stamp alone
     stamped = [k for k in range(250, 300) if k not in seen]
     assert len(stamped) > 40
