@@ -21,6 +21,7 @@ class SensorEpoch:
         self.value = 0
 
     def bump(self) -> None:
+        """Move the counter on (a holder of an older value asks again)."""
         self.value += 1
 
 
