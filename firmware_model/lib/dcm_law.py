@@ -10,8 +10,13 @@ for bit (tests/perf/test_fw_laws.py).  :class:`DcmLaw` is the thin shell with th
 readable class's interface; the readable class stays the reference.
 
 Uses only ``+ - * /``, ``sqrt``, ``abs``, comparisons (IEEE-exact in Python and in
-numba without fastmath) and libm's ``atan2``/``asin``.  The heading vector
-(``math.hypot``, which CPython computes itself) stays in Python with the caller.
+numba without fastmath) and libm's ``atan2``/``asin``/``cos``/``sin``.  With a
+magnetometer field in (``HAS_HDG`` = 2) the step first computes
+:func:`firmware_model.lib.dcm.heading_vector` at the last step's roll and pitch, with
+CPython's own two-argument ``math.hypot`` written out (``Modules/mathmodule.c``,
+``vector_norm``: exact scaling by a power of two, Dekker's exact squares, a
+compensated sum and one Newton correction), so the heading is the readable
+function's to the bit (tests/firmware/test_dcm_law.py).
 """
 from __future__ import annotations
 
@@ -31,23 +36,91 @@ ONE_G = 19        # 1: accelOneG, m/s^2
 GYRO = 20         # 3: in: body rates, rad/s
 ACCEL = 23        # 3: in: filtered specific force, m/s^2
 DT = 26           # 1: in: dt, s
-HDG = 27          # 2: in: (hdgX, hdgY)
-HAS_HDG = 29      # 1: in: 1.0 when HDG holds a heading, 0.0 without a magnetometer
+HDG = 27          # 2: in: (hdgX, hdgY) (HAS_HDG 1); out: the heading computed (HAS_HDG 2)
+HAS_HDG = 29      # 1: in: 0.0 no heading (no magnetometer), 1.0 HDG holds one, 2.0 from MAG
 STEP = 30         # 1: in: 1.0 update then outputs, 0.0 outputs only (after a reset)
-EULER = 31        # 3: out: roll, pitch, yaw, rad
-Q = 34            # 4: out: q_ned_frd (w, x, y, z), w >= 0
-Q_NORM = 38       # 1: out: the norm quat.normalize saw (not > 0 or not finite: no quaternion)
-LEN = 39
-#: struct formats of the per-step inputs (GYRO..STEP) and the outputs (EULER..Q_NORM)
-INPUTS_FORMAT = f"@{STEP + 1 - GYRO}d"
-OUTPUTS_FORMAT = f"@{Q_NORM + 1 - EULER}d"
+MAG = 31          # 3: in: magnetometer field, body FRD, any unit (HAS_HDG 2)
+EULER = 34        # 3: out: roll, pitch, yaw, rad
+Q = 37            # 4: out: q_ned_frd (w, x, y, z), w >= 0
+Q_NORM = 41       # 1: out: the norm quat.normalize saw (not > 0 or not finite: no quaternion)
+LEN = 42
+#: HAS_HDG values
+NO_HDG, HDG_GIVEN, HDG_FROM_MAG = 0.0, 1.0, 2.0
+#: struct format of the per-step inputs (GYRO..MAG)
+INPUTS_FORMAT = f"@{MAG + 3 - GYRO}d"
 _pack_inputs = struct.Struct(INPUTS_FORMAT).pack_into
-_unpack_outputs = struct.Struct(OUTPUTS_FORMAT).unpack_from
+#: 2**-1022, the smallest normal double (C's DBL_MIN)
+_DBL_MIN = 2.2250738585072014e-308
+_INF = math.inf
 
 
 def dcm_step(b):
-    """One ``calculateKinematics`` (when ``b[STEP]``), then the Euler angles and quaternion."""
+    """One ``calculateKinematics`` (when ``b[STEP]``), then the Euler angles and quaternion.
+
+    Returns ``(q_ned_frd, euler_rad, norm)``: the outputs as Python tuples (also left in the
+    buffer); ``q`` is a quaternion only when ``norm`` is > 0 and finite."""
     if b[STEP] != 0.0:
+        if b[HAS_HDG] == HDG_FROM_MAG:
+            # heading_vector(MAG, roll, pitch) at the last step's angles
+            mx, my, mz = b[MAG], b[MAG + 1], b[MAG + 2]
+            roll, pitch = b[EULER], b[EULER + 1]
+            cr, sr = math.cos(roll), math.sin(roll)
+            cp, sp = math.cos(pitch), math.sin(pitch)
+            m_x = mx * cp + my * sr * sp + mz * cr * sp
+            m_y = my * cr - mz * sr
+            # n = math.hypot(m_x, m_y), CPython's vector_norm for two values
+            x0, x1 = abs(m_x), abs(m_y)
+            if x0 == _INF or x1 == _INF:
+                n = _INF
+            elif x0 != x0 or x1 != x1:
+                n = math.nan
+            else:
+                top = x0 if x0 > x1 else x1
+                if top == 0.0:
+                    n = top
+                else:
+                    unscale = 1.0
+                    e = math.frexp(top)[1]
+                    if e < -1023:             # subnormal: scaled up exactly first
+                        x0, x1, top, unscale = x0 / _DBL_MIN, x1 / _DBL_MIN, top / _DBL_MIN, _DBL_MIN
+                        e = math.frexp(top)[1]
+                    scale = math.ldexp(1.0, -e)
+                    csum, frac1, frac2 = 1.0, 0.0, 0.0
+                    for x in (x0 * scale, x1 * scale):
+                        # Dekker's exact square (Veltkamp split)
+                        t = x * 134217729.0
+                        hi = t - (t - x)
+                        lo = x - hi
+                        p = hi * hi
+                        q = hi * lo + lo * hi
+                        z = p + q
+                        zz = p - z + q + lo * lo
+                        t = csum + z                  # fast two-sum
+                        frac2 += csum - t + z
+                        csum = t
+                        frac1 += zz
+                    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+                    t = -h * 134217729.0              # the exact product -h * h
+                    hi = t - (t + h)
+                    lo = -h - hi
+                    t2 = h * 134217729.0
+                    hi2 = t2 - (t2 - h)
+                    lo2 = h - hi2
+                    p = hi * hi2
+                    q = hi * lo2 + lo * hi2
+                    z = p + q
+                    zz = p - z + q + lo * lo2
+                    t = csum + z
+                    frac2 += csum - t + z
+                    csum = t
+                    frac1 += zz
+                    x = csum - 1.0 + (frac1 + frac2)
+                    h += x / (2.0 * h)
+                    n = h / scale * unscale
+            if n == 0.0:
+                b[HDG], b[HDG + 1] = 1.0, 0.0
+            else:
+                b[HDG], b[HDG + 1] = m_x / n, -m_y / n
         dt = b[DT]
         p = (b[GYRO] - b[WI] - b[WP]) * dt
         q = (b[GYRO + 1] - b[WI + 1] - b[WP + 1]) * dt
@@ -81,7 +154,7 @@ def dcm_step(b):
         b[WI] += ki * ex
         b[WI + 1] += ki * ey
         b[WI + 2] += ki * ez
-        if b[HAS_HDG] == 0.0:
+        if b[HAS_HDG] == NO_HDG:
             b[WP + 2] = 0.0
             b[WI + 2] = 0.0
         else:
@@ -116,18 +189,19 @@ def dcm_step(b):
         qw, qx, qy, qz = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     b[Q_NORM] = n
-    if not (n > 0.0 and math.isfinite(n)):
-        b[Q], b[Q + 1], b[Q + 2], b[Q + 3] = qw, qx, qy, qz     # q_ned_frd raises on reading
-        return
-    inv = 1.0 / n
-    qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
-    if qw >= 0.0:
-        b[Q], b[Q + 1], b[Q + 2], b[Q + 3] = qw, qx, qy, qz
-    else:
-        b[Q], b[Q + 1], b[Q + 2], b[Q + 3] = -qw, -qx, -qy, -qz
+    if n > 0.0 and math.isfinite(n):
+        inv = 1.0 / n
+        qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
+        if qw < 0.0:
+            qw, qx, qy, qz = -qw, -qx, -qy, -qz
+    # (else q_ned_frd raises on reading)
+    b[Q], b[Q + 1], b[Q + 2], b[Q + 3] = qw, qx, qy, qz
+    # float(): Python floats when run as Python (a no-op compiled)
+    return ((float(b[Q]), float(b[Q + 1]), float(b[Q + 2]), float(b[Q + 3])),
+            (float(b[EULER]), float(b[EULER + 1]), float(b[EULER + 2])), float(n))
 
 
-_IN_AT, _OUT_AT = 8 * GYRO, 8 * EULER
+_IN_AT = 8 * GYRO
 
 
 class DcmLaw:
@@ -186,9 +260,9 @@ class DcmLaw:
         m[ACCEL], m[ACCEL + 1], m[ACCEL + 2] = accel_m_s2
         m[DT] = dt_s
         if heading_xy is None:
-            m[HAS_HDG] = 0.0
+            m[HAS_HDG] = NO_HDG
         else:
-            m[HAS_HDG] = 1.0
+            m[HAS_HDG] = HDG_GIVEN
             m[HDG], m[HDG + 1] = heading_xy
         m[STEP] = 1.0
         self._step(self._b)
@@ -196,21 +270,36 @@ class DcmLaw:
     def step(self, gyro_rad_s, accel_m_s2, dt_s: float,
              heading_xy: tuple[float, float] | None = None):
         """:meth:`update`, then the outputs at once: ``(q_ned_frd, euler_rad)`` as the two
-        properties read them (the inputs in one ``pack_into``, the outputs in one ``unpack_from``)."""
+        properties read them (the inputs in one ``pack_into``, the outputs the law's return value)."""
         b = self._b
         gx, gy, gz = gyro_rad_s
         ax, ay, az = accel_m_s2
         if heading_xy is None:
-            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, 0.0, 0.0, 0.0, 1.0)
+            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, 0.0, 0.0, NO_HDG, 1.0, 0.0, 0.0, 0.0)
         else:
             hx, hy = heading_xy
-            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, hx, hy, 1.0, 1.0)
-        self._step(b)
-        o = _unpack_outputs(b, _OUT_AT)
-        q, n = (o[3], o[4], o[5], o[6]), o[7]
-        if not (n > 0.0 and math.isfinite(n)):          # as quat.normalize, when read
+            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, hx, hy, HDG_GIVEN, 1.0, 0.0, 0.0, 0.0)
+        q, euler, n = self._step(b)
+        if not 0.0 < n < _INF:                          # as quat.normalize, when read
             raise ValueError(f"quat.normalize: cannot normalise {q!r} (norm {n})")
-        return q, (o[0], o[1], o[2])
+        return q, euler
+
+    def step_field(self, gyro_rad_s, accel_m_s2, dt_s: float, field=None):
+        """:meth:`step` with the heading the law computes from a magnetometer ``field`` (body
+        FRD), as ``heading_vector(field, *euler_rad[:2])`` at the last step's roll and pitch;
+        ``None``: no heading.  One ``pack_into``, one call."""
+        b = self._b
+        gx, gy, gz = gyro_rad_s
+        ax, ay, az = accel_m_s2
+        if field is None:
+            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, 0.0, 0.0, NO_HDG, 1.0, 0.0, 0.0, 0.0)
+        else:
+            mx, my, mz = field
+            _pack_inputs(b, _IN_AT, gx, gy, gz, ax, ay, az, dt_s, 0.0, 0.0, HDG_FROM_MAG, 1.0, mx, my, mz)
+        q, euler, n = self._step(b)
+        if not 0.0 < n < _INF:                          # as quat.normalize, when read
+            raise ValueError(f"quat.normalize: cannot normalise {q!r} (norm {n})")
+        return q, euler
 
     @property
     def R(self):  # noqa: N802 - as DcmEstimator.R

@@ -21,7 +21,7 @@ import math
 from firmware_model.lib.filters import CHEBY2_A, CHEBY2_B
 
 # the per-frame inputs G_SUM..A_INT are contiguous (ImuModule writes them in one
-# struct.pack_into), and so are the outputs GYRO..ACCEL_RAW (read in one unpack_from)
+# struct.pack_into); the outputs GYRO..ACCEL_RAW are also imu_step's return value
 G_SUM = 0          # 3: in: gyro sums per body axis (counts)
 G_N = 3            # 1: in: gyro samples summed
 A_SUM = 4          # 3: in: accel sums
@@ -41,14 +41,16 @@ GYRO_RAW = 42      # 3: out: RAW_IMU gyro counts
 ACCEL_RAW = 45     # 3: out: RAW_IMU accel counts
 TAPS = 48          # 24: per axis x1..x4, y1..y4
 LEN = 72
-#: struct formats of the inputs (G_SUM..A_INT), the constants (ZERO..BIAS), the outputs (GYRO..ACCEL_RAW)
+#: struct formats of the inputs (G_SUM..A_INT) and the constants (ZERO..BIAS)
 INPUTS_FORMAT = f"@{A_INT + 1 - G_SUM}d"
 CONSTS_FORMAT = f"@{BIAS + 3 - ZERO}d"
-OUTPUTS_FORMAT = f"@{ACCEL_RAW + 3 - GYRO}d"
 
 
 def imu_step(b):
-    """One ``evaluateGyroRate`` + ``evaluateMetersPerSec`` + accel filter + RAW_IMU counts."""
+    """One ``evaluateGyroRate`` + ``evaluateMetersPerSec`` + accel filter + RAW_IMU counts.
+
+    The outputs stay in the buffer (GYRO..ACCEL_RAW) and are returned as the sample's tuples:
+    ``(gyro_rad_s, accel_m_s2, accel_filtered_m_s2, gyro_raw, accel_raw)``, counts as ints."""
     n = b[G_N]
     if n > 0.0:
         for i in range(3):
@@ -88,6 +90,15 @@ def imu_step(b):
             raise ValueError("cannot convert a non-finite IMU value to RAW_IMU counts")
         b[GYRO_RAW + i] = float(round(v)) + b[ZERO + i]
         b[ACCEL_RAW + i] = float(round(w))
+    # the sample's five vectors as the message holds them (a compiler boxes them in one go:
+    # no unpack, no tuple building, no int() per count in the module); the counts are exact
+    # integers below 2**53, so int() of the float is the integer the readable code computes
+    # (float() is a no-op compiled and gives Python floats, not numpy scalars, run as Python)
+    return ((float(b[GYRO]), float(b[GYRO + 1]), float(b[GYRO + 2])),
+            (float(b[ACCEL]), float(b[ACCEL + 1]), float(b[ACCEL + 2])),
+            (float(b[FILTERED]), float(b[FILTERED + 1]), float(b[FILTERED + 2])),
+            (int(b[GYRO_RAW]), int(b[GYRO_RAW + 1]), int(b[GYRO_RAW + 2])),
+            (int(b[ACCEL_RAW]), int(b[ACCEL_RAW + 1]), int(b[ACCEL_RAW + 2])))
 
 
 def coefficients() -> tuple[float, ...]:

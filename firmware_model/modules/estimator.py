@@ -96,16 +96,18 @@ class EstimatorModule:
         if DT_MAX_S < dt:
             dt = DT_MAX_S
         self._last_us = ts
+        if self._law:
+            # DcmLaw: the heading vector, the step and its outputs in one call
+            q, euler = f.step_field(s.gyro_rad_s, s.accel_filtered_m_s2, dt,
+                                    None if mag is None else mag.field_gauss)
+            self._out.publish(new_attitude_estimate(ts, q, euler, s.gyro_rad_s), ts)
+            return
         kind = self.kind
         if kind == DCM:
             hdg = None
             if mag is not None:
                 roll, pitch, _ = f.euler_rad
                 hdg = heading_vector(mag.field_gauss, roll, pitch)
-            if self._law:                    # DcmLaw: the step and its outputs in one call
-                q, euler = f.step(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
-                self._out.publish(new_attitude_estimate(ts, q, euler, s.gyro_rad_s), ts)
-                return
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, hdg)
         elif kind == MARG:
             f.update(s.gyro_rad_s, s.accel_filtered_m_s2, dt, mag.field_gauss if mag else None)

@@ -28,11 +28,10 @@ from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import ImuSample, MagSample, new_imu_sample, new_mag_sample
 from firmware_model.params import ParamRegistry
 
-# the IMU law's inputs, constants and outputs, each one struct call on its buffer (for _run_law)
+# the IMU law's inputs and constants, each one struct call on its buffer (for _run_law)
 _IL_PACK_INPUTS = struct.Struct(IL.INPUTS_FORMAT).pack_into
 _IL_PACK_CONSTS = struct.Struct(IL.CONSTS_FORMAT).pack_into
-_IL_UNPACK_OUTPUTS = struct.Struct(IL.OUTPUTS_FORMAT).unpack_from
-_IL_IN_AT, _IL_CONSTS_AT, _IL_OUT_AT = 8 * IL.G_SUM, 8 * IL.ZERO, 8 * IL.GYRO
+_IL_IN_AT, _IL_CONSTS_AT = 8 * IL.G_SUM, 8 * IL.ZERO
 
 #: consecutive failed transactions after which a device counts as dead
 DEAD_AFTER_FAILURES = 10
@@ -214,8 +213,8 @@ class ImuModule:
 
 
     def _run_law(self) -> None:
-        """``run_frame``'s evaluation in the law: the sums in (one ``pack_into``), the sample out
-        (one ``unpack_from``), the sums reset."""
+        """``run_frame``'s evaluation in the law: the sums in (one ``pack_into``), the sample's
+        tuples out (the law's return value), the sums reset."""
         g, a, b = self.gyro, self.accel, self._b
         consts = (g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2)
         if consts != self._consts:
@@ -229,14 +228,11 @@ class ImuModule:
         g._count = 0
         as_[0] = as_[1] = as_[2] = 0
         a._count = 0
-        self._law(b)
-        o = _IL_UNPACK_OUTPUTS(b, _IL_OUT_AT)
-        g.rate_rad_s = gyro = (o[0], o[1], o[2])
-        a.accel_m_s2 = accel = (o[3], o[4], o[5])
+        gyro, accel, filtered, gyro_raw, accel_raw = self._law(b)
+        g.rate_rad_s = gyro
+        a.accel_m_s2 = accel
         now = self._hal.clock.now_us()
-        self._topic.publish(new_imu_sample(now, gyro, accel, (o[6], o[7], o[8]),
-                                           (int(o[9]), int(o[10]), int(o[11])),
-                                           (int(o[12]), int(o[13]), int(o[14]))), now)
+        self._topic.publish(new_imu_sample(now, gyro, accel, filtered, gyro_raw, accel_raw), now)
 
 
 class MagModule:
