@@ -69,12 +69,14 @@ class EstimatorModule:
             if self.kind == DCM:
                 self._filter.gains = self._gains()
         imu = self._imu
-        if imu.seq == self._last_imu_seq:       # Topic.updated_since, inlined
+        seq = imu.seq
+        if seq == self._last_imu_seq:           # Topic.updated_since, inlined
             return
-        self._last_imu_seq = imu.seq
+        self._last_imu_seq = seq
         s = imu.latest
+        ts = s.timestamp_us
         mag = self._mag.latest if self._use_mag else None
-        if mag is not None and s.timestamp_us - mag.timestamp_us > MAG_FRESH_US:
+        if mag is not None and ts - mag.timestamp_us > MAG_FRESH_US:
             mag = None                       # compass dead or stalled: heading from the gyro
         f = self._filter
         if not self._initialised:
@@ -85,10 +87,9 @@ class EstimatorModule:
                 hx, hy = heading_vector(mag.field_gauss, 0.0, 0.0)
                 f.reset(quat.from_euler(0.0, 0.0, math.atan2(hy, hx)))
             self._initialised = True
-            self._last_us = s.timestamp_us
+            self._last_us = ts
             self._publish(s)
             return
-        ts = s.timestamp_us
         dt = (ts - self._last_us) * 1e-6
         # min(max(dt, DT_MIN_S), DT_MAX_S), the comparisons the builtins make
         if DT_MIN_S > dt:

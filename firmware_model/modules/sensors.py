@@ -28,7 +28,7 @@ from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import ImuSample, MagSample, new_imu_sample, new_mag_sample
 from firmware_model.params import ParamRegistry
 
-# the IMU law's inputs and constants, each one struct call on its buffer (for _run_law)
+# the IMU law's inputs and constants, each one struct call on its buffer (for run_frame)
 _IL_PACK_INPUTS = struct.Struct(IL.INPUTS_FORMAT).pack_into
 _IL_PACK_CONSTS = struct.Struct(IL.CONSTS_FORMAT).pack_into
 _IL_IN_AT, _IL_CONSTS_AT = 8 * IL.G_SUM, 8 * IL.ZERO
@@ -62,6 +62,8 @@ class ImuModule:
 
     def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[ImuSample], compile=None) -> None:
         self._hal = hal
+        #: the HAL's clock, bound once (the HAL hands its clock in at construction)
+        self._now_us = hal.clock.now_us
         self._params = params
         self._topic = topic
         self.gyro = Itg3200(hal.i2c)
@@ -192,29 +194,18 @@ class ImuModule:
                 self.accel_cal = None
 
     def run_frame(self) -> None:
-        """100 Hz: evaluate the sums, filter, publish (not while the gyro is uncalibrated)."""
+        """100 Hz: evaluate the sums, filter, publish (not while the gyro is uncalibrated).
+
+        With the law: the sums in (one ``pack_into``), the sample's tuples out (the law's
+        return value), the sums reset; otherwise :meth:`_run_reference`."""
         if self._params.version != self._bias_version:
             self._load_bias()
         if self._gyro_cal is not None or self._accel_cal is not None:
             return
-        if self._law is not None:
-            self._run_law()
+        law = self._law
+        if law is None:
+            self._run_reference()
             return
-        gyro = self.gyro.evaluate()
-        accel = self.accel.evaluate()
-        filtered = self._filter.step(accel)
-        now = self._hal.clock.now_us()
-        # RAW_IMU carries the frame's mean counts in body-axis order
-        z, gs = self.gyro.zero, GYRO_SIGN
-        gyro_raw = tuple(int(round(gyro[i] / GYRO_LSB * gs[i])) + z[i] for i in range(3))
-        k, b = self.accel.scale_m_s2_per_lsb, self.accel.bias_m_s2
-        accel_raw = tuple(int(round((accel[i] - b[i]) / k[i])) for i in range(3))
-        self._topic.publish(ImuSample(now, gyro, accel, filtered, gyro_raw, accel_raw))
-
-
-    def _run_law(self) -> None:
-        """``run_frame``'s evaluation in the law: the sums in (one ``pack_into``), the sample's
-        tuples out (the law's return value), the sums reset."""
         g, a, b = self.gyro, self.accel, self._b
         consts = (g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2)
         if consts != self._consts:
@@ -228,11 +219,24 @@ class ImuModule:
         g._count = 0
         as_[0] = as_[1] = as_[2] = 0
         a._count = 0
-        gyro, accel, filtered, gyro_raw, accel_raw = self._law(b)
+        gyro, accel, filtered, gyro_raw, accel_raw = law(b)
         g.rate_rad_s = gyro
         a.accel_m_s2 = accel
-        now = self._hal.clock.now_us()
+        now = self._now_us()
         self._topic.publish(new_imu_sample(now, gyro, accel, filtered, gyro_raw, accel_raw), now)
+
+    def _run_reference(self) -> None:
+        """The readable evaluation: the drivers' ``evaluate``, :class:`AccelFilter`, RAW_IMU."""
+        gyro = self.gyro.evaluate()
+        accel = self.accel.evaluate()
+        filtered = self._filter.step(accel)
+        now = self._hal.clock.now_us()
+        # RAW_IMU carries the frame's mean counts in body-axis order
+        z, gs = self.gyro.zero, GYRO_SIGN
+        gyro_raw = tuple(int(round(gyro[i] / GYRO_LSB * gs[i])) + z[i] for i in range(3))
+        k, b = self.accel.scale_m_s2_per_lsb, self.accel.bias_m_s2
+        accel_raw = tuple(int(round((accel[i] - b[i]) / k[i])) for i in range(3))
+        self._topic.publish(ImuSample(now, gyro, accel, filtered, gyro_raw, accel_raw))
 
 
 class MagModule:
