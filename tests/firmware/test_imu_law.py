@@ -78,6 +78,7 @@ def test_imu_law_equals_the_drivers_and_filter_bit_for_bit(variant, integer_mean
         a, b = t_ref.latest, t_law.latest
         assert (b.timestamp_us, b.gyro_raw, b.accel_raw) == (a.timestamp_us, a.gyro_raw, a.accel_raw), k
         assert all(type(v) is int for v in b.gyro_raw + b.accel_raw)
+        assert type(b) is type(a) and all(type(v) is float for v in b.gyro_rad_s + b.accel_m_s2 + b.accel_filtered_m_s2)
         assert bits(b.gyro_rad_s + b.accel_m_s2 + b.accel_filtered_m_s2) == \
             bits(a.gyro_rad_s + a.accel_m_s2 + a.accel_filtered_m_s2), k
         assert bits(law.gyro.rate_rad_s + law.accel.accel_m_s2) == bits(ref.gyro.rate_rad_s + ref.accel.accel_m_s2)

@@ -20,7 +20,7 @@ from fcsim.plant import jit
 from firmware_model.lib import control_law as CL
 from firmware_model.lib import dcm_law as DL
 from firmware_model.lib import imu_law as IL
-from firmware_model.lib.dcm import DcmGains
+from firmware_model.lib.dcm import DcmGains, heading_vector
 from firmware_model.lib.dcm_law import DcmLaw, dcm_step
 from firmware_model.lib.law_compiler import compiled
 from firmware_model.lib.rc import Channel, stick_to_angle_rad, stick_to_rate_rad_s
@@ -66,6 +66,34 @@ def test_dcm_step_equals_update_then_the_properties(variant):
         a.q_ned_frd
     with pytest.raises(ValueError) as err:
         b.step((math.nan, 0.0, 0.0), (0.0, 0.0, -9.8), 0.01, None)
+    assert str(err.value) == str(ref_err.value)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_dcm_step_field_equals_the_readable_heading_then_update_then_the_properties(variant):
+    """The estimator's one call with the compass (the heading computed in the law) against
+    heading_vector at euler_rad's roll and pitch, then update, then the two properties."""
+    rng = np.random.default_rng(8)
+    step = compiled(dcm_step, hook(variant))
+    a, b = DcmLaw(step=step), DcmLaw(step=step)
+    for k in range(400):
+        gyro = tuple(float(v) for v in rng.standard_normal(3) * 0.4)
+        accel = tuple(float(v) for v in rng.standard_normal(3) * 2.0 + (0.0, 0.0, -9.8))
+        field = None if k % 5 == 0 else tuple(float(v) for v in rng.standard_normal(3) * 0.4)
+        if k % 50 == 7:
+            gyro, field = (-0.0, 0.0, -0.0), (0.0, -0.0, 0.4)
+        dt = float(rng.uniform(0.0002, 0.05))
+        a.update(gyro, accel, dt, None if field is None else heading_vector(field, *a.euler_rad[:2]))
+        q, euler = b.step_field(gyro, accel, dt, field)
+        assert bits(q) == bits(a.q_ned_frd) and bits(euler) == bits(a.euler_rad), k
+        assert type(q) is tuple and type(euler) is tuple and all(type(v) is float for v in q + euler)
+        state = np.r_[DL.R:DL.GYRO, DL.EULER:DL.LEN]
+        assert bits(b._b[state]) == bits(a._b[state]), k
+    a.update((math.nan, 0.0, 0.0), (0.0, 0.0, -9.8), 0.01, heading_vector((0.2, 0.0, 0.4), *a.euler_rad[:2]))
+    with pytest.raises(ValueError) as ref_err:
+        a.q_ned_frd
+    with pytest.raises(ValueError) as err:
+        b.step_field((math.nan, 0.0, 0.0), (0.0, 0.0, -9.8), 0.01, (0.2, 0.0, 0.4))
     assert str(err.value) == str(ref_err.value)
 
 
