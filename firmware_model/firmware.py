@@ -106,6 +106,8 @@ class Firmware:
         self._frame_dt_s = 1.0 / fast
         self._ctl_version = -1               # parameter version the control task's settings are from
         self._ctl_mode = self._ctl_mode_obj = None   # the control task's mode and its class
+        #: (hover learning, *the mode's program) for the control law's call, None: the mode's run
+        self._ctl_prog: tuple | None = None
         self.scheduler = Scheduler(fast, tasks, stopwatch=stopwatch)
         if api is None:
             api = FirmwareApi(self)
@@ -237,8 +239,26 @@ class Firmware:
                           self.receiver.pilot_present)
 
     def _control_task(self) -> None:
-        """The active mode fills the setpoint; the cascade, mixer and PWM follow."""
+        """The active mode fills the setpoint; the cascade, mixer and PWM follow.
+
+        A mode whose per-frame setpoint is arithmetic (``Mode.program``: fcsim's ALT_HOLD) flies
+        it in the control law's call while the mode, the parameter version and the vehicle's
+        state allow (armed, estimates present, a held altitude target); the frame before it,
+        and every frame of the other modes, runs the mode's ``run`` here."""
         c = self.commander
+        prog = self._ctl_prog
+        if prog is not None and c.mode is self._ctl_mode and self.params.version == self._ctl_version and c.armed:
+            att = self.attitude_topic.latest
+            alt = self.altitude_topic.latest
+            control = self.control
+            if att is not None and alt is not None and control.altitude_target_m is not None:
+                if self._ctl_hdg_fusion:
+                    control.heading_override_rad = heading = self.heading_fusion.heading_rad
+                else:
+                    heading = None
+                control.fly_alt_hold(self.setpoint, self.receiver.commands_us, att, alt.height_m,
+                                     alt.climb_m_s, heading, self.hover, *prog, self._frame_dt_s)
+                return
         sp = self.setpoint
         # current_frame, inlined (the one Frame of this frame)
         att = self.attitude_topic.latest
@@ -273,6 +293,9 @@ class Firmware:
         # the hover throttle learns from the frames flown under the altitude controller
         learn = hover if armed and alt_sp is not None and att is not None else None
         control.run(armed, sp, att, height_m, climb_m_s, stick, learn, self._frame_dt_s)
+        # the next frames' program (control.run read this parameter version's settings)
+        prog = m.program() if control.law_programs() else None
+        self._ctl_prog = None if prog is None else (hover.learning(), *prog)
 
     def _battery_ceiling_us(self, throttle_us: int) -> int:
         """The auto-descent throttle ceiling (FS_BAT_ACTION 1).

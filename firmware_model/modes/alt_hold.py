@@ -24,9 +24,8 @@ from firmware_model.messages import FlightMode
 from firmware_model.lib.pid import PidGains
 from firmware_model.modes.base import Frame, Mode
 from firmware_model.modules.altitude_aq import AUX1_ENGAGE_BELOW_US, AeroQuadAltitudeHold
-from firmware_model.modules.flight_control import Setpoint, stick_setpoint
+from firmware_model.modules.flight_control import ALT_STICK_DEADBAND_US, Setpoint, stick_setpoint
 
-ALT_STICK_DEADBAND_US = 90
 _THROTTLE, _ATTITUDE = Channel.THROTTLE, FlightMode.ATTITUDE    # bound once (enum attributes are slow)
 #: the modes that fly on AeroQuad's one altitude hold (POSITION and AUTO_MISSION with AQ_NAV 1)
 AQ_HOLD_MODES = (FlightMode.ALT_HOLD, FlightMode.POSITION, FlightMode.AUTO_MISSION)
@@ -73,6 +72,14 @@ class AltHoldMode(Mode):
         if self.fw.params.version != self._version:
             self._settings()
         return self._aeroquad
+
+    def program(self) -> tuple[float, float] | None:
+        """fcsim's hold (ALT_HOLD_TYPE 0) is arithmetic on the sticks and the height, which the
+        control law's call runs (``FlightControl.fly_alt_hold``): ``(max_tilt_rad, rate_m_s)``
+        of this parameter version; AeroQuad's hold (1) runs here every frame (None)."""
+        if self.fw.params.version != self._version:
+            self._settings()
+        return None if self._aeroquad else (self._max_tilt_rad, self._rate_m_s)
 
     def refusal(self) -> str | None:
         if self.aeroquad:   # AeroQuad engages whatever the sensors say (stick passes through)

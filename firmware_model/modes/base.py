@@ -86,6 +86,11 @@ class Mode:
     def run(self, sp: Setpoint, frame: Frame) -> int:
         raise NotImplementedError
 
+    def program(self):
+        """The settings of the per-frame arithmetic the control law's call runs for this mode
+        while the parameters stay (see ``AltHoldMode.program``); None: ``run`` every frame."""
+        return None
+
     def landing(self) -> bool:
         """Descending to land (EXTENDED_SYS_STATE landed_state LANDING)."""
         return False

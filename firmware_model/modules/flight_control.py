@@ -136,6 +136,11 @@ class FlightControl:
             m[CL.YAW_DIR] = self._yaw_dir
             m[CL.ALT_LIMIT], m[CL.THR_MAX] = self._alt_limit_us, self._thr_max
 
+    def law_programs(self) -> bool:
+        """Whether a mode's program may fly in the law (:meth:`fly_alt_hold`): the law compiled and
+        no AeroQuad timed heading capture, for the settings last read."""
+        return self._law is not None and not self._timed_capture_cfg
+
     def zero_integrals(self) -> None:
         now = self._hal.clock.now_us()
         for name in ZEROED_ON_ARM:
@@ -277,6 +282,66 @@ class FlightControl:
         self._hal.pwm.write_us(motors)
         return motors
 
+    def fly_alt_hold(self, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float, climb_m_s: float,
+                     heading_rad: float | None, hover, learn: bool, max_tilt_rad: float, rate_m_s: float,
+                     dt_s: float) -> None:
+        """One armed ALT_HOLD frame (ALT_HOLD_TYPE 0) in the law, the mode's setpoint arithmetic inline.
+
+        The same operations as ``AltHoldMode.run`` (``stick_setpoint`` in attitude mode, then
+        ``hold_altitude``) followed by ``run(True, sp, att, height_m, climb_m_s, stick, hover)``
+        on the law, for the case the firmware's control task hands it: the law compiled, the
+        settings of this parameter version read (``_refresh``), a held altitude target, no
+        timed heading capture; ``learn``: ``hover.learning()`` of this parameter version.
+        ``sp.yaw_rad``, ``rates_rad_s`` and ``rate_mode`` keep the None, None, False the mode's
+        own run of the frame before left.  Proven equal bit for bit (tests/perf/test_fw_ctl_program.py)."""
+        roll_us, pitch_us, yaw_us, stick = cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], cmds[_CH_THROTTLE]
+        sp.yaw_rate_rad_s = yaw_rate = (yaw_us - _MID_US) * _RATE_PER_US
+        sp.throttle_us = stick
+        a = (roll_us - _MID_US) * _ANGLE_PER_US
+        a = a if a < max_tilt_rad else max_tilt_rad
+        sp.roll_rad = sp_a = a if a > -max_tilt_rad else -max_tilt_rad
+        a = -((pitch_us - _MID_US) * _ANGLE_PER_US)
+        a = a if a < max_tilt_rad else max_tilt_rad
+        sp.pitch_rad = sp_b = a if a > -max_tilt_rad else -max_tilt_rad
+        if stick > _CLIMB_ABOVE_US:
+            climb_sp = rate_m_s
+        elif stick < _DESCEND_BELOW_US:
+            climb_sp = -rate_m_s
+        else:
+            climb_sp = 0.0
+        sp.climb_m_s = climb_sp
+        sp.altitude_m = self.altitude_target_m = alt_sp = self.altitude_target_m + climb_sp * dt_s
+        roll, pitch, yaw = att.euler_rad
+        gx, gy, gz = att.rates_rad_s
+        hdg = yaw if heading_rad is None else heading_rad
+        base = self.hover_us = hover.value_us
+        if self._hdg_hold:
+            held = self.hold_heading_rad
+            if held is None:
+                hdg_mode, hold_set, hold = 1.0, 0.0, 0.0
+            else:
+                hdg_mode, hold_set, hold = 1.0, 1.0, held
+        else:
+            hdg_mode = hold_set = hold = 0.0
+        value_us = base if learn else 0.0
+        b = self._b
+        _pack_inputs(b, _IN_AT, self._hal.clock.now_us(), 0.0, sp_a, sp_b, roll, pitch, gx, gy, gz,
+                     yaw_rate, 1.0, stick, False, 1.0, alt_sp, climb_sp, height_m, climb_m_s, base,
+                     hdg_mode, hdg, 0.0, 0.0, yaw_rate, learn, dt_s, self.in_flight, 0.0, hold_set,
+                     hold, value_us)
+        self._law(b)
+        (in_flight, throttle, hold_set, hold, value_us,
+         c0, c1, c2, o0, o1, o2, o3) = _unpack_outputs(b, _OUT_AT)
+        if learn:
+            hover.value_us = value_us
+        if hdg_mode:
+            self.hold_heading_rad = hold if hold_set != 0.0 else None
+        self.in_flight = in_flight != 0.0
+        self.axis_cmd = (c0, c1, c2)
+        self.throttle_us = int(throttle)
+        self.motors_us = motors = [int(o0), int(o1), int(o2), int(o3)]
+        self._hal.pwm.write_us(motors)
+
     def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:
         thr_max = self._thr_max
         if sp.altitude_m is None:
@@ -328,6 +393,9 @@ class FlightControl:
 _CH_ROLL, _CH_PITCH, _CH_YAW, _CH_THROTTLE = Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE
 _RATE = FlightMode.RATE
 _MID_US, _RATE_PER_US, _ANGLE_PER_US = MIDCOMMAND_US, RATE_RAD_S_PER_US, ANGLE_RAD_PER_US
+#: ALT_HOLD's stick dead band round centre (firmware_model.modes.alt_hold.ALT_STICK_DEADBAND_US)
+ALT_STICK_DEADBAND_US = 90
+_CLIMB_ABOVE_US, _DESCEND_BELOW_US = 1500 + ALT_STICK_DEADBAND_US, 1500 - ALT_STICK_DEADBAND_US
 
 
 def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: float) -> None:

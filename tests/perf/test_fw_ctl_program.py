@@ -1,0 +1,220 @@
+"""A mode's program in the control law's call flies the mode's own ``run`` bit for bit.
+
+fcsim's ALT_HOLD (``ALT_HOLD_TYPE`` 0) hands its per-frame setpoint arithmetic to
+``FlightControl.fly_alt_hold`` (``Mode.program``), which the control task calls instead
+of the mode's ``run``, a Frame and ``FlightControl.run`` while the mode, the parameter
+version and the vehicle's state allow.  Each flight here runs three ways: the readable
+classes (``compile=None``), the compiled laws without programs (the mode's ``run`` every
+frame) and the compiled laws with them; every frame's plant state, PWM, setpoint, PID
+states, heading hold, altitude target, hover throttle, mode and failsafe must be equal
+to the last bit.  The flights cover the stick in and out of the dead band, tilt
+saturation, a yaw stick re-capturing the heading, mode switches in and out of ALT_HOLD,
+parameter sets mid-flight, the battery failsafe (FS_BAT_ACTION 1: the throttle ceiling
+in ATTITUDE, then ALT_HOLD with it latched), the receiver lost (AUTO_LAND), a
+disarm and re-arm in ALT_HOLD, and the settings that keep or refuse the program
+(HDG_CAPTURE_MS > 0, HDG_FUSION 1, HDG_HOLD 0, no hover learning, ALT_HOLD_TYPE 1).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fcsim.runner as runner
+from fcsim.config import load_vehicle
+from fcsim.firmware_jit import njit_law
+from fcsim.plant import jit
+from fcsim.scenario import load_scenario
+from firmware_model.modules.flight_control import FlightControl
+
+pytestmark = pytest.mark.skipif(not jit._enabled(), reason="FCSIM_JIT=0: no compiled laws to compare")
+
+_HEAD = """
+schema = "fcsim.scenario/1"
+name = "fw-ctl-program"
+duration_s = 30.0
+[[steps]]
+t_s = 2.5
+command = "arm"
+[[steps]]
+t_s = 2.6
+command = "takeoff"
+value = 1.0
+[[steps]]
+t_s = 5.0
+rc = { aux1 = 2000, throttle = 1500 }
+[[steps]]
+t_s = 5.1
+command = "mode"
+value = "ALT_HOLD"
+"""
+
+#: ALT_HOLD with the sticks in and out of the dead band, saturated, a mode switch and back,
+#: then the battery failsafe: the ceiling in ATTITUDE, then ALT_HOLD with it latched
+FLIGHT = _HEAD + """
+[[steps]]
+t_s = 5.6
+rc = { throttle = 1650, roll = 2000 }
+[[steps]]
+t_s = 6.2
+rc = { throttle = 1570, roll = 1500, pitch = 1000 }
+[[steps]]
+t_s = 6.8
+rc = { throttle = 1380, pitch = 1500, yaw = 1700 }
+[[steps]]
+t_s = 7.4
+rc = { throttle = 1430, yaw = 1500 }
+[[steps]]
+t_s = 8.0
+command = "mode"
+value = "ATTITUDE"
+[[steps]]
+t_s = 8.6
+command = "mode"
+value = "ALT_HOLD"
+[[steps]]
+t_s = 9.2
+rc = { throttle = 1500, yaw = 1420 }
+[[steps]]
+t_s = 9.4
+rc = { yaw = 1500 }
+[[steps]]
+t_s = 10.0
+command = "mode"
+value = "ATTITUDE"
+[[steps]]
+t_s = 10.1
+rc = { throttle = 1400 }
+[[steps]]
+t_s = 10.4
+fault = { SIM_BATT_VOLTAGE = 6.0 }
+[[steps]]
+t_s = 12.0
+command = "mode"
+value = "ALT_HOLD"
+[[steps]]
+t_s = 12.6
+rc = { throttle = 1700 }
+"""
+
+#: ALT_HOLD, then the receiver lost (RC failsafe), then back, disarm and re-arm in ALT_HOLD
+RC_LOST = _HEAD + """
+[[steps]]
+t_s = 6.0
+rc = { roll = 1600, yaw = 1600 }
+[[steps]]
+t_s = 6.5
+rc_lost = true
+[[steps]]
+t_s = 7.5
+rc_lost = false
+[[steps]]
+t_s = 8.0
+rc = { roll = 1500, yaw = 1500 }
+[[steps]]
+t_s = 8.5
+command = "mode"
+value = "ALT_HOLD"
+[[steps]]
+t_s = 9.0
+command = "disarm"
+[[steps]]
+t_s = 9.2
+rc = { throttle = 1000 }
+[[steps]]
+t_s = 9.5
+command = "arm"
+[[steps]]
+t_s = 10.0
+rc = { throttle = 1800 }
+"""
+
+#: parameter sets mid-flight (sim time s, name, value)
+PARAM_SETS = ((5.8, "ALT_RATE_M_S", 0.9), (6.3, "ATT_MAX_DEG", 20.0), (7.1, "RATE_RLL_P", 130.0),
+              (7.6, "ALT_HOVER_LEARN", 0), (9.0, "ALT_HOVER_LEARN", 1), (9.3, "HDG_HOLD", 0),
+              (9.5, "HDG_HOLD", 1))
+
+
+def _row(sim) -> np.ndarray:
+    fw = sim.firmware
+    c, sp = fw.control, fw.setpoint
+    pid = [v for name in c.pid for v in (c.pid[name].integrated_error, c.pid[name].last_measurement,
+                                         c.pid[name].previous_time_us)]
+    opt = [v for x in (c.hold_heading_rad, c.altitude_target_m, c.heading_override_rad, c.hover_us,
+                       sp.altitude_m, sp.yaw_rad)
+           for v in ((0.0, 0.0) if x is None else (1.0, x))]
+    return np.array([*sim.plant.x, *sim.hal.pwm.pulses_us, *c.motors_us, *c.axis_cmd, c.in_flight,
+                     c.throttle_us, fw.hover.value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s,
+                     sp.throttle_us, sp.climb_m_s, sp.rate_mode, sp.rates_rad_s is None, *pid, *opt,
+                     list(type(fw.commander.mode)).index(fw.commander.mode), fw.commander.armed,
+                     hash(fw.commander.failsafe) & 0xFFFF], dtype=float)
+
+
+def _fly(tmp_path, monkeypatch, scenario: str, compile_hook, programs: bool, params=(), until_s=13.5):
+    path = tmp_path / "ctl.toml"
+    path.write_text(scenario)
+    monkeypatch.setattr(runner, "firmware_compiler", lambda: compile_hook)
+    if not programs:
+        monkeypatch.setattr(FlightControl, "law_programs", lambda self: False)
+    calls = [0]
+    fly = FlightControl.fly_alt_hold
+
+    def counted(self, *a):
+        calls[0] += 1
+        return fly(self, *a)
+    monkeypatch.setattr(FlightControl, "fly_alt_hold", counted)
+    try:
+        sim = runner.Simulation(load_vehicle(), seed=11, scenario=load_scenario(path))
+        fw = sim.firmware
+        for name, value in params:
+            assert fw.params.set(name, value).name == "OK"
+        sets, rows, modes = list(PARAM_SETS), [], set()
+        while sim.time_s < until_s:
+            while sets and sim.time_s >= sets[0][0]:
+                _, name, value = sets.pop(0)
+                assert fw.params.set(name, value).name == "OK"
+            sim.step_frame()
+            rows.append(_row(sim))
+            modes.add((fw.commander.mode.name, fw.commander.failsafe))
+    finally:
+        monkeypatch.undo()
+    return np.array(rows), calls[0], modes
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> None:
+    assert a.shape == b.shape
+    bad = np.argwhere(a.view(np.int64) != b.view(np.int64))     # bits: -0.0 is not 0.0
+    assert bad.size == 0, f"first difference at frame {bad[0][0]}, column {bad[0][1]}"
+
+
+@pytest.mark.parametrize("scenario", ["flight", "rc_lost"])
+def test_alt_hold_program_flies_the_modes_run_bit_for_bit(tmp_path, monkeypatch, scenario):
+    text = FLIGHT if scenario == "flight" else RC_LOST
+    fast, calls, modes = _fly(tmp_path, monkeypatch, text, njit_law, True)
+    law, none_calls, _ = _fly(tmp_path, monkeypatch, text, njit_law, False)
+    ref, ref_calls, _ = _fly(tmp_path, monkeypatch, text, None, True)
+    assert none_calls == 0 and ref_calls == 0
+    assert calls > 250                                       # the program flew most ALT_HOLD frames
+    if scenario == "flight":
+        assert {("ALT_HOLD", None), ("ATTITUDE", "battery"), ("ALT_HOLD", "battery")} <= modes
+    else:
+        assert ("AUTO_LAND", "rc_loss") in modes and ("ALT_HOLD", None) in modes
+    assert np.ptp(fast[:, 2]) > 0.3                          # it climbed and descended
+    _same(fast, law)
+    _same(fast, ref)
+
+
+@pytest.mark.parametrize("params, flies", [
+    # AeroQuad's timed capture: run(), but for the 0.2 s of HDG_HOLD 0 in PARAM_SETS (9.3-9.5 s)
+    ((("HDG_CAPTURE_MS", 500.0), ("PID_STALE_DT", 1)), "hdg_hold_0"),
+    ((("HDG_FUSION", 1),), True),
+    ((("HDG_HOLD", 0), ("ALT_HOVER_LEARN", 0)), True),
+    ((("ALT_HOLD_TYPE", 1),), False),                             # AeroQuad's hold: its run()
+])
+def test_alt_hold_program_under_other_settings_bit_for_bit(tmp_path, monkeypatch, params, flies):
+    fast, calls, _ = _fly(tmp_path, monkeypatch, FLIGHT, njit_law, True, params, until_s=10.5)
+    ref, _, _ = _fly(tmp_path, monkeypatch, FLIGHT, None, True, params, until_s=10.5)
+    if flies == "hdg_hold_0":
+        assert 10 <= calls <= 25
+    else:
+        assert (calls > 150) if flies else (calls == 0)
+    _same(fast, ref)
