@@ -257,7 +257,7 @@ class Firmware:
                 else:
                     heading = None
                 control.fly_alt_hold(self.setpoint, self.receiver.commands_us, att, alt.height_m,
-                                     alt.climb_m_s, heading, self.hover, *prog, self._frame_dt_s)
+                                     alt.climb_m_s, heading, self.hover, prog, self._frame_dt_s)
                 return
         sp = self.setpoint
         # current_frame, inlined (the one Frame of this frame)

@@ -27,6 +27,11 @@ from __future__ import annotations
 
 import math
 
+from firmware_model.lib.rc import ANGLE_RAD_PER_US as ANGLE_PER_US
+from firmware_model.lib.rc import MIDCOMMAND_US
+from firmware_model.lib.rc import RATE_RAD_S_PER_US as RATE_PER_US
+
+MID_US = float(MIDCOMMAND_US)
 #: the cascade's PIDs in slot order (FlightControl.pid names)
 PID_NAMES = ("rate_roll", "rate_pitch", "att_roll", "att_pitch", "att_gyro_roll", "att_gyro_pitch",
              "yaw", "alt", "zdamp", "heading")
@@ -76,10 +81,45 @@ HOLD = HOLD_SET + 1                   # in/out: the held heading (rad)
 HOVER = HOLD + 1                      # in/out: HoverThrottle.value_us (µs), learnt with LEARN
 CMD = HOVER + 1                       # out: roll, pitch, yaw axis commands (µs, not truncated)
 OUT = CMD + 3                         # out: 4 motor pulses (µs, whole)
-LEN = OUT + MOTORS
+# fcsim's ALT_HOLD program (FlightControl.fly_alt_hold): the setpoint from the sticks in the
+# law's call.  Its outputs follow OUT (one unpack_from IN_FLIGHT..SPO_ALT), then its settings,
+# written once per program, then its per-frame inputs (one pack_into PROG..P_HOVER); the law
+# copies those into the slots above and clears PROG, so a call without them flies as before
+SPO_ROLL = OUT + MOTORS               # out: the setpoint's roll, pitch angles (rad), yaw rate
+SPO_PITCH = SPO_ROLL + 1              # (rad/s), climb (m/s) and altitude target (m)
+SPO_YAW_RATE = SPO_PITCH + 1
+SPO_CLIMB = SPO_YAW_RATE + 1
+SPO_ALT = SPO_CLIMB + 1
+P_HDG_MODE = SPO_ALT + 1              # settings: HDG_MODE (HDG_HOLD), LEARN, the frame's dt (s),
+P_LEARN = P_HDG_MODE + 1              # the tilt limit (rad), ALT_RATE_M_S
+P_DT = P_LEARN + 1
+P_MAX_TILT = P_DT + 1
+P_ALT_RATE = P_MAX_TILT + 1
+PROG = P_ALT_RATE + 1                 # in: 1.0 run the program this call (the law clears it)
+P_NOW = PROG + 1                      # in: NOW, ROLL, PITCH, GYRO (3), HDG, HEIGHT, CLIMB
+P_ROLL = P_NOW + 1
+P_PITCH = P_ROLL + 1
+P_GYRO = P_PITCH + 1
+P_HDG = P_GYRO + 3
+P_HEIGHT = P_HDG + 1
+P_CLIMB = P_HEIGHT + 1
+P_STICKS = P_CLIMB + 1                # in: the roll, pitch, yaw, throttle commands (µs)
+P_BASE = P_STICKS + 4                 # in: BASE, the altitude target before this frame (m),
+P_ALT_TARGET = P_BASE + 1             # IN_FLIGHT, HOLD_SET, HOLD, HOVER
+P_IN_FLIGHT = P_ALT_TARGET + 1
+P_HOLD_SET = P_IN_FLIGHT + 1
+P_HOLD = P_HOLD_SET + 1
+P_HOVER = P_HOLD + 1
+LEN = P_HOVER + 1
 #: the per-frame inputs NOW..HOVER and the outputs IN_FLIGHT..OUT+3, as struct formats
 INPUTS_FORMAT = f"@{HOVER + 1 - NOW}d"
-OUTPUTS_FORMAT = f"@{LEN - IN_FLIGHT}d"
+OUTPUTS_FORMAT = f"@{SPO_ROLL - IN_FLIGHT}d"
+#: the program's settings, per-frame inputs and outputs (with the setpoint's), as struct formats
+PROGRAM_SETTINGS_FORMAT = f"@{PROG - P_HDG_MODE}d"
+PROGRAM_INPUTS_FORMAT = f"@{LEN - PROG}d"
+PROGRAM_OUTPUTS_FORMAT = f"@{P_HDG_MODE - IN_FLIGHT}d"
+#: fcsim ALT_HOLD's stick dead band round centre (µs)
+ALT_STICK_DEADBAND_US = 90
 
 #: the hover throttle's learning (firmware_model.modules.hover.HoverThrottle.learn): the low-pass
 #: time constant, the climb and tilt beyond which a frame is not hovering, the learnt range (µs)
@@ -114,6 +154,37 @@ def control_step(b):
         b[o + LAST] = measurement
         return b[o + KP] * error + b[o + KI] * b[o + INTEG] + d_term
 
+    if b[PROG] != 0.0:
+        # fcsim's ALT_HOLD: AltHoldMode.run (stick_setpoint in attitude mode, hold_altitude)
+        b[PROG] = 0.0
+        b[NOW], b[ROLL], b[PITCH], b[HDG], b[HEIGHT], b[CLIMB] = (
+            b[P_NOW], b[P_ROLL], b[P_PITCH], b[P_HDG], b[P_HEIGHT], b[P_CLIMB])
+        b[GYRO], b[GYRO + 1], b[GYRO + 2] = b[P_GYRO], b[P_GYRO + 1], b[P_GYRO + 2]
+        b[BASE], b[IN_FLIGHT], b[HOLD_SET], b[HOLD], b[HOVER] = (
+            b[P_BASE], b[P_IN_FLIGHT], b[P_HOLD_SET], b[P_HOLD], b[P_HOVER])
+        b[RATES], b[STICK_SET], b[RATE_MODE], b[THR_MODE], b[YAW_SP_SET], b[YAW_SP] = (
+            0.0, 1.0, 0.0, 1.0, 0.0, 0.0)
+        b[HDG_MODE], b[LEARN], b[LEARN_DT] = b[P_HDG_MODE], b[P_LEARN], b[P_DT]
+        limit = b[P_MAX_TILT]
+        stick = b[P_STICKS + 3]
+        yaw_rate = (b[P_STICKS + 2] - MID_US) * RATE_PER_US
+        a = (b[P_STICKS] - MID_US) * ANGLE_PER_US
+        a = a if a < limit else limit
+        sp_a = a if a > -limit else -limit
+        a = -((b[P_STICKS + 1] - MID_US) * ANGLE_PER_US)
+        a = a if a < limit else limit
+        sp_b = a if a > -limit else -limit
+        if stick > MID_US + ALT_STICK_DEADBAND_US:
+            climb_sp = b[P_ALT_RATE]
+        elif stick < MID_US - ALT_STICK_DEADBAND_US:
+            climb_sp = -b[P_ALT_RATE]
+        else:
+            climb_sp = 0.0
+        alt_sp = b[P_ALT_TARGET] + climb_sp * b[P_DT]
+        b[SP_A], b[SP_B], b[YAW_RATE], b[YAW_STICK], b[STICK] = sp_a, sp_b, yaw_rate, yaw_rate, stick
+        b[ALT_SP], b[CLIMB_SP] = alt_sp, climb_sp
+        b[SPO_ROLL], b[SPO_PITCH], b[SPO_YAW_RATE], b[SPO_CLIMB], b[SPO_ALT] = (
+            sp_a, sp_b, yaw_rate, climb_sp, alt_sp)
     now = b[NOW]
     in_flight = b[IN_FLIGHT] != 0.0
     if b[THR_MODE] != 0.0:

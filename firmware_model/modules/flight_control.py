@@ -32,6 +32,11 @@ from firmware_model.params import ParamRegistry
 _pack_inputs = struct.Struct(CL.INPUTS_FORMAT).pack_into
 _unpack_outputs = struct.Struct(CL.OUTPUTS_FORMAT).unpack_from
 _IN_AT, _OUT_AT = 8 * CL.NOW, 8 * CL.IN_FLIGHT
+#: fcsim ALT_HOLD's program (FlightControl.fly_alt_hold): its settings, inputs, outputs
+_pack_settings = struct.Struct(CL.PROGRAM_SETTINGS_FORMAT).pack_into
+_pack_program = struct.Struct(CL.PROGRAM_INPUTS_FORMAT).pack_into
+_unpack_program = struct.Struct(CL.PROGRAM_OUTPUTS_FORMAT).unpack_from
+_SET_AT, _PROG_AT = 8 * CL.P_HDG_MODE, 8 * CL.PROG
 
 #: PIDs zeroed by AeroQuad's zeroIntegralError (not heading, not the inner attitude-gyro loops)
 ZEROED_ON_ARM = ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "alt")
@@ -83,6 +88,7 @@ class FlightControl:
             for k, row in enumerate(QUAD_X):
                 o = CL.MIX + 4 * k
                 self._m[o:o + 4] = np.array((row.throttle, row.pitch, row.roll, row.yaw), dtype=float)
+        self._prog = None                    # the program whose settings the law's buffer holds
         self.gains: dict[str, PidGains] = {}
         self.limits = MotorLimits()
         self.in_flight = False
@@ -283,58 +289,41 @@ class FlightControl:
         return motors
 
     def fly_alt_hold(self, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float, climb_m_s: float,
-                     heading_rad: float | None, hover, learn: bool, max_tilt_rad: float, rate_m_s: float,
-                     dt_s: float) -> None:
-        """One armed ALT_HOLD frame (ALT_HOLD_TYPE 0) in the law, the mode's setpoint arithmetic inline.
+                     heading_rad: float | None, hover, prog: tuple, dt_s: float) -> None:
+        """One armed ALT_HOLD frame (ALT_HOLD_TYPE 0), the mode's setpoint arithmetic in the law's call.
 
-        The same operations as ``AltHoldMode.run`` (``stick_setpoint`` in attitude mode, then
-        ``hold_altitude``) followed by ``run(True, sp, att, height_m, climb_m_s, stick, hover)``
-        on the law, for the case the firmware's control task hands it: the law compiled, the
-        settings of this parameter version read (``_refresh``), a held altitude target, no
-        timed heading capture; ``learn``: ``hover.learning()`` of this parameter version.
+        The law's program (``control_law.PROG``) runs the operations of ``AltHoldMode.run``
+        (``stick_setpoint`` in attitude mode, then ``hold_altitude``) before the cascade, so this
+        frame equals that run followed by ``run(True, sp, att, height_m, climb_m_s, stick, hover)``
+        for the case the firmware's control task hands it: the law compiled, the settings of this
+        parameter version read (``_refresh``), a held altitude target, no timed heading capture.
+        ``prog``: ``(hover.learning(), max_tilt_rad, rate_m_s)`` of this parameter version, a new
+        tuple per version (its settings are written into the law's buffer when it changes).
         ``sp.yaw_rad``, ``rates_rad_s`` and ``rate_mode`` keep the None, None, False the mode's
         own run of the frame before left.  Proven equal bit for bit (tests/perf/test_fw_ctl_program.py)."""
-        roll_us, pitch_us, yaw_us, stick = cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], cmds[_CH_THROTTLE]
-        sp.yaw_rate_rad_s = yaw_rate = (yaw_us - _MID_US) * _RATE_PER_US
-        sp.throttle_us = stick
-        a = (roll_us - _MID_US) * _ANGLE_PER_US
-        a = a if a < max_tilt_rad else max_tilt_rad
-        sp.roll_rad = sp_a = a if a > -max_tilt_rad else -max_tilt_rad
-        a = -((pitch_us - _MID_US) * _ANGLE_PER_US)
-        a = a if a < max_tilt_rad else max_tilt_rad
-        sp.pitch_rad = sp_b = a if a > -max_tilt_rad else -max_tilt_rad
-        if stick > _CLIMB_ABOVE_US:
-            climb_sp = rate_m_s
-        elif stick < _DESCEND_BELOW_US:
-            climb_sp = -rate_m_s
-        else:
-            climb_sp = 0.0
-        sp.climb_m_s = climb_sp
-        sp.altitude_m = self.altitude_target_m = alt_sp = self.altitude_target_m + climb_sp * dt_s
+        b = self._b
+        if prog is not self._prog:
+            self._prog = prog
+            self._prog_learn, max_tilt_rad, rate_m_s = prog
+            _pack_settings(b, _SET_AT, 1.0 if self._hdg_hold else 0.0, self._prog_learn, dt_s,
+                           max_tilt_rad, rate_m_s)
         roll, pitch, yaw = att.euler_rad
         gx, gy, gz = att.rates_rad_s
-        hdg = yaw if heading_rad is None else heading_rad
+        held = self.hold_heading_rad
         base = self.hover_us = hover.value_us
-        if self._hdg_hold:
-            held = self.hold_heading_rad
-            if held is None:
-                hdg_mode, hold_set, hold = 1.0, 0.0, 0.0
-            else:
-                hdg_mode, hold_set, hold = 1.0, 1.0, held
-        else:
-            hdg_mode = hold_set = hold = 0.0
-        value_us = base if learn else 0.0
-        b = self._b
-        _pack_inputs(b, _IN_AT, self._hal.clock.now_us(), 0.0, sp_a, sp_b, roll, pitch, gx, gy, gz,
-                     yaw_rate, 1.0, stick, False, 1.0, alt_sp, climb_sp, height_m, climb_m_s, base,
-                     hdg_mode, hdg, 0.0, 0.0, yaw_rate, learn, dt_s, self.in_flight, 0.0, hold_set,
-                     hold, value_us)
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        _pack_program(b, _PROG_AT, 1.0, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+                      yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
+                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base,
+                      self.altitude_target_m, self.in_flight, 0.0 if held is None else 1.0,
+                      0.0 if held is None else held, base)
         self._law(b)
-        (in_flight, throttle, hold_set, hold, value_us,
-         c0, c1, c2, o0, o1, o2, o3) = _unpack_outputs(b, _OUT_AT)
-        if learn:
+        (in_flight, throttle, hold_set, hold, value_us, c0, c1, c2, o0, o1, o2, o3,
+         sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, alt_sp) = _unpack_program(b, _OUT_AT)
+        sp.altitude_m = self.altitude_target_m = alt_sp
+        if self._prog_learn:
             hover.value_us = value_us
-        if hdg_mode:
+        if self._hdg_hold:
             self.hold_heading_rad = hold if hold_set != 0.0 else None
         self.in_flight = in_flight != 0.0
         self.axis_cmd = (c0, c1, c2)
@@ -393,9 +382,8 @@ class FlightControl:
 _CH_ROLL, _CH_PITCH, _CH_YAW, _CH_THROTTLE = Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE
 _RATE = FlightMode.RATE
 _MID_US, _RATE_PER_US, _ANGLE_PER_US = MIDCOMMAND_US, RATE_RAD_S_PER_US, ANGLE_RAD_PER_US
-#: ALT_HOLD's stick dead band round centre (firmware_model.modes.alt_hold.ALT_STICK_DEADBAND_US)
-ALT_STICK_DEADBAND_US = 90
-_CLIMB_ABOVE_US, _DESCEND_BELOW_US = 1500 + ALT_STICK_DEADBAND_US, 1500 - ALT_STICK_DEADBAND_US
+#: ALT_HOLD's stick dead band round centre (firmware_model.modes.alt_hold reads it)
+ALT_STICK_DEADBAND_US = CL.ALT_STICK_DEADBAND_US
 
 
 def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: float) -> None:

@@ -16,6 +16,8 @@ disarm and re-arm in ALT_HOLD, and the settings that keep or refuse the program
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -218,3 +220,77 @@ def test_alt_hold_program_under_other_settings_bit_for_bit(tmp_path, monkeypatch
     else:
         assert (calls > 150) if flies else (calls == 0)
     _same(fast, ref)
+
+
+@pytest.mark.parametrize("variant", ["python", "numba"])
+def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(variant):
+    """Random sticks (the dead band's edges, saturated tilt, a 0 limit), attitudes, heights,
+    heading fusion, hover learning on and off, a held heading or none, disarm and re-arm:
+    ``fly_alt_hold`` against ``stick_setpoint`` + ``hold_altitude`` + ``FlightControl.run``."""
+    from types import SimpleNamespace
+
+    from firmware_model.messages import AttitudeEstimate, FlightMode
+    from firmware_model.modes.alt_hold import hold_altitude
+    from firmware_model.modes.base import new_frame
+    from firmware_model.modules.flight_control import Setpoint, stick_setpoint
+    from firmware_model.modules.hover import HoverThrottle
+    from firmware_model.param_defs import FIRMWARE_PARAMS
+    from firmware_model.params import ParamRegistry
+    from tests.firmware.law_variants import bits, hook
+    from tests.firmware.test_control_law import _Hal, _state
+
+    rng = np.random.default_rng(21)
+    params = ParamRegistry(FIRMWARE_PARAMS)
+    hal_ref, hal_law = _Hal(), _Hal()
+    ref, law = FlightControl(hal_ref, params), FlightControl(hal_law, params, compile=hook(variant))
+    hov_ref, hov_law = HoverThrottle(params), HoverThrottle(params)
+    sp_ref, sp_law = Setpoint(), Setpoint()
+    fw_ref = SimpleNamespace(control=ref, params=params)
+    edges = (1409, 1410, 1411, 1589, 1590, 1591, 1500, 1000, 2000)
+    prog, climbs = None, set()
+    for k in range(1, 2500):
+        if k % 400 == 0:                      # a parameter set: the next program is a new tuple
+            params.set("ATT_MAX_DEG", (0.0, 20.0, 45.0)[k // 400 % 3])
+            params.set("ALT_HOVER_LEARN", k // 400 % 2)
+            params.set("HDG_HOLD", 0 if k % 1200 == 0 else 1)
+            prog = None
+        if k % 700 == 0:                      # disarm, then arm again
+            for fc in (ref, law):
+                fc.reset_flight()
+                fc.zero_integrals()
+        hal_ref.clock.t_us = hal_law.clock.t_us = k * 10_000 + int(rng.integers(0, 3)) * 1000
+        cmds = [int(v) for v in rng.integers(1000, 2001, 8)]
+        cmds[3] = edges[k % len(edges)] if k % 3 else cmds[3]
+        if k % 13 == 0:
+            cmds[0] = cmds[1] = cmds[2] = 1500
+        e = tuple(float(v) for v in rng.uniform(-0.5, 0.5, 3))
+        att = AttitudeEstimate(k * 10_000, (1.0, 0.0, 0.0, 0.0), e, tuple(float(v) for v in rng.normal(0, 1, 3)))
+        height, climb = float(rng.uniform(0, 5)), float(rng.normal(0, 0.1))
+        heading = float(rng.uniform(-3, 3)) if k % 5 == 0 else None
+        dt = 0.01
+        if ref.altitude_target_m is None or prog is None:
+            # the frame the mode's run flies (the task's slow path): both take it
+            for fc, sp, hv in ((ref, sp_ref, hov_ref), (law, sp_law, hov_law)):
+                fc.altitude_target_m = None if k % 2 else fc.altitude_target_m
+                stick_setpoint(sp, cmds, FlightMode.ATTITUDE, math.radians(params.get("ATT_MAX_DEG")))
+                hold_altitude(SimpleNamespace(control=fc, params=params), sp, cmds[3],
+                              new_frame(att, height, climb, e[2], None, dt), params.get("ALT_RATE_M_S"))
+                fc.hover_us = hv.hover_us
+                fc.heading_override_rad = heading
+                fc.run(True, sp, att, height, climb, cmds[3], hv, dt)
+            prog = (hov_law.learning(), math.radians(params.get("ATT_MAX_DEG")), params.get("ALT_RATE_M_S"))
+        else:
+            stick_setpoint(sp_ref, cmds, FlightMode.ATTITUDE, math.radians(params.get("ATT_MAX_DEG")))
+            hold_altitude(fw_ref, sp_ref, cmds[3], new_frame(att, height, climb, e[2], None, dt),
+                          params.get("ALT_RATE_M_S"))
+            ref.hover_us = hov_ref.hover_us
+            ref.heading_override_rad = law.heading_override_rad = heading
+            ref.run(True, sp_ref, att, height, climb, cmds[3], hov_ref, dt)
+            law.fly_alt_hold(sp_law, cmds, att, height, climb, heading, hov_law, prog, dt)
+        climbs.add(sp_ref.climb_m_s)
+        assert _state(law, hal_law) == _state(ref, hal_ref), k
+        assert bits([hov_law.value_us, law.hover_us]) == bits([hov_ref.value_us, ref.hover_us]), k
+        for name in Setpoint.__slots__:
+            a, b = getattr(sp_ref, name), getattr(sp_law, name)
+            assert type(a) is type(b) and (bits(a) == bits(b) if isinstance(a, float) else a == b), (k, name)
+    assert len(climbs) == 3                   # climbing, holding and descending were flown
