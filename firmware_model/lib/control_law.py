@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from firmware_model.lib.rc import ANGLE_RAD_PER_US as ANGLE_PER_US
 from firmware_model.lib.rc import MIDCOMMAND_US
 from firmware_model.lib.rc import RATE_RAD_S_PER_US as RATE_PER_US
@@ -90,7 +92,9 @@ SPO_PITCH = SPO_ROLL + 1              # (rad/s), climb (m/s) and altitude target
 SPO_YAW_RATE = SPO_PITCH + 1
 SPO_CLIMB = SPO_YAW_RATE + 1
 SPO_ALT = SPO_CLIMB + 1
-P_HDG_MODE = SPO_ALT + 1              # settings: HDG_MODE (HDG_HOLD), LEARN, the frame's dt (s),
+THR_INT = SPO_ALT + 1                 # out: THROTTLE and the OUT pulses as int64 (the slots'
+OUT_INT = THR_INT + 1                 # bytes; the program's unpack reads them as Python ints)
+P_HDG_MODE = OUT_INT + MOTORS             # settings: HDG_MODE (HDG_HOLD), LEARN, the frame's dt (s),
 P_LEARN = P_HDG_MODE + 1              # the tilt limit (rad), ALT_RATE_M_S
 P_DT = P_LEARN + 1
 P_MAX_TILT = P_DT + 1
@@ -117,7 +121,9 @@ OUTPUTS_FORMAT = f"@{SPO_ROLL - IN_FLIGHT}d"
 #: the program's settings, per-frame inputs and outputs (with the setpoint's), as struct formats
 PROGRAM_SETTINGS_FORMAT = f"@{PROG - P_HDG_MODE}d"
 PROGRAM_INPUTS_FORMAT = f"@{LEN - PROG}d"
-PROGRAM_OUTPUTS_FORMAT = f"@{P_HDG_MODE - IN_FLIGHT}d"
+#: (the outputs: IN_FLIGHT, HOLD_SET..CMD+2, SPO_*, then THR_INT and OUT_INT as int64; THROTTLE
+#: and OUT skipped)
+PROGRAM_OUTPUTS_FORMAT = f"@d8x{CMD + 3 - HOLD_SET}d{8 * MOTORS}x{THR_INT - SPO_ROLL}d{1 + MOTORS}q"
 #: fcsim ALT_HOLD's stick dead band round centre (µs)
 ALT_STICK_DEADBAND_US = 90
 
@@ -275,9 +281,12 @@ def control_step(b):
     stick = b[STICK] if b[STICK_SET] != 0.0 else throttle
     if stick < b[LOW_STICK] and not (in_flight and b[RATE_MODE] != 0.0):
         hi = b[MIN_ARMED]
+    whole = b.view(np.int64)
+    whole[THR_INT] = int(throttle)
     for k in range(MOTORS):
         v = b[OUT + k] - excess
-        b[OUT + k] = lo if v < lo else (hi if v > hi else v)
+        b[OUT + k] = v = lo if v < lo else (hi if v > hi else v)
+        whole[OUT_INT + k] = int(v)
 
 
 class PidSlot:

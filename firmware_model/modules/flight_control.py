@@ -318,8 +318,8 @@ class FlightControl:
                       self.altitude_target_m, self.in_flight, 0.0 if held is None else 1.0,
                       0.0 if held is None else held, base)
         self._law(b)
-        (in_flight, throttle, hold_set, hold, value_us, c0, c1, c2, o0, o1, o2, o3,
-         sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, alt_sp) = _unpack_program(b, _OUT_AT)
+        (in_flight, hold_set, hold, value_us, c0, c1, c2, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s,
+         sp.climb_m_s, alt_sp, self.throttle_us, o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
         sp.altitude_m = self.altitude_target_m = alt_sp
         if self._prog_learn:
             hover.value_us = value_us
@@ -327,8 +327,7 @@ class FlightControl:
             self.hold_heading_rad = hold if hold_set != 0.0 else None
         self.in_flight = in_flight != 0.0
         self.axis_cmd = (c0, c1, c2)
-        self.throttle_us = int(throttle)
-        self.motors_us = motors = [int(o0), int(o1), int(o2), int(o3)]
+        self.motors_us = motors = [o0, o1, o2, o3]
         self._hal.pwm.write_us(motors)
 
     def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:

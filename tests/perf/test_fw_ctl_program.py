@@ -288,6 +288,7 @@ def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(var
             ref.run(True, sp_ref, att, height, climb, cmds[3], hov_ref, dt)
             law.fly_alt_hold(sp_law, cmds, att, height, climb, heading, hov_law, prog, dt)
         climbs.add(sp_ref.climb_m_s)
+        assert all(type(v) is int for v in (*law.motors_us, *hal_law.pwm.out, law.throttle_us)), k
         assert _state(law, hal_law) == _state(ref, hal_ref), k
         assert bits([hov_law.value_us, law.hover_us]) == bits([hov_ref.value_us, ref.hover_us]), k
         for name in Setpoint.__slots__:
