@@ -243,7 +243,7 @@ class Firmware:
 
         A mode whose per-frame setpoint is arithmetic (``Mode.program``: fcsim's ALT_HOLD) flies
         it in the control law's call while the mode, the parameter version and the vehicle's
-        state allow (armed, estimates present, a held altitude target); the frame before it,
+        state allow (armed, estimates present); the frame before it,
         and every frame of the other modes, runs the mode's ``run`` here."""
         c = self.commander
         prog = self._ctl_prog
@@ -251,7 +251,7 @@ class Firmware:
             att = self.attitude_topic.latest
             alt = self.altitude_topic.latest
             control = self.control
-            if att is not None and alt is not None and control.altitude_target_m is not None:
+            if att is not None and alt is not None:
                 if self._ctl_hdg_fusion:
                     control.heading_override_rad = heading = self.heading_fusion.heading_rad
                 else:

@@ -94,7 +94,9 @@ SPO_CLIMB = SPO_YAW_RATE + 1
 SPO_ALT = SPO_CLIMB + 1
 THR_INT = SPO_ALT + 1                 # out: THROTTLE and the OUT pulses as int64 (the slots'
 OUT_INT = THR_INT + 1                 # bytes; the program's unpack reads them as Python ints)
-P_HDG_MODE = OUT_INT + MOTORS             # settings: HDG_MODE (HDG_HOLD), LEARN, the frame's dt (s),
+ALT_SET = OUT_INT + MOTORS            # in/out: 1.0 when ALT_TARGET holds the altitude target (m);
+ALT_TARGET = ALT_SET + 1              # FlightControl.altitude_target_m, the program updates it
+P_HDG_MODE = ALT_TARGET + 1             # settings: HDG_MODE (HDG_HOLD), LEARN, the frame's dt (s),
 P_LEARN = P_HDG_MODE + 1              # the tilt limit (rad), ALT_RATE_M_S
 P_DT = P_LEARN + 1
 P_MAX_TILT = P_DT + 1
@@ -108,22 +110,16 @@ P_HDG = P_GYRO + 3
 P_HEIGHT = P_HDG + 1
 P_CLIMB = P_HEIGHT + 1
 P_STICKS = P_CLIMB + 1                # in: the roll, pitch, yaw, throttle commands (µs)
-P_BASE = P_STICKS + 4                 # in: BASE, the altitude target before this frame (m),
-P_ALT_TARGET = P_BASE + 1             # IN_FLIGHT, HOLD_SET, HOLD, HOVER
-P_IN_FLIGHT = P_ALT_TARGET + 1
-P_HOLD_SET = P_IN_FLIGHT + 1
-P_HOLD = P_HOLD_SET + 1
-P_HOVER = P_HOLD + 1
-LEN = P_HOVER + 1
+P_BASE = P_STICKS + 4                 # in: BASE and HOVER (IN_FLIGHT, HOLD_SET, HOLD, ALT_* in place)
+LEN = P_BASE + 1
 #: the per-frame inputs NOW..HOVER and the outputs IN_FLIGHT..OUT+3, as struct formats
 INPUTS_FORMAT = f"@{HOVER + 1 - NOW}d"
 OUTPUTS_FORMAT = f"@{SPO_ROLL - IN_FLIGHT}d"
 #: the program's settings, per-frame inputs and outputs (with the setpoint's), as struct formats
 PROGRAM_SETTINGS_FORMAT = f"@{PROG - P_HDG_MODE}d"
 PROGRAM_INPUTS_FORMAT = f"@{LEN - PROG}d"
-#: (the outputs: IN_FLIGHT, HOLD_SET..CMD+2, SPO_*, then THR_INT and OUT_INT as int64; THROTTLE
-#: and OUT skipped)
-PROGRAM_OUTPUTS_FORMAT = f"@d8x{CMD + 3 - HOLD_SET}d{8 * MOTORS}x{THR_INT - SPO_ROLL}d{1 + MOTORS}q"
+#: (the outputs from IN_FLIGHT: HOVER, CMD, SPO_*, then THR_INT and OUT_INT as int64; the rest skipped)
+PROGRAM_OUTPUTS_FORMAT = f"@{8 * (HOVER - IN_FLIGHT)}x{CMD + 3 - HOVER}d{8 * MOTORS}x{THR_INT - SPO_ROLL}d{1 + MOTORS}q"
 #: fcsim ALT_HOLD's stick dead band round centre (µs)
 ALT_STICK_DEADBAND_US = 90
 
@@ -166,8 +162,7 @@ def control_step(b):
         b[NOW], b[ROLL], b[PITCH], b[HDG], b[HEIGHT], b[CLIMB] = (
             b[P_NOW], b[P_ROLL], b[P_PITCH], b[P_HDG], b[P_HEIGHT], b[P_CLIMB])
         b[GYRO], b[GYRO + 1], b[GYRO + 2] = b[P_GYRO], b[P_GYRO + 1], b[P_GYRO + 2]
-        b[BASE], b[IN_FLIGHT], b[HOLD_SET], b[HOLD], b[HOVER] = (
-            b[P_BASE], b[P_IN_FLIGHT], b[P_HOLD_SET], b[P_HOLD], b[P_HOVER])
+        b[BASE] = b[HOVER] = b[P_BASE]
         b[RATES], b[STICK_SET], b[RATE_MODE], b[THR_MODE], b[YAW_SP_SET], b[YAW_SP] = (
             0.0, 1.0, 0.0, 1.0, 0.0, 0.0)
         b[HDG_MODE], b[LEARN], b[LEARN_DT] = b[P_HDG_MODE], b[P_LEARN], b[P_DT]
@@ -186,7 +181,10 @@ def control_step(b):
             climb_sp = -b[P_ALT_RATE]
         else:
             climb_sp = 0.0
-        alt_sp = b[P_ALT_TARGET] + climb_sp * b[P_DT]
+        if b[ALT_SET] == 0.0:
+            b[ALT_SET], b[ALT_TARGET] = 1.0, b[HEIGHT]
+        alt_sp = b[ALT_TARGET] + climb_sp * b[P_DT]
+        b[ALT_TARGET] = alt_sp
         b[SP_A], b[SP_B], b[YAW_RATE], b[YAW_STICK], b[STICK] = sp_a, sp_b, yaw_rate, yaw_rate, stick
         b[ALT_SP], b[CLIMB_SP] = alt_sp, climb_sp
         b[SPO_ROLL], b[SPO_PITCH], b[SPO_YAW_RATE], b[SPO_CLIMB], b[SPO_ALT] = (

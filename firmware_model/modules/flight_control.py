@@ -70,7 +70,9 @@ class FlightControl:
     """``compile``: the builder's hook (``firmware_model.lib.law_compiler``).  None flies the
     readable cascade below; a hook flies :func:`~firmware_model.lib.control_law.control_step`
     compiled, its seven PIDs' states in the law's buffer behind :class:`PidSlot` views
-    (``self.pid`` reads the same either way)."""
+    (``self.pid`` reads the same either way).  ``in_flight``, ``hold_heading_rad`` and
+    ``altitude_target_m`` live in that buffer's slots on both paths (so the law's call
+    updates them in place), behind properties that read and write them as before."""
 
     def __init__(self, hal: Hal, params: ParamRegistry, compile=None) -> None:
         self._hal = hal
@@ -80,9 +82,9 @@ class FlightControl:
                     ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "att_gyro_roll",
                      "att_gyro_pitch", "heading", "alt", "zdamp")}
         self._law = None if compile is None else compiled(CL.control_step, compile)
+        self._b = np.zeros(CL.LEN)
+        self._m = memoryview(self._b)
         if self._law is not None:
-            self._b = np.zeros(CL.LEN)
-            self._m = memoryview(self._b)
             for k, name in enumerate(CL.PID_NAMES):
                 self.pid[name] = CL.PidSlot(self._m, k * CL.PID_SLOTS)
             for k, row in enumerate(QUAD_X):
@@ -95,14 +97,52 @@ class FlightControl:
         self.motors_us: list[int] = [1000, 1000, 1000, 1000]
         self.axis_cmd = (0.0, 0.0, 0.0)
         self.throttle_us = 1000
-        self.hold_heading_rad: float | None = None
-        self.altitude_target_m: float | None = None
+        self.hold_heading_rad = None
+        self.altitude_target_m = None
         #: the altitude controller's base throttle (learnt, firmware_model.modules.hover); None: ALT_HOVER_US
         self.hover_us: float | None = None
         #: heading for the heading hold from AeroQuad's MARG heading filter (HDG_FUSION 1); None: the estimator's yaw
         self.heading_override_rad: float | None = None
         #: AeroQuad's heading hold (HDG_CAPTURE_MS > 0)
         self.heading_aq = AeroQuadHeadingHold()
+
+    # -- the state the law's call updates in place (its buffer's slots) -----------------
+    @property
+    def in_flight(self) -> bool:
+        """AeroQuad's ``inFlight``: set once the throttle passes the armed minimum, until disarm."""
+        return self._m[CL.IN_FLIGHT] != 0.0
+
+    @in_flight.setter
+    def in_flight(self, v: bool) -> None:
+        self._m[CL.IN_FLIGHT] = 1.0 if v else 0.0
+
+    @property
+    def hold_heading_rad(self) -> float | None:
+        """The heading the heading hold holds (None: none captured)."""
+        m = self._m
+        return m[CL.HOLD] if m[CL.HOLD_SET] != 0.0 else None
+
+    @hold_heading_rad.setter
+    def hold_heading_rad(self, v: float | None) -> None:
+        m = self._m
+        if v is None:
+            m[CL.HOLD_SET] = 0.0
+        else:
+            m[CL.HOLD_SET], m[CL.HOLD] = 1.0, v
+
+    @property
+    def altitude_target_m(self) -> float | None:
+        """The altitude controller's target (None: the throttle is flown as given)."""
+        m = self._m
+        return m[CL.ALT_TARGET] if m[CL.ALT_SET] != 0.0 else None
+
+    @altitude_target_m.setter
+    def altitude_target_m(self, v: float | None) -> None:
+        m = self._m
+        if v is None:
+            m[CL.ALT_SET] = 0.0
+        else:
+            m[CL.ALT_SET], m[CL.ALT_TARGET] = 1.0, v
 
     def _refresh(self) -> None:
         p = self._params
@@ -230,7 +270,7 @@ class FlightControl:
         hdg = yaw if ovr is None else ovr
         rates = sp.rates_rad_s
         yaw_rate = sp.yaw_rate_rad_s if rates is None else rates[2]
-        hdg_mode = hold_set = hold = yaw_sp_set = yaw_sp = 0.0
+        hdg_mode = yaw_sp_set = yaw_sp = 0.0
         alt_sp = climb_sp = base = 0.0
         thr_mode = 0.0
         timed_capture = self._timed_capture_cfg and sp.yaw_rad is None
@@ -251,11 +291,9 @@ class FlightControl:
                     base = self._alt_hover_us
             if self._hdg_hold:
                 hdg_mode = 1.0
-                target, held = sp.yaw_rad, self.hold_heading_rad
+                target = sp.yaw_rad
                 if target is not None:
                     yaw_sp_set, yaw_sp = 1.0, target
-                if held is not None:
-                    hold_set, hold = 1.0, held
         if rates is None:
             mode_rates, sp_a, sp_b = 0.0, sp.roll_rad, sp.pitch_rad
         else:
@@ -270,6 +308,8 @@ class FlightControl:
         else:
             learn = value_us = 0.0
         b = self._b
+        m = self._m                          # the held heading as it is (the law's slots; the
+        hold_set, hold = m[CL.HOLD_SET], m[CL.HOLD]   # law reads HOLD only with HOLD_SET 1.0)
         _pack_inputs(b, _IN_AT, now, mode_rates, sp_a, sp_b, roll, pitch, gx, gy, gz, yaw_rate,
                      stick_set, stick_us, sp.rate_mode, thr_mode, alt_sp, climb_sp, height_m,
                      climb_m_s, base, hdg_mode, hdg, yaw_sp_set, yaw_sp, sp.yaw_rate_rad_s,
@@ -279,9 +319,7 @@ class FlightControl:
          c0, c1, c2, o0, o1, o2, o3) = _unpack_outputs(b, _OUT_AT)
         if learn:
             hover.value_us = value_us
-        if not timed_capture and hdg_mode:
-            self.hold_heading_rad = hold if hold_set != 0.0 else None
-        self.in_flight = in_flight != 0.0
+        # in_flight and the held heading: the law left them in their slots
         self.axis_cmd = (c0, c1, c2)
         self.throttle_us = int(throttle)
         self.motors_us = motors = [int(o0), int(o1), int(o2), int(o3)]
@@ -296,7 +334,8 @@ class FlightControl:
         (``stick_setpoint`` in attitude mode, then ``hold_altitude``) before the cascade, so this
         frame equals that run followed by ``run(True, sp, att, height_m, climb_m_s, stick, hover)``
         for the case the firmware's control task hands it: the law compiled, the settings of this
-        parameter version read (``_refresh``), a held altitude target, no timed heading capture.
+        parameter version read (``_refresh``), no timed heading capture (the law takes the
+        frame's height as the target when none is held, as ``hold_altitude`` does).
         ``prog``: ``(hover.learning(), max_tilt_rad, rate_m_s)`` of this parameter version, a new
         tuple per version (its settings are written into the law's buffer when it changes).
         ``sp.yaw_rad``, ``rates_rad_s`` and ``rate_mode`` keep the None, None, False the mode's
@@ -309,23 +348,16 @@ class FlightControl:
                            max_tilt_rad, rate_m_s)
         roll, pitch, yaw = att.euler_rad
         gx, gy, gz = att.rates_rad_s
-        held = self.hold_heading_rad
         base = self.hover_us = hover.value_us
         sp.throttle_us = stick = cmds[_CH_THROTTLE]
         _pack_program(b, _PROG_AT, 1.0, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
                       yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
-                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base,
-                      self.altitude_target_m, self.in_flight, 0.0 if held is None else 1.0,
-                      0.0 if held is None else held, base)
+                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
         self._law(b)
-        (in_flight, hold_set, hold, value_us, c0, c1, c2, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s,
-         sp.climb_m_s, alt_sp, self.throttle_us, o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
-        sp.altitude_m = self.altitude_target_m = alt_sp
+        (value_us, c0, c1, c2, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
+         self.throttle_us, o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
         if self._prog_learn:
             hover.value_us = value_us
-        if self._hdg_hold:
-            self.hold_heading_rad = hold if hold_set != 0.0 else None
-        self.in_flight = in_flight != 0.0
         self.axis_cmd = (c0, c1, c2)
         self.motors_us = motors = [o0, o1, o2, o3]
         self._hal.pwm.write_us(motors)

@@ -268,10 +268,11 @@ def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(var
         height, climb = float(rng.uniform(0, 5)), float(rng.normal(0, 0.1))
         heading = float(rng.uniform(-3, 3)) if k % 5 == 0 else None
         dt = 0.01
-        if ref.altitude_target_m is None or prog is None:
+        if k % 17 == 0:                       # no target held: the frame's height becomes it
+            ref.altitude_target_m = law.altitude_target_m = None
+        if prog is None:
             # the frame the mode's run flies (the task's slow path): both take it
             for fc, sp, hv in ((ref, sp_ref, hov_ref), (law, sp_law, hov_law)):
-                fc.altitude_target_m = None if k % 2 else fc.altitude_target_m
                 stick_setpoint(sp, cmds, FlightMode.ATTITUDE, math.radians(params.get("ATT_MAX_DEG")))
                 hold_altitude(SimpleNamespace(control=fc, params=params), sp, cmds[3],
                               new_frame(att, height, climb, e[2], None, dt), params.get("ALT_RATE_M_S"))
