@@ -118,8 +118,10 @@ OUTPUTS_FORMAT = f"@{SPO_ROLL - IN_FLIGHT}d"
 #: the program's settings, per-frame inputs and outputs (with the setpoint's), as struct formats
 PROGRAM_SETTINGS_FORMAT = f"@{PROG - P_HDG_MODE}d"
 PROGRAM_INPUTS_FORMAT = f"@{LEN - PROG}d"
-#: (the outputs from IN_FLIGHT: HOVER, CMD, SPO_*, then THR_INT and OUT_INT as int64; the rest skipped)
-PROGRAM_OUTPUTS_FORMAT = f"@{8 * (HOVER - IN_FLIGHT)}x{CMD + 3 - HOVER}d{8 * MOTORS}x{THR_INT - SPO_ROLL}d{1 + MOTORS}q"
+#: (the outputs from IN_FLIGHT: HOVER, SPO_*, then OUT_INT as int64; the rest skipped: FlightControl
+#: reads in_flight, the held heading, CMD and THR_INT from their slots)
+PROGRAM_OUTPUTS_FORMAT = (f"@{8 * (HOVER - IN_FLIGHT)}xd{8 * (SPO_ROLL - CMD)}x{THR_INT - SPO_ROLL}d"
+                          f"8x{MOTORS}q")
 #: fcsim ALT_HOLD's stick dead band round centre (µs)
 ALT_STICK_DEADBAND_US = 90
 

@@ -37,6 +37,7 @@ _pack_settings = struct.Struct(CL.PROGRAM_SETTINGS_FORMAT).pack_into
 _pack_program = struct.Struct(CL.PROGRAM_INPUTS_FORMAT).pack_into
 _unpack_program = struct.Struct(CL.PROGRAM_OUTPUTS_FORMAT).unpack_from
 _SET_AT, _PROG_AT = 8 * CL.P_HDG_MODE, 8 * CL.PROG
+_unpack_cmd, _CMD_AT = struct.Struct("@3d").unpack_from, 8 * CL.CMD
 
 #: PIDs zeroed by AeroQuad's zeroIntegralError (not heading, not the inner attitude-gyro loops)
 ZEROED_ON_ARM = ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "alt")
@@ -84,6 +85,7 @@ class FlightControl:
         self._law = None if compile is None else compiled(CL.control_step, compile)
         self._b = np.zeros(CL.LEN)
         self._m = memoryview(self._b)
+        self._mi = self._m.cast("B").cast("q")       # the int64 slots (THR_INT, OUT_INT)
         if self._law is not None:
             for k, name in enumerate(CL.PID_NAMES):
                 self.pid[name] = CL.PidSlot(self._m, k * CL.PID_SLOTS)
@@ -115,6 +117,25 @@ class FlightControl:
     @in_flight.setter
     def in_flight(self, v: bool) -> None:
         self._m[CL.IN_FLIGHT] = 1.0 if v else 0.0
+
+    @property
+    def axis_cmd(self) -> tuple[float, float, float]:
+        """The roll, pitch, yaw axis commands of the last armed frame (µs, not truncated)."""
+        return _unpack_cmd(self._b, _CMD_AT)
+
+    @axis_cmd.setter
+    def axis_cmd(self, v) -> None:
+        m = self._m
+        m[CL.CMD], m[CL.CMD + 1], m[CL.CMD + 2] = v
+
+    @property
+    def throttle_us(self) -> int:
+        """The throttle the last armed frame flew (µs)."""
+        return self._mi[CL.THR_INT]
+
+    @throttle_us.setter
+    def throttle_us(self, v: int) -> None:
+        self._mi[CL.THR_INT] = v
 
     @property
     def hold_heading_rad(self) -> float | None:
@@ -319,9 +340,7 @@ class FlightControl:
          c0, c1, c2, o0, o1, o2, o3) = _unpack_outputs(b, _OUT_AT)
         if learn:
             hover.value_us = value_us
-        # in_flight and the held heading: the law left them in their slots
-        self.axis_cmd = (c0, c1, c2)
-        self.throttle_us = int(throttle)
+        # in_flight, the held heading, the axis commands and the throttle: the law left them in their slots
         self.motors_us = motors = [int(o0), int(o1), int(o2), int(o3)]
         self._hal.pwm.write_us(motors)
         return motors
@@ -354,11 +373,10 @@ class FlightControl:
                       yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
                       cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
         self._law(b)
-        (value_us, c0, c1, c2, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
-         self.throttle_us, o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
+        (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
+         o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
         if self._prog_learn:
             hover.value_us = value_us
-        self.axis_cmd = (c0, c1, c2)
         self.motors_us = motors = [o0, o1, o2, o3]
         self._hal.pwm.write_us(motors)
 
