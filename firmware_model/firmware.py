@@ -16,6 +16,7 @@ from typing import Callable
 from firmware_model.api import FirmwareApi
 from firmware_model.bus import Topic
 from firmware_model.hal import Hal
+from firmware_model.lib.control_law import PROG_ALT_HOLD
 from firmware_model.messages import (
     AltitudeEstimate, AttitudeEstimate, AttitudeTarget, CommandOutcome, FlightMode, ImuSample,
     LandedState, MagSample, PositionEstimate, SensorHealth, SystemState, VehicleStatus,
@@ -106,7 +107,7 @@ class Firmware:
         self._frame_dt_s = 1.0 / fast
         self._ctl_version = -1               # parameter version the control task's settings are from
         self._ctl_mode = self._ctl_mode_obj = None   # the control task's mode and its class
-        #: (hover learning, *the mode's program) for the control law's call, None: the mode's run
+        #: the mode's program for the control law's call (see the end of _control_task), None: its run
         self._ctl_prog: tuple | None = None
         self.scheduler = Scheduler(fast, tasks, stopwatch=stopwatch)
         if api is None:
@@ -241,24 +242,35 @@ class Firmware:
     def _control_task(self) -> None:
         """The active mode fills the setpoint; the cascade, mixer and PWM follow.
 
-        A mode whose per-frame setpoint is arithmetic (``Mode.program``: fcsim's ALT_HOLD) flies
-        it in the control law's call while the mode, the parameter version and the vehicle's
-        state allow (armed, estimates present); the frame before it,
-        and every frame of the other modes, runs the mode's ``run`` here."""
+        A mode whose per-frame setpoint is arithmetic (``Mode.program``: fcsim's ALT_HOLD, RATE,
+        ATTITUDE) flies it in the control law's call while the mode, the parameter version and
+        the vehicle's state allow (armed, an attitude estimate; ALT_HOLD: a height estimate;
+        RATE and ATTITUDE: no failsafe, the throttle stick not centred on hover); the frame
+        before it, and every frame of the other modes, runs the mode's ``run`` here."""
         c = self.commander
         prog = self._ctl_prog
         if prog is not None and c.mode is self._ctl_mode and self.params.version == self._ctl_version and c.armed:
             att = self.attitude_topic.latest
             alt = self.altitude_topic.latest
-            control = self.control
-            if att is not None and alt is not None:
+            if att is not None:
+                control = self.control
                 if self._ctl_hdg_fusion:
                     control.heading_override_rad = heading = self.heading_fusion.heading_rad
                 else:
                     heading = None
-                control.fly_alt_hold(self.setpoint, self.receiver.commands_us, att, alt.height_m,
-                                     alt.climb_m_s, heading, self.hover, prog, self._frame_dt_s)
-                return
+                if prog[0] == PROG_ALT_HOLD:
+                    if alt is not None:
+                        control.fly_alt_hold(self.setpoint, self.receiver.commands_us, att, alt.height_m,
+                                             alt.climb_m_s, heading, self.hover, prog, self._frame_dt_s)
+                        return
+                elif c.failsafe is None and not (prog[4] and self.receiver.joystick_throttle):
+                    if alt is None:
+                        height_m = climb_m_s = 0.0
+                    else:
+                        height_m, climb_m_s = alt.height_m, alt.climb_m_s
+                    control.fly_sticks(self.setpoint, self.receiver.commands_us, att, height_m,
+                                       climb_m_s, heading, self.hover, prog, self._frame_dt_s)
+                    return
         sp = self.setpoint
         # current_frame, inlined (the one Frame of this frame)
         att = self.attitude_topic.latest
@@ -295,7 +307,12 @@ class Firmware:
         control.run(armed, sp, att, height_m, climb_m_s, stick, learn, self._frame_dt_s)
         # the next frames' program (control.run read this parameter version's settings)
         prog = m.program() if control.law_programs() else None
-        self._ctl_prog = None if prog is None else (hover.learning(), *prog)
+        if prog is not None:
+            # (kind, learn, max_tilt_rad, rate_m_s, a joystick's throttle would be centred)
+            kind = prog[0]
+            learn = hover.learning() if kind == PROG_ALT_HOLD else False
+            prog = (kind, learn, prog[1], prog[2], kind != PROG_ALT_HOLD and hover.stick_curve() == 0)
+        self._ctl_prog = prog
 
     def _battery_ceiling_us(self, throttle_us: int) -> int:
         """The auto-descent throttle ceiling (FS_BAT_ACTION 1).

@@ -101,7 +101,8 @@ P_LEARN = P_HDG_MODE + 1              # the tilt limit (rad), ALT_RATE_M_S
 P_DT = P_LEARN + 1
 P_MAX_TILT = P_DT + 1
 P_ALT_RATE = P_MAX_TILT + 1
-PROG = P_ALT_RATE + 1                 # in: 1.0 run the program this call (the law clears it)
+PROG = P_ALT_RATE + 1                 # in: the program to run this call (the law clears it), 0.0 none
+PROG_ALT_HOLD, PROG_ATTITUDE, PROG_RATE = 1.0, 2.0, 3.0
 P_NOW = PROG + 1                      # in: NOW, ROLL, PITCH, GYRO (3), HDG, HEIGHT, CLIMB
 P_ROLL = P_NOW + 1
 P_PITCH = P_ROLL + 1
@@ -158,35 +159,50 @@ def control_step(b):
         b[o + LAST] = measurement
         return b[o + KP] * error + b[o + KI] * b[o + INTEG] + d_term
 
-    if b[PROG] != 0.0:
-        # fcsim's ALT_HOLD: AltHoldMode.run (stick_setpoint in attitude mode, hold_altitude)
+    kind = b[PROG]
+    if kind != 0.0:
+        # a mode's setpoint from the sticks (stick_setpoint): PROG_ALT_HOLD fcsim's ALT_HOLD
+        # (AltHoldMode.run: attitude sticks, then hold_altitude), PROG_ATTITUDE / PROG_RATE
+        # StickMode.run with the throttle stick flown as given (then FlightControl._throttle's min)
         b[PROG] = 0.0
         b[NOW], b[ROLL], b[PITCH], b[HDG], b[HEIGHT], b[CLIMB] = (
             b[P_NOW], b[P_ROLL], b[P_PITCH], b[P_HDG], b[P_HEIGHT], b[P_CLIMB])
         b[GYRO], b[GYRO + 1], b[GYRO + 2] = b[P_GYRO], b[P_GYRO + 1], b[P_GYRO + 2]
         b[BASE] = b[HOVER] = b[P_BASE]
-        b[RATES], b[STICK_SET], b[RATE_MODE], b[THR_MODE], b[YAW_SP_SET], b[YAW_SP] = (
-            0.0, 1.0, 0.0, 1.0, 0.0, 0.0)
+        b[STICK_SET], b[YAW_SP_SET], b[YAW_SP] = 1.0, 0.0, 0.0
         b[HDG_MODE], b[LEARN], b[LEARN_DT] = b[P_HDG_MODE], b[P_LEARN], b[P_DT]
-        limit = b[P_MAX_TILT]
         stick = b[P_STICKS + 3]
         yaw_rate = (b[P_STICKS + 2] - MID_US) * RATE_PER_US
-        a = (b[P_STICKS] - MID_US) * ANGLE_PER_US
-        a = a if a < limit else limit
-        sp_a = a if a > -limit else -limit
-        a = -((b[P_STICKS + 1] - MID_US) * ANGLE_PER_US)
-        a = a if a < limit else limit
-        sp_b = a if a > -limit else -limit
-        if stick > MID_US + ALT_STICK_DEADBAND_US:
-            climb_sp = b[P_ALT_RATE]
-        elif stick < MID_US - ALT_STICK_DEADBAND_US:
-            climb_sp = -b[P_ALT_RATE]
+        if kind == PROG_RATE:
+            b[RATES] = b[RATE_MODE] = 1.0
+            sp_a = (b[P_STICKS] - MID_US) * RATE_PER_US
+            sp_b = -((b[P_STICKS + 1] - MID_US) * RATE_PER_US)
         else:
-            climb_sp = 0.0
-        if b[ALT_SET] == 0.0:
-            b[ALT_SET], b[ALT_TARGET] = 1.0, b[HEIGHT]
-        alt_sp = b[ALT_TARGET] + climb_sp * b[P_DT]
-        b[ALT_TARGET] = alt_sp
+            b[RATES] = b[RATE_MODE] = 0.0
+            limit = b[P_MAX_TILT]
+            a = (b[P_STICKS] - MID_US) * ANGLE_PER_US
+            a = a if a < limit else limit
+            sp_a = a if a > -limit else -limit
+            a = -((b[P_STICKS + 1] - MID_US) * ANGLE_PER_US)
+            a = a if a < limit else limit
+            sp_b = a if a > -limit else -limit
+        if kind == PROG_ALT_HOLD:
+            b[THR_MODE] = 1.0
+            if stick > MID_US + ALT_STICK_DEADBAND_US:
+                climb_sp = b[P_ALT_RATE]
+            elif stick < MID_US - ALT_STICK_DEADBAND_US:
+                climb_sp = -b[P_ALT_RATE]
+            else:
+                climb_sp = 0.0
+            if b[ALT_SET] == 0.0:
+                b[ALT_SET], b[ALT_TARGET] = 1.0, b[HEIGHT]
+            alt_sp = b[ALT_TARGET] + climb_sp * b[P_DT]
+            b[ALT_TARGET] = alt_sp
+        else:
+            b[THR_MODE] = b[ALT_SET] = 0.0                  # altitude_target_m = None
+            climb_sp = alt_sp = 0.0
+            thr_max = b[THR_MAX]
+            b[THROTTLE] = thr_max if thr_max < stick else stick   # min(stick, THR_MAX)
         b[SP_A], b[SP_B], b[YAW_RATE], b[YAW_STICK], b[STICK] = sp_a, sp_b, yaw_rate, yaw_rate, stick
         b[ALT_SP], b[CLIMB_SP] = alt_sp, climb_sp
         b[SPO_ROLL], b[SPO_PITCH], b[SPO_YAW_RATE], b[SPO_CLIMB], b[SPO_ALT] = (

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from firmware_model.lib.control_law import PROG_ALT_HOLD
 from firmware_model.lib.rc import Channel
 from firmware_model.messages import FlightMode
 from firmware_model.lib.pid import PidGains
@@ -73,13 +74,13 @@ class AltHoldMode(Mode):
             self._settings()
         return self._aeroquad
 
-    def program(self) -> tuple[float, float] | None:
+    def program(self) -> tuple[float, float, float] | None:
         """fcsim's hold (ALT_HOLD_TYPE 0) is arithmetic on the sticks and the height, which the
-        control law's call runs (``FlightControl.fly_alt_hold``): ``(max_tilt_rad, rate_m_s)``
-        of this parameter version; AeroQuad's hold (1) runs here every frame (None)."""
+        control law's call runs (``FlightControl.fly_alt_hold``): ``(PROG_ALT_HOLD, max_tilt_rad,
+        rate_m_s)`` of this parameter version; AeroQuad's hold (1) runs here every frame (None)."""
         if self.fw.params.version != self._version:
             self._settings()
-        return None if self._aeroquad else (self._max_tilt_rad, self._rate_m_s)
+        return None if self._aeroquad else (PROG_ALT_HOLD, self._max_tilt_rad, self._rate_m_s)
 
     def refusal(self) -> str | None:
         if self.aeroquad:   # AeroQuad engages whatever the sensors say (stick passes through)

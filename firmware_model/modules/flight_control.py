@@ -355,21 +355,19 @@ class FlightControl:
         for the case the firmware's control task hands it: the law compiled, the settings of this
         parameter version read (``_refresh``), no timed heading capture (the law takes the
         frame's height as the target when none is held, as ``hold_altitude`` does).
-        ``prog``: ``(hover.learning(), max_tilt_rad, rate_m_s)`` of this parameter version, a new
-        tuple per version (its settings are written into the law's buffer when it changes).
+        ``prog``: ``(kind, hover.learning(), max_tilt_rad, rate_m_s, ...)`` of this parameter
+        version, a new tuple per version (its settings are written into the law's buffer when
+        it changes; ``kind`` is ``control_law.PROG_ALT_HOLD``).
         ``sp.yaw_rad``, ``rates_rad_s`` and ``rate_mode`` keep the None, None, False the mode's
         own run of the frame before left.  Proven equal bit for bit (tests/perf/test_fw_ctl_program.py)."""
         b = self._b
         if prog is not self._prog:
-            self._prog = prog
-            self._prog_learn, max_tilt_rad, rate_m_s = prog
-            _pack_settings(b, _SET_AT, 1.0 if self._hdg_hold else 0.0, self._prog_learn, dt_s,
-                           max_tilt_rad, rate_m_s)
+            self._load(prog, dt_s)
         roll, pitch, yaw = att.euler_rad
         gx, gy, gz = att.rates_rad_s
         base = self.hover_us = hover.value_us
         sp.throttle_us = stick = cmds[_CH_THROTTLE]
-        _pack_program(b, _PROG_AT, 1.0, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+        _pack_program(b, _PROG_AT, CL.PROG_ALT_HOLD, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
                       yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
                       cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
         self._law(b)
@@ -379,6 +377,45 @@ class FlightControl:
             hover.value_us = value_us
         self.motors_us = motors = [o0, o1, o2, o3]
         self._hal.pwm.write_us(motors)
+
+    def fly_sticks(self, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float, climb_m_s: float,
+                   heading_rad: float | None, hover, prog: tuple, dt_s: float) -> None:
+        """One armed ATTITUDE or RATE frame whose throttle stick is flown as given, in the law's call.
+
+        The law's program (``PROG_ATTITUDE`` / ``PROG_RATE``) runs ``StickMode.run``'s
+        ``stick_setpoint`` (the throttle through ``HoverThrottle.stick_throttle_us`` when that
+        returns the stick unchanged), so this frame equals that run followed by the control
+        task's ``run(True, sp, att, height_m, climb_m_s, stick)``: no altitude target, no hover
+        learning, and (the task's condition) no battery failsafe's ceiling.  ``prog`` as for
+        :meth:`fly_alt_hold`; ``sp.rates_rad_s`` is made (RATE), the other fields keep what the
+        mode's run of the frame before left."""
+        b = self._b
+        if prog is not self._prog:
+            self._load(prog, dt_s)
+        kind = prog[0]
+        roll, pitch, yaw = att.euler_rad
+        gx, gy, gz = att.rates_rad_s
+        base = self.hover_us = hover.value_us
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        _pack_program(b, _PROG_AT, kind, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+                      yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
+                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
+        self._law(b)
+        _, sp_a, sp_b, yaw_rate, _, _, o0, o1, o2, o3 = _unpack_program(b, _OUT_AT)
+        sp.yaw_rate_rad_s = yaw_rate
+        if kind == CL.PROG_RATE:
+            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+        else:
+            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+        self.motors_us = motors = [o0, o1, o2, o3]
+        self._hal.pwm.write_us(motors)
+
+    def _load(self, prog: tuple, dt_s: float) -> None:
+        """A program's settings into the law's buffer (once per program tuple)."""
+        self._prog = prog
+        _, self._prog_learn, max_tilt_rad, rate_m_s, _ = prog
+        _pack_settings(self._b, _SET_AT, 1.0 if self._hdg_hold else 0.0, self._prog_learn, dt_s,
+                       max_tilt_rad, rate_m_s)
 
     def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:
         thr_max = self._thr_max

@@ -78,6 +78,13 @@ class HoverThrottle:
                 self._param_seen = float(v)
                 self.value_us = float(v)
 
+    def stick_curve(self) -> int:
+        """THR_STICK_CURVE of this parameter version: 0 a joystick's stick is centred on hover,
+        1 every stick, 2 none (:meth:`stick_throttle_us` returns the stick unchanged when not)."""
+        if self._params.version != self._consts_version:
+            self._consts()
+        return self._curve
+
     def stick_throttle_us(self, stick_us: int, receiver) -> int:
         """The collective for a throttle stick: linear, or centre = hover (piecewise linear)."""
         if self._params.version != self._consts_version:

@@ -80,6 +80,16 @@ rc = { throttle = 1500, yaw = 1420 }
 t_s = 9.4
 rc = { yaw = 1500 }
 [[steps]]
+t_s = 9.6
+command = "mode"
+value = "RATE"
+[[steps]]
+t_s = 9.7
+rc = { roll = 1540, yaw = 1450 }
+[[steps]]
+t_s = 9.9
+rc = { roll = 1500, yaw = 1500 }
+[[steps]]
 t_s = 10.0
 command = "mode"
 value = "ATTITUDE"
@@ -157,13 +167,18 @@ def _fly(tmp_path, monkeypatch, scenario: str, compile_hook, programs: bool, par
     monkeypatch.setattr(runner, "firmware_compiler", lambda: compile_hook)
     if not programs:
         monkeypatch.setattr(FlightControl, "law_programs", lambda self: False)
-    calls = [0]
-    fly = FlightControl.fly_alt_hold
+    calls = [0, 0]
+    fly, sticks = FlightControl.fly_alt_hold, FlightControl.fly_sticks
 
     def counted(self, *a):
         calls[0] += 1
         return fly(self, *a)
+
+    def counted_sticks(self, *a):
+        calls[1] += 1
+        return sticks(self, *a)
     monkeypatch.setattr(FlightControl, "fly_alt_hold", counted)
+    monkeypatch.setattr(FlightControl, "fly_sticks", counted_sticks)
     try:
         sim = runner.Simulation(load_vehicle(), seed=11, scenario=load_scenario(path))
         fw = sim.firmware
@@ -179,7 +194,7 @@ def _fly(tmp_path, monkeypatch, scenario: str, compile_hook, programs: bool, par
             modes.add((fw.commander.mode.name, fw.commander.failsafe))
     finally:
         monkeypatch.undo()
-    return np.array(rows), calls[0], modes
+    return np.array(rows), calls, modes
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> None:
@@ -194,9 +209,10 @@ def test_alt_hold_program_flies_the_modes_run_bit_for_bit(tmp_path, monkeypatch,
     fast, calls, modes = _fly(tmp_path, monkeypatch, text, njit_law, True)
     law, none_calls, _ = _fly(tmp_path, monkeypatch, text, njit_law, False)
     ref, ref_calls, _ = _fly(tmp_path, monkeypatch, text, None, True)
-    assert none_calls == 0 and ref_calls == 0
-    assert calls > 250                                       # the program flew most ALT_HOLD frames
+    assert none_calls == [0, 0] and ref_calls == [0, 0]
+    assert calls[0] > 250                                    # the program flew most ALT_HOLD frames
     if scenario == "flight":
+        assert calls[1] > 150                                # and RATE / ATTITUDE frames
         assert {("ALT_HOLD", None), ("ATTITUDE", "battery"), ("ALT_HOLD", "battery")} <= modes
     else:
         assert ("AUTO_LAND", "rc_loss") in modes and ("ALT_HOLD", None) in modes
@@ -211,22 +227,26 @@ def test_alt_hold_program_flies_the_modes_run_bit_for_bit(tmp_path, monkeypatch,
     ((("HDG_FUSION", 1),), True),
     ((("HDG_HOLD", 0), ("ALT_HOVER_LEARN", 0)), True),
     ((("ALT_HOLD_TYPE", 1),), False),                             # AeroQuad's hold: its run()
+    ((("THR_STICK_CURVE", 1),), True),        # RATE / ATTITUDE: the stick centred on hover, their run()
 ])
 def test_alt_hold_program_under_other_settings_bit_for_bit(tmp_path, monkeypatch, params, flies):
     fast, calls, _ = _fly(tmp_path, monkeypatch, FLIGHT, njit_law, True, params, until_s=10.5)
     ref, _, _ = _fly(tmp_path, monkeypatch, FLIGHT, None, True, params, until_s=10.5)
     if flies == "hdg_hold_0":
-        assert 10 <= calls <= 25
+        assert 10 <= calls[0] <= 25
     else:
-        assert (calls > 150) if flies else (calls == 0)
+        assert (calls[0] > 150) if flies else (calls[0] == 0)
     _same(fast, ref)
 
 
+@pytest.mark.parametrize("mode", ["ALT_HOLD", "ATTITUDE", "RATE"])
 @pytest.mark.parametrize("variant", ["python", "numba"])
-def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(variant):
-    """Random sticks (the dead band's edges, saturated tilt, a 0 limit), attitudes, heights,
-    heading fusion, hover learning on and off, a held heading or none, disarm and re-arm:
-    ``fly_alt_hold`` against ``stick_setpoint`` + ``hold_altitude`` + ``FlightControl.run``."""
+def test_the_programs_equal_the_modes_arithmetic_and_run_over_random_frames(variant, mode):
+    """Random sticks (the dead band's edges, saturated tilt, a 0 limit, THR_MAX), attitudes,
+    heights, heading fusion, hover learning on and off, a held heading or none, disarm and
+    re-arm: ``fly_alt_hold`` against ``stick_setpoint`` + ``hold_altitude`` +
+    ``FlightControl.run``, ``fly_sticks`` against ``stick_setpoint`` + ``FlightControl.run``."""
+    from firmware_model.lib import control_law as CL
     from types import SimpleNamespace
 
     from firmware_model.messages import AttitudeEstimate, FlightMode
@@ -245,14 +265,26 @@ def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(var
     ref, law = FlightControl(hal_ref, params), FlightControl(hal_law, params, compile=hook(variant))
     hov_ref, hov_law = HoverThrottle(params), HoverThrottle(params)
     sp_ref, sp_law = Setpoint(), Setpoint()
-    fw_ref = SimpleNamespace(control=ref, params=params)
     edges = (1409, 1410, 1411, 1589, 1590, 1591, 1500, 1000, 2000)
+    fm = FlightMode[mode]
+    alt_hold = fm is FlightMode.ALT_HOLD
+    kind = {"ALT_HOLD": CL.PROG_ALT_HOLD, "ATTITUDE": CL.PROG_ATTITUDE, "RATE": CL.PROG_RATE}[mode]
+    stick_mode = FlightMode.ATTITUDE if alt_hold else fm
+
+    def reference(fc, sp, hv, cmds, att, height, climb, dt):
+        stick_setpoint(sp, cmds, stick_mode, math.radians(params.get("ATT_MAX_DEG")))
+        if alt_hold:
+            hold_altitude(SimpleNamespace(control=fc, params=params), sp, cmds[3],
+                          new_frame(att, height, climb, att.euler_rad[2], None, dt), params.get("ALT_RATE_M_S"))
+        fc.hover_us = hv.hover_us
+        fc.run(True, sp, att, height, climb, cmds[3], hv if alt_hold else None, dt)
     prog, climbs = None, set()
     for k in range(1, 2500):
         if k % 400 == 0:                      # a parameter set: the next program is a new tuple
             params.set("ATT_MAX_DEG", (0.0, 20.0, 45.0)[k // 400 % 3])
             params.set("ALT_HOVER_LEARN", k // 400 % 2)
             params.set("HDG_HOLD", 0 if k % 1200 == 0 else 1)
+            params.set("THR_MAX", 1800 if k % 800 else 2000)
             prog = None
         if k % 700 == 0:                      # disarm, then arm again
             for fc in (ref, law):
@@ -270,24 +302,17 @@ def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(var
         dt = 0.01
         if k % 17 == 0:                       # no target held: the frame's height becomes it
             ref.altitude_target_m = law.altitude_target_m = None
+        ref.heading_override_rad = law.heading_override_rad = heading
         if prog is None:
             # the frame the mode's run flies (the task's slow path): both take it
             for fc, sp, hv in ((ref, sp_ref, hov_ref), (law, sp_law, hov_law)):
-                stick_setpoint(sp, cmds, FlightMode.ATTITUDE, math.radians(params.get("ATT_MAX_DEG")))
-                hold_altitude(SimpleNamespace(control=fc, params=params), sp, cmds[3],
-                              new_frame(att, height, climb, e[2], None, dt), params.get("ALT_RATE_M_S"))
-                fc.hover_us = hv.hover_us
-                fc.heading_override_rad = heading
-                fc.run(True, sp, att, height, climb, cmds[3], hv, dt)
-            prog = (hov_law.learning(), math.radians(params.get("ATT_MAX_DEG")), params.get("ALT_RATE_M_S"))
+                reference(fc, sp, hv, cmds, att, height, climb, dt)
+            prog = (kind, hov_law.learning() if alt_hold else False, math.radians(params.get("ATT_MAX_DEG")),
+                    params.get("ALT_RATE_M_S") if alt_hold else 0.0, False)
         else:
-            stick_setpoint(sp_ref, cmds, FlightMode.ATTITUDE, math.radians(params.get("ATT_MAX_DEG")))
-            hold_altitude(fw_ref, sp_ref, cmds[3], new_frame(att, height, climb, e[2], None, dt),
-                          params.get("ALT_RATE_M_S"))
-            ref.hover_us = hov_ref.hover_us
-            ref.heading_override_rad = law.heading_override_rad = heading
-            ref.run(True, sp_ref, att, height, climb, cmds[3], hov_ref, dt)
-            law.fly_alt_hold(sp_law, cmds, att, height, climb, heading, hov_law, prog, dt)
+            reference(ref, sp_ref, hov_ref, cmds, att, height, climb, dt)
+            fly = law.fly_alt_hold if alt_hold else law.fly_sticks
+            fly(sp_law, cmds, att, height, climb, heading, hov_law, prog, dt)
         climbs.add(sp_ref.climb_m_s)
         assert all(type(v) is int for v in (*law.motors_us, *hal_law.pwm.out, law.throttle_us)), k
         assert _state(law, hal_law) == _state(ref, hal_ref), k
@@ -295,4 +320,4 @@ def test_fly_alt_hold_equals_the_modes_arithmetic_and_run_over_random_frames(var
         for name in Setpoint.__slots__:
             a, b = getattr(sp_ref, name), getattr(sp_law, name)
             assert type(a) is type(b) and (bits(a) == bits(b) if isinstance(a, float) else a == b), (k, name)
-    assert len(climbs) == 3                   # climbing, holding and descending were flown
+    assert len(climbs) == (3 if alt_hold else 1)   # climbing, holding and descending were flown
