@@ -1,18 +1,19 @@
 """A mode's program in the control law's call flies the mode's own ``run`` bit for bit.
 
-fcsim's ALT_HOLD (``ALT_HOLD_TYPE`` 0) hands its per-frame setpoint arithmetic to
-``FlightControl.fly_alt_hold`` (``Mode.program``), which the control task calls instead
-of the mode's ``run``, a Frame and ``FlightControl.run`` while the mode, the parameter
-version and the vehicle's state allow.  Each flight here runs three ways: the readable
-classes (``compile=None``), the compiled laws without programs (the mode's ``run`` every
-frame) and the compiled laws with them; every frame's plant state, PWM, setpoint, PID
-states, heading hold, altitude target, hover throttle, mode and failsafe must be equal
-to the last bit.  The flights cover the stick in and out of the dead band, tilt
-saturation, a yaw stick re-capturing the heading, mode switches in and out of ALT_HOLD,
-parameter sets mid-flight, the battery failsafe (FS_BAT_ACTION 1: the throttle ceiling
-in ATTITUDE, then ALT_HOLD with it latched), the receiver lost (AUTO_LAND), a
-disarm and re-arm in ALT_HOLD, and the settings that keep or refuse the program
-(HDG_CAPTURE_MS > 0, HDG_FUSION 1, HDG_HOLD 0, no hover learning, ALT_HOLD_TYPE 1).
+fcsim's ALT_HOLD (``ALT_HOLD_TYPE`` 0), RATE and ATTITUDE hand their per-frame setpoint
+arithmetic to the control law (``Mode.program``; ``FlightControl.fly_alt_hold`` and
+``fly_sticks``), which the control task calls instead of the mode's ``run``, a Frame and
+``FlightControl.run`` while the mode, the parameter version and the vehicle's state
+allow.  Each flight here runs three ways: the readable classes (``compile=None``), the
+compiled laws without programs (the mode's ``run`` every frame) and the compiled laws
+with them; every frame's plant state, PWM, setpoint, PID states, heading hold, altitude
+target, hover throttle, mode and failsafe must be equal to the last bit.  The flights
+cover the stick in and out of the dead band, tilt saturation, a yaw stick re-capturing
+the heading, mode switches between ALT_HOLD, RATE and ATTITUDE, parameter sets
+mid-flight, the battery failsafe (FS_BAT_ACTION 1: the throttle ceiling in ATTITUDE,
+then ALT_HOLD with it latched), the receiver lost (AUTO_LAND), a disarm and re-arm in
+ALT_HOLD, and the settings that keep or refuse a program (HDG_CAPTURE_MS > 0,
+HDG_FUSION 1, HDG_HOLD 0, no hover learning, ALT_HOLD_TYPE 1, THR_STICK_CURVE 1).
 """
 from __future__ import annotations
 
@@ -204,7 +205,7 @@ def _same(a: np.ndarray, b: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize("scenario", ["flight", "rc_lost"])
-def test_alt_hold_program_flies_the_modes_run_bit_for_bit(tmp_path, monkeypatch, scenario):
+def test_the_programs_fly_the_modes_run_bit_for_bit(tmp_path, monkeypatch, scenario):
     text = FLIGHT if scenario == "flight" else RC_LOST
     fast, calls, modes = _fly(tmp_path, monkeypatch, text, njit_law, True)
     law, none_calls, _ = _fly(tmp_path, monkeypatch, text, njit_law, False)
@@ -229,7 +230,7 @@ def test_alt_hold_program_flies_the_modes_run_bit_for_bit(tmp_path, monkeypatch,
     ((("ALT_HOLD_TYPE", 1),), False),                             # AeroQuad's hold: its run()
     ((("THR_STICK_CURVE", 1),), True),        # RATE / ATTITUDE: the stick centred on hover, their run()
 ])
-def test_alt_hold_program_under_other_settings_bit_for_bit(tmp_path, monkeypatch, params, flies):
+def test_the_programs_under_other_settings_bit_for_bit(tmp_path, monkeypatch, params, flies):
     fast, calls, _ = _fly(tmp_path, monkeypatch, FLIGHT, njit_law, True, params, until_s=10.5)
     ref, _, _ = _fly(tmp_path, monkeypatch, FLIGHT, None, True, params, until_s=10.5)
     if flies == "hdg_hold_0":
