@@ -27,6 +27,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from firmware_model.lib.rc import ANGLE_RAD_PER_US as ANGLE_PER_US
+from firmware_model.lib.rc import MIDCOMMAND_US
+from firmware_model.lib.rc import RATE_RAD_S_PER_US as RATE_PER_US
+
+MID_US = float(MIDCOMMAND_US)
 #: the cascade's PIDs in slot order (FlightControl.pid names)
 PID_NAMES = ("rate_roll", "rate_pitch", "att_roll", "att_pitch", "att_gyro_roll", "att_gyro_pitch",
              "yaw", "alt", "zdamp", "heading")
@@ -76,10 +83,48 @@ HOLD = HOLD_SET + 1                   # in/out: the held heading (rad)
 HOVER = HOLD + 1                      # in/out: HoverThrottle.value_us (µs), learnt with LEARN
 CMD = HOVER + 1                       # out: roll, pitch, yaw axis commands (µs, not truncated)
 OUT = CMD + 3                         # out: 4 motor pulses (µs, whole)
-LEN = OUT + MOTORS
+# fcsim's ALT_HOLD program (FlightControl.fly_alt_hold): the setpoint from the sticks in the
+# law's call.  Its outputs follow OUT (one unpack_from IN_FLIGHT..SPO_ALT), then its settings,
+# written once per program, then its per-frame inputs (one pack_into PROG..P_HOVER); the law
+# copies those into the slots above and clears PROG, so a call without them flies as before
+SPO_ROLL = OUT + MOTORS               # out: the setpoint's roll, pitch angles (rad), yaw rate
+SPO_PITCH = SPO_ROLL + 1              # (rad/s), climb (m/s) and altitude target (m)
+SPO_YAW_RATE = SPO_PITCH + 1
+SPO_CLIMB = SPO_YAW_RATE + 1
+SPO_ALT = SPO_CLIMB + 1
+THR_INT = SPO_ALT + 1                 # out: THROTTLE and the OUT pulses as int64 (the slots'
+OUT_INT = THR_INT + 1                 # bytes; the program's unpack reads them as Python ints)
+ALT_SET = OUT_INT + MOTORS            # in/out: 1.0 when ALT_TARGET holds the altitude target (m);
+ALT_TARGET = ALT_SET + 1              # FlightControl.altitude_target_m, the program updates it
+P_HDG_MODE = ALT_TARGET + 1             # settings: HDG_MODE (HDG_HOLD), LEARN, the frame's dt (s),
+P_LEARN = P_HDG_MODE + 1              # the tilt limit (rad), ALT_RATE_M_S
+P_DT = P_LEARN + 1
+P_MAX_TILT = P_DT + 1
+P_ALT_RATE = P_MAX_TILT + 1
+PROG = P_ALT_RATE + 1                 # in: the program to run this call (the law clears it), 0.0 none
+PROG_ALT_HOLD, PROG_ATTITUDE, PROG_RATE = 1.0, 2.0, 3.0
+P_NOW = PROG + 1                      # in: NOW, ROLL, PITCH, GYRO (3), HDG, HEIGHT, CLIMB
+P_ROLL = P_NOW + 1
+P_PITCH = P_ROLL + 1
+P_GYRO = P_PITCH + 1
+P_HDG = P_GYRO + 3
+P_HEIGHT = P_HDG + 1
+P_CLIMB = P_HEIGHT + 1
+P_STICKS = P_CLIMB + 1                # in: the roll, pitch, yaw, throttle commands (µs)
+P_BASE = P_STICKS + 4                 # in: BASE and HOVER (IN_FLIGHT, HOLD_SET, HOLD, ALT_* in place)
+LEN = P_BASE + 1
 #: the per-frame inputs NOW..HOVER and the outputs IN_FLIGHT..OUT+3, as struct formats
 INPUTS_FORMAT = f"@{HOVER + 1 - NOW}d"
-OUTPUTS_FORMAT = f"@{LEN - IN_FLIGHT}d"
+OUTPUTS_FORMAT = f"@{SPO_ROLL - IN_FLIGHT}d"
+#: the program's settings, per-frame inputs and outputs (with the setpoint's), as struct formats
+PROGRAM_SETTINGS_FORMAT = f"@{PROG - P_HDG_MODE}d"
+PROGRAM_INPUTS_FORMAT = f"@{LEN - PROG}d"
+#: (the outputs from IN_FLIGHT: HOVER, SPO_*, then OUT_INT as int64; the rest skipped: FlightControl
+#: reads in_flight, the held heading, CMD and THR_INT from their slots)
+PROGRAM_OUTPUTS_FORMAT = (f"@{8 * (HOVER - IN_FLIGHT)}xd{8 * (SPO_ROLL - CMD)}x{THR_INT - SPO_ROLL}d"
+                          f"8x{MOTORS}q")
+#: fcsim ALT_HOLD's stick dead band round centre (µs)
+ALT_STICK_DEADBAND_US = 90
 
 #: the hover throttle's learning (firmware_model.modules.hover.HoverThrottle.learn): the low-pass
 #: time constant, the climb and tilt beyond which a frame is not hovering, the learnt range (µs)
@@ -114,6 +159,54 @@ def control_step(b):
         b[o + LAST] = measurement
         return b[o + KP] * error + b[o + KI] * b[o + INTEG] + d_term
 
+    kind = b[PROG]
+    if kind != 0.0:
+        # a mode's setpoint from the sticks (stick_setpoint): PROG_ALT_HOLD fcsim's ALT_HOLD
+        # (AltHoldMode.run: attitude sticks, then hold_altitude), PROG_ATTITUDE / PROG_RATE
+        # StickMode.run with the throttle stick flown as given (then FlightControl._throttle's min)
+        b[PROG] = 0.0
+        b[NOW], b[ROLL], b[PITCH], b[HDG], b[HEIGHT], b[CLIMB] = (
+            b[P_NOW], b[P_ROLL], b[P_PITCH], b[P_HDG], b[P_HEIGHT], b[P_CLIMB])
+        b[GYRO], b[GYRO + 1], b[GYRO + 2] = b[P_GYRO], b[P_GYRO + 1], b[P_GYRO + 2]
+        b[BASE] = b[HOVER] = b[P_BASE]
+        b[STICK_SET], b[YAW_SP_SET], b[YAW_SP] = 1.0, 0.0, 0.0
+        b[HDG_MODE], b[LEARN], b[LEARN_DT] = b[P_HDG_MODE], b[P_LEARN], b[P_DT]
+        stick = b[P_STICKS + 3]
+        yaw_rate = (b[P_STICKS + 2] - MID_US) * RATE_PER_US
+        if kind == PROG_RATE:
+            b[RATES] = b[RATE_MODE] = 1.0
+            sp_a = (b[P_STICKS] - MID_US) * RATE_PER_US
+            sp_b = -((b[P_STICKS + 1] - MID_US) * RATE_PER_US)
+        else:
+            b[RATES] = b[RATE_MODE] = 0.0
+            limit = b[P_MAX_TILT]
+            a = (b[P_STICKS] - MID_US) * ANGLE_PER_US
+            a = a if a < limit else limit
+            sp_a = a if a > -limit else -limit
+            a = -((b[P_STICKS + 1] - MID_US) * ANGLE_PER_US)
+            a = a if a < limit else limit
+            sp_b = a if a > -limit else -limit
+        if kind == PROG_ALT_HOLD:
+            b[THR_MODE] = 1.0
+            if stick > MID_US + ALT_STICK_DEADBAND_US:
+                climb_sp = b[P_ALT_RATE]
+            elif stick < MID_US - ALT_STICK_DEADBAND_US:
+                climb_sp = -b[P_ALT_RATE]
+            else:
+                climb_sp = 0.0
+            if b[ALT_SET] == 0.0:
+                b[ALT_SET], b[ALT_TARGET] = 1.0, b[HEIGHT]
+            alt_sp = b[ALT_TARGET] + climb_sp * b[P_DT]
+            b[ALT_TARGET] = alt_sp
+        else:
+            b[THR_MODE] = b[ALT_SET] = 0.0                  # altitude_target_m = None
+            climb_sp = alt_sp = 0.0
+            thr_max = b[THR_MAX]
+            b[THROTTLE] = thr_max if thr_max < stick else stick   # min(stick, THR_MAX)
+        b[SP_A], b[SP_B], b[YAW_RATE], b[YAW_STICK], b[STICK] = sp_a, sp_b, yaw_rate, yaw_rate, stick
+        b[ALT_SP], b[CLIMB_SP] = alt_sp, climb_sp
+        b[SPO_ROLL], b[SPO_PITCH], b[SPO_YAW_RATE], b[SPO_CLIMB], b[SPO_ALT] = (
+            sp_a, sp_b, yaw_rate, climb_sp, alt_sp)
     now = b[NOW]
     in_flight = b[IN_FLIGHT] != 0.0
     if b[THR_MODE] != 0.0:
@@ -204,9 +297,12 @@ def control_step(b):
     stick = b[STICK] if b[STICK_SET] != 0.0 else throttle
     if stick < b[LOW_STICK] and not (in_flight and b[RATE_MODE] != 0.0):
         hi = b[MIN_ARMED]
+    whole = b.view(np.int64)
+    whole[THR_INT] = int(throttle)
     for k in range(MOTORS):
         v = b[OUT + k] - excess
-        b[OUT + k] = lo if v < lo else (hi if v > hi else v)
+        b[OUT + k] = v = lo if v < lo else (hi if v > hi else v)
+        whole[OUT_INT + k] = int(v)
 
 
 class PidSlot:

@@ -32,6 +32,12 @@ from firmware_model.params import ParamRegistry
 _pack_inputs = struct.Struct(CL.INPUTS_FORMAT).pack_into
 _unpack_outputs = struct.Struct(CL.OUTPUTS_FORMAT).unpack_from
 _IN_AT, _OUT_AT = 8 * CL.NOW, 8 * CL.IN_FLIGHT
+#: fcsim ALT_HOLD's program (FlightControl.fly_alt_hold): its settings, inputs, outputs
+_pack_settings = struct.Struct(CL.PROGRAM_SETTINGS_FORMAT).pack_into
+_pack_program = struct.Struct(CL.PROGRAM_INPUTS_FORMAT).pack_into
+_unpack_program = struct.Struct(CL.PROGRAM_OUTPUTS_FORMAT).unpack_from
+_SET_AT, _PROG_AT = 8 * CL.P_HDG_MODE, 8 * CL.PROG
+_unpack_cmd, _CMD_AT = struct.Struct("@3d").unpack_from, 8 * CL.CMD
 
 #: PIDs zeroed by AeroQuad's zeroIntegralError (not heading, not the inner attitude-gyro loops)
 ZEROED_ON_ARM = ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "alt")
@@ -65,7 +71,9 @@ class FlightControl:
     """``compile``: the builder's hook (``firmware_model.lib.law_compiler``).  None flies the
     readable cascade below; a hook flies :func:`~firmware_model.lib.control_law.control_step`
     compiled, its seven PIDs' states in the law's buffer behind :class:`PidSlot` views
-    (``self.pid`` reads the same either way)."""
+    (``self.pid`` reads the same either way).  ``in_flight``, ``hold_heading_rad`` and
+    ``altitude_target_m`` live in that buffer's slots on both paths (so the law's call
+    updates them in place), behind properties that read and write them as before."""
 
     def __init__(self, hal: Hal, params: ParamRegistry, compile=None) -> None:
         self._hal = hal
@@ -75,28 +83,87 @@ class FlightControl:
                     ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "att_gyro_roll",
                      "att_gyro_pitch", "heading", "alt", "zdamp")}
         self._law = None if compile is None else compiled(CL.control_step, compile)
+        self._b = np.zeros(CL.LEN)
+        self._m = memoryview(self._b)
+        self._mi = self._m.cast("B").cast("q")       # the int64 slots (THR_INT, OUT_INT)
         if self._law is not None:
-            self._b = np.zeros(CL.LEN)
-            self._m = memoryview(self._b)
             for k, name in enumerate(CL.PID_NAMES):
                 self.pid[name] = CL.PidSlot(self._m, k * CL.PID_SLOTS)
             for k, row in enumerate(QUAD_X):
                 o = CL.MIX + 4 * k
                 self._m[o:o + 4] = np.array((row.throttle, row.pitch, row.roll, row.yaw), dtype=float)
+        self._prog = None                    # the program whose settings the law's buffer holds
         self.gains: dict[str, PidGains] = {}
         self.limits = MotorLimits()
         self.in_flight = False
         self.motors_us: list[int] = [1000, 1000, 1000, 1000]
         self.axis_cmd = (0.0, 0.0, 0.0)
         self.throttle_us = 1000
-        self.hold_heading_rad: float | None = None
-        self.altitude_target_m: float | None = None
+        self.hold_heading_rad = None
+        self.altitude_target_m = None
         #: the altitude controller's base throttle (learnt, firmware_model.modules.hover); None: ALT_HOVER_US
         self.hover_us: float | None = None
         #: heading for the heading hold from AeroQuad's MARG heading filter (HDG_FUSION 1); None: the estimator's yaw
         self.heading_override_rad: float | None = None
         #: AeroQuad's heading hold (HDG_CAPTURE_MS > 0)
         self.heading_aq = AeroQuadHeadingHold()
+
+    # -- the state the law's call updates in place (its buffer's slots) -----------------
+    @property
+    def in_flight(self) -> bool:
+        """AeroQuad's ``inFlight``: set once the throttle passes the armed minimum, until disarm."""
+        return self._m[CL.IN_FLIGHT] != 0.0
+
+    @in_flight.setter
+    def in_flight(self, v: bool) -> None:
+        self._m[CL.IN_FLIGHT] = 1.0 if v else 0.0
+
+    @property
+    def axis_cmd(self) -> tuple[float, float, float]:
+        """The roll, pitch, yaw axis commands of the last armed frame (µs, not truncated)."""
+        return _unpack_cmd(self._b, _CMD_AT)
+
+    @axis_cmd.setter
+    def axis_cmd(self, v) -> None:
+        m = self._m
+        m[CL.CMD], m[CL.CMD + 1], m[CL.CMD + 2] = v
+
+    @property
+    def throttle_us(self) -> int:
+        """The throttle the last armed frame flew (µs)."""
+        return self._mi[CL.THR_INT]
+
+    @throttle_us.setter
+    def throttle_us(self, v: int) -> None:
+        self._mi[CL.THR_INT] = v
+
+    @property
+    def hold_heading_rad(self) -> float | None:
+        """The heading the heading hold holds (None: none captured)."""
+        m = self._m
+        return m[CL.HOLD] if m[CL.HOLD_SET] != 0.0 else None
+
+    @hold_heading_rad.setter
+    def hold_heading_rad(self, v: float | None) -> None:
+        m = self._m
+        if v is None:
+            m[CL.HOLD_SET] = 0.0
+        else:
+            m[CL.HOLD_SET], m[CL.HOLD] = 1.0, v
+
+    @property
+    def altitude_target_m(self) -> float | None:
+        """The altitude controller's target (None: the throttle is flown as given)."""
+        m = self._m
+        return m[CL.ALT_TARGET] if m[CL.ALT_SET] != 0.0 else None
+
+    @altitude_target_m.setter
+    def altitude_target_m(self, v: float | None) -> None:
+        m = self._m
+        if v is None:
+            m[CL.ALT_SET] = 0.0
+        else:
+            m[CL.ALT_SET], m[CL.ALT_TARGET] = 1.0, v
 
     def _refresh(self) -> None:
         p = self._params
@@ -135,6 +202,11 @@ class FlightControl:
             m[CL.MIN_ARMED], m[CL.MAX_US], m[CL.LOW_STICK] = lim.min_armed_us, lim.max_us, lim.low_stick_us
             m[CL.YAW_DIR] = self._yaw_dir
             m[CL.ALT_LIMIT], m[CL.THR_MAX] = self._alt_limit_us, self._thr_max
+
+    def law_programs(self) -> bool:
+        """Whether a mode's program may fly in the law (:meth:`fly_alt_hold`): the law compiled and
+        no AeroQuad timed heading capture, for the settings last read."""
+        return self._law is not None and not self._timed_capture_cfg
 
     def zero_integrals(self) -> None:
         now = self._hal.clock.now_us()
@@ -219,7 +291,7 @@ class FlightControl:
         hdg = yaw if ovr is None else ovr
         rates = sp.rates_rad_s
         yaw_rate = sp.yaw_rate_rad_s if rates is None else rates[2]
-        hdg_mode = hold_set = hold = yaw_sp_set = yaw_sp = 0.0
+        hdg_mode = yaw_sp_set = yaw_sp = 0.0
         alt_sp = climb_sp = base = 0.0
         thr_mode = 0.0
         timed_capture = self._timed_capture_cfg and sp.yaw_rad is None
@@ -240,11 +312,9 @@ class FlightControl:
                     base = self._alt_hover_us
             if self._hdg_hold:
                 hdg_mode = 1.0
-                target, held = sp.yaw_rad, self.hold_heading_rad
+                target = sp.yaw_rad
                 if target is not None:
                     yaw_sp_set, yaw_sp = 1.0, target
-                if held is not None:
-                    hold_set, hold = 1.0, held
         if rates is None:
             mode_rates, sp_a, sp_b = 0.0, sp.roll_rad, sp.pitch_rad
         else:
@@ -259,6 +329,8 @@ class FlightControl:
         else:
             learn = value_us = 0.0
         b = self._b
+        m = self._m                          # the held heading as it is (the law's slots; the
+        hold_set, hold = m[CL.HOLD_SET], m[CL.HOLD]   # law reads HOLD only with HOLD_SET 1.0)
         _pack_inputs(b, _IN_AT, now, mode_rates, sp_a, sp_b, roll, pitch, gx, gy, gz, yaw_rate,
                      stick_set, stick_us, sp.rate_mode, thr_mode, alt_sp, climb_sp, height_m,
                      climb_m_s, base, hdg_mode, hdg, yaw_sp_set, yaw_sp, sp.yaw_rate_rad_s,
@@ -268,14 +340,82 @@ class FlightControl:
          c0, c1, c2, o0, o1, o2, o3) = _unpack_outputs(b, _OUT_AT)
         if learn:
             hover.value_us = value_us
-        if not timed_capture and hdg_mode:
-            self.hold_heading_rad = hold if hold_set != 0.0 else None
-        self.in_flight = in_flight != 0.0
-        self.axis_cmd = (c0, c1, c2)
-        self.throttle_us = int(throttle)
+        # in_flight, the held heading, the axis commands and the throttle: the law left them in their slots
         self.motors_us = motors = [int(o0), int(o1), int(o2), int(o3)]
         self._hal.pwm.write_us(motors)
         return motors
+
+    def fly_alt_hold(self, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float, climb_m_s: float,
+                     heading_rad: float | None, hover, prog: tuple, dt_s: float) -> None:
+        """One armed ALT_HOLD frame (ALT_HOLD_TYPE 0), the mode's setpoint arithmetic in the law's call.
+
+        The law's program (``control_law.PROG``) runs the operations of ``AltHoldMode.run``
+        (``stick_setpoint`` in attitude mode, then ``hold_altitude``) before the cascade, so this
+        frame equals that run followed by ``run(True, sp, att, height_m, climb_m_s, stick, hover)``
+        for the case the firmware's control task hands it: the law compiled, the settings of this
+        parameter version read (``_refresh``), no timed heading capture (the law takes the
+        frame's height as the target when none is held, as ``hold_altitude`` does).
+        ``prog``: ``(kind, hover.learning(), max_tilt_rad, rate_m_s, ...)`` of this parameter
+        version, a new tuple per version (its settings are written into the law's buffer when
+        it changes; ``kind`` is ``control_law.PROG_ALT_HOLD``).
+        ``sp.yaw_rad``, ``rates_rad_s`` and ``rate_mode`` keep the None, None, False the mode's
+        own run of the frame before left.  Proven equal bit for bit (tests/perf/test_fw_ctl_program.py)."""
+        b = self._b
+        if prog is not self._prog:
+            self._load(prog, dt_s)
+        roll, pitch, yaw = att.euler_rad
+        gx, gy, gz = att.rates_rad_s
+        base = self.hover_us = hover.value_us
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        _pack_program(b, _PROG_AT, CL.PROG_ALT_HOLD, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+                      yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
+                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
+        self._law(b)
+        (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
+         o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
+        if self._prog_learn:
+            hover.value_us = value_us
+        self.motors_us = motors = [o0, o1, o2, o3]
+        self._hal.pwm.write_us(motors)
+
+    def fly_sticks(self, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float, climb_m_s: float,
+                   heading_rad: float | None, hover, prog: tuple, dt_s: float) -> None:
+        """One armed ATTITUDE or RATE frame whose throttle stick is flown as given, in the law's call.
+
+        The law's program (``PROG_ATTITUDE`` / ``PROG_RATE``) runs ``StickMode.run``'s
+        ``stick_setpoint`` (the throttle through ``HoverThrottle.stick_throttle_us`` when that
+        returns the stick unchanged), so this frame equals that run followed by the control
+        task's ``run(True, sp, att, height_m, climb_m_s, stick)``: no altitude target, no hover
+        learning, and (the task's condition) no battery failsafe's ceiling.  ``prog`` as for
+        :meth:`fly_alt_hold`; ``sp.rates_rad_s`` is made (RATE), the other fields keep what the
+        mode's run of the frame before left."""
+        b = self._b
+        if prog is not self._prog:
+            self._load(prog, dt_s)
+        kind = prog[0]
+        roll, pitch, yaw = att.euler_rad
+        gx, gy, gz = att.rates_rad_s
+        base = self.hover_us = hover.value_us
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        _pack_program(b, _PROG_AT, kind, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+                      yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
+                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
+        self._law(b)
+        _, sp_a, sp_b, yaw_rate, _, _, o0, o1, o2, o3 = _unpack_program(b, _OUT_AT)
+        sp.yaw_rate_rad_s = yaw_rate
+        if kind == CL.PROG_RATE:
+            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+        else:
+            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+        self.motors_us = motors = [o0, o1, o2, o3]
+        self._hal.pwm.write_us(motors)
+
+    def _load(self, prog: tuple, dt_s: float) -> None:
+        """A program's settings into the law's buffer (once per program tuple)."""
+        self._prog = prog
+        _, self._prog_learn, max_tilt_rad, rate_m_s, _ = prog
+        _pack_settings(self._b, _SET_AT, 1.0 if self._hdg_hold else 0.0, self._prog_learn, dt_s,
+                       max_tilt_rad, rate_m_s)
 
     def _throttle(self, sp: Setpoint, height_m: float, climb_m_s: float, now: int) -> int:
         thr_max = self._thr_max
@@ -328,6 +468,8 @@ class FlightControl:
 _CH_ROLL, _CH_PITCH, _CH_YAW, _CH_THROTTLE = Channel.ROLL, Channel.PITCH, Channel.YAW, Channel.THROTTLE
 _RATE = FlightMode.RATE
 _MID_US, _RATE_PER_US, _ANGLE_PER_US = MIDCOMMAND_US, RATE_RAD_S_PER_US, ANGLE_RAD_PER_US
+#: ALT_HOLD's stick dead band round centre (firmware_model.modes.alt_hold reads it)
+ALT_STICK_DEADBAND_US = CL.ALT_STICK_DEADBAND_US
 
 
 def stick_setpoint(sp: Setpoint, commands_us, mode: FlightMode, max_tilt_rad: float) -> None:
