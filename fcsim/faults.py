@@ -150,6 +150,7 @@ class SimFaults:
         self._rngf = _SensorFault()
         self._rngf_held_v: float | None = None
         self._rngf_dead = False
+        self._rngf_active = False
         self._gps_fail = FAIL_OK
         self._gps_dead = False
         self._gps_held: GpsFix | None = None
@@ -218,6 +219,7 @@ class SimFaults:
         if r.mode != FAIL_STUCK:
             self._rngf_held_v = None
         self._rngf_dead = r.mode == FAIL_DEAD
+        self._rngf_active = r.active          # asked on every frame: derived here, with the rest
         self._gps_fail = int(v("SIM_GPS_FAIL"))
         if self._changed("SIM_GPS_FAIL"):
             self._gps_dead = self._gps_fail == FAIL_DEAD
@@ -333,13 +335,13 @@ class SimFaults:
     def rangefinder_filtered(self) -> bool:
         """True while :meth:`filter_rangefinder_v` changes or holds the voltage (bias, noise
         or a stuck value configured); otherwise it returns its input and draws nothing."""
-        return self._rngf.active
+        return self._rngf_active
 
     def filter_rangefinder_v(self, volts: float, volts_per_m: float) -> float:
         """The range finder's output voltage after bias, noise or a stuck value."""
-        r = self._rngf
-        if not r.active:
+        if not self._rngf_active:
             return volts
+        r = self._rngf
         if r.mode == FAIL_STUCK:
             if self._rngf_held_v is None:
                 self._rngf_held_v = volts

@@ -40,6 +40,8 @@ NEUTRAL_RC_US = (1500, 1500, 1500, 950) + (1500,) * (len(DEFAULT_RC_US) - 4)
 RC_FAIL_NO_PULSES, RC_FAIL_NEUTRAL = 1, 2
 #: deviates per draw of the range finder's noise generator
 NOISE_BLOCK = 1024
+# the plant's slots the analog pins read, bound once
+_Y_VBAT, _Y_CURRENT, _X_QX, _X_QY, _X_PD = L.Y_VBAT, L.Y_CURRENT, L.X_QX, L.X_QY, L.X_PD
 
 
 class DeviceFaults(Protocol):
@@ -177,6 +179,7 @@ class SimAnalog:
         self._pending_us: int | None = None
         self._pending_draws = False      # that sample draws a range-finder deviate
         self._skipped = 0                # deviates of unread frames not yet passed over
+        self._thesis = plant.thesis      # the plant's variant, fixed when it was built
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -211,32 +214,47 @@ class SimAnalog:
         self._pending_us = self._plant.time_us
         self._pending_draws = not faults.rangefinder_dead()
 
-    def _sample(self) -> None:
-        """The pins' values from the plant now."""
-        if self._skipped:
-            self._skip_deviates()
+    def _sample(self, filtered: bool = True) -> None:
+        """The pins' values from the plant now.  ``filtered=False`` (a sample taken at its
+        first read): :meth:`update` found the fault state passing the range finder's voltage
+        through, and it cannot have changed since (it re-derives its settings only in its
+        own update, before a plant advance), so the filter call is left out."""
         pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
         y, x = pl.y, pl.x
-        v = y.item(L.Y_VBAT)
+        v = y.item(_Y_VBAT)
         volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
-        volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
+        volts[PIN_BATTERY_A] = y.item(_Y_CURRENT)
+        # this sample's range-finder deviate: the one after those of the unread frames
+        i = self._next_deviate + self._skipped
         if faults.rangefinder_dead():
+            if self._skipped:
+                self._skip_deviates()
             volts[PIN_RANGEFINDER] = 0.0
             return
         # the sonar looks along body z from the centre-of-mass plane; the quaternion's x, y
         # read as Python floats (q_ned_frd's tuple of numpy scalars cost 4 µs a frame here)
-        if pl.p.item(L.P_VARIANT) == 1.0:
+        if self._thesis:
             q = pl.q_ned_frd
             qx, qy = float(q[1]), float(q[2])
         else:
-            qx, qy = x.item(L.X_QX), x.item(L.X_QY)
+            qx, qy = x.item(_X_QX), x.item(_X_QY)
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
-        height = max(0.0, -x.item(L.X_PD))
+        height = max(0.0, -x.item(_X_PD))
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
-        dist = min(self._max, max(0.0, dist + self._noise * self._standard_normal()))
-        volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
-            max(1e-4, dist * SONAR_VOLTS_PER_M), SONAR_VOLTS_PER_M)
+        block = self._deviates
+        if i < len(block):                   # within the block drawn: skip and draw at once
+            self._skipped = 0
+            self._next_deviate = i + 1
+            z = block[i]
+        else:
+            if self._skipped:
+                self._skip_deviates()
+            z = self._standard_normal()
+        dist = min(self._max, max(0.0, dist + self._noise * z))
+        volts_rf = max(1e-4, dist * SONAR_VOLTS_PER_M)
+        volts[PIN_RANGEFINDER] = (faults.filter_rangefinder_v(volts_rf, SONAR_VOLTS_PER_M)
+                                  if filtered else volts_rf)
 
     def _take_pending(self) -> None:
         if self._plant.time_us != self._pending_us:
@@ -244,7 +262,7 @@ class SimAnalog:
                                "they were due in (read them between update and the next "
                                "plant advance)")
         self._pending_us = None
-        self._sample()
+        self._sample(False)
 
     def read_volts(self, pin: int) -> float:
         """The last sample of ``pin`` (0 V for an unknown pin)."""

@@ -197,6 +197,8 @@ class Simulation:
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)
+        if not pl.crashed_or_not_finite():
+            return self.outcome
         if pl.crashed:
             if self.crash is None:
                 # the simulation's crash detector: tell the firmware (STATUSTEXT, EMERGENCY,

@@ -59,6 +59,7 @@ _B_DT = _B_SCRATCH + 64
 _B_IMU = _B_DT + 1            # accel bias 3, gyro bias 3, field NED 3, body→IMU 9 (rows), misaligned 1
 _B_VIEW = _B_IMU + 19         # out: specific force 3, rate 3, field 3 (IMU axes)
 _B_LEN = _B_VIEW + 9
+_Y_CRASHED = L.Y_CRASHED
 
 
 @jit
@@ -216,6 +217,11 @@ class Plant:
         magnitude cannot overflow it (one BLAS dot on a preallocated vector of ones,
         0.5 µs, where ``x.sum()``'s reduction costs 1.2 µs)."""
         return math.isfinite(self.x.dot(self._ones_x))
+
+    def crashed_or_not_finite(self) -> bool:
+        """``crashed or not state_finite()`` in one call (the runner asks it every frame; the
+        crash flag read as a Python float rather than through ``bool`` of a numpy scalar)."""
+        return self.y.item(_Y_CRASHED) != 0.0 or not math.isfinite(self.x.dot(self._ones_x))
 
     def set_wind_ned(self, wind_ned_m_s: Vec3) -> None:
         """Wind added to any constant ``wind`` effect (turbulence, fault injection)."""
