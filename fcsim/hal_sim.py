@@ -375,7 +375,17 @@ class SimHal:
                 self.i2c.set_nack(chip.address, faults.chip_nacked(name))
 
     def update_slow(self) -> None:
-        """Receiver frame, analog pins and GPS (once per firmware frame)."""
-        self.rc.update()
+        """Receiver frame, analog pins and GPS (once per firmware frame).
+
+        The receiver's and the GPS's ``update`` are called only on the frames where they
+        can do something: a receiver frame due (every 20 ms), a fix due (every 200 ms) or
+        the fault state calling the GPS dead (it then drops its fix); on every other frame
+        both return at their first test."""
+        now = self.clock.now_us()
+        rc = self.rc
+        if now - rc._last_frame_us >= rc.FRAME_US:
+            rc.update()
         self.analog.update()
-        self.gps.update()
+        gps = self.gps
+        if now >= gps._next_us or self._faults.gps_dead():
+            gps.update()
