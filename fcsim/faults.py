@@ -168,6 +168,10 @@ class SimFaults:
         self._wind_heading_rad = 0.0
         self._wind_speed = 0.0
         self._turb = (0.0, 30.0)
+        # what quiet_version and turbulent ask (the link outage, the turbulence, a gust left
+        # to clear), derived at the end of every update: nothing else changes them
+        self._turbulent = False
+        self._quiet = True
 
     # -- configuration -----------------------------------------------------------------
     def _v(self, name: str) -> float:
@@ -267,6 +271,8 @@ class SimFaults:
         if self._link_until_us is not None and now_us >= self._link_until_us:
             self._link_until_us = None
             self._params.set("SIM_GCS_FAIL_S", 0.0)   # the outage is over; a GCS sees it end
+        self._turbulent = turbulent = self._turb[0] > 0.0 or self._gust.gust_ned_m_s != _ZERO3
+        self._quiet = self._link_until_us is None and not turbulent
 
     @property
     def registry(self) -> ParamRegistry:
@@ -280,10 +286,7 @@ class SimFaults:
         :meth:`note_update` the last skipped instant instead (the frame burst does)."""
         if not self._h:                   # no SIM_ parameters: update never does anything
             return self._params.version
-        if self._link_until_us is not None or self._turb[0] > 0.0 \
-                or self._gust.gust_ned_m_s != _ZERO3:
-            return None
-        return self._version
+        return self._version if self._quiet else None
 
     def note_update(self, now_us: int) -> None:
         """What :meth:`update` at ``now_us`` does while :meth:`quiet_version` holds."""
@@ -294,7 +297,7 @@ class SimFaults:
     def turbulent(self) -> bool:
         """True while :meth:`update` moves :attr:`plant_epoch` on every call: SIM_WIND_TURB is
         set, or a gust is left to be cleared (the runner's frame burst stands aside then)."""
-        return self._turb[0] > 0.0 or self._gust.gust_ned_m_s != _ZERO3
+        return self._turbulent
 
     # -- queries of the plant ----------------------------------------------------------
     def motor_scale(self, motor_index: int) -> float:

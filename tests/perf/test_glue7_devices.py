@@ -132,3 +132,28 @@ def test_thesis_variant_bound_once_matches_the_plant():
     for name in ("configs/vehicles/daza-quad.toml", "configs/vehicles/crazyflie21.toml"):
         sim = Simulation(load_vehicle(name), seed=1)
         assert sim.hal.analog._thesis == sim.plant.thesis
+
+
+def _live_quiet_version(f: SimFaults):
+    """quiet_version as the live state says it (the form before it was derived in update)."""
+    if not f._h:
+        return f._params.version
+    if f._link_until_us is not None or f._turb[0] > 0.0 or f._gust.gust_ned_m_s != (0.0, 0.0, 0.0):
+        return None
+    return f._version
+
+
+def test_quiet_version_and_turbulent_derived_in_update_equal_the_live_state():
+    from tests.perf.test_glue_frame import _fault_scenario
+    sim = Simulation(load_vehicle(), seed=8, scenario=_fault_scenario())
+    f = sim.faults
+    seen = set()
+    while sim.clock.now_us() < 3_000_000:
+        sim.step_frame()
+        for _ in range(2):                 # after the frame's updates, and after one more
+            assert f.quiet_version() == _live_quiet_version(f), sim.clock.now_us()
+            assert f.turbulent == (f._turb[0] > 0.0 or f._gust.gust_ned_m_s != (0.0, 0.0, 0.0))
+            seen.add((f.quiet_version() is None, f.turbulent, f.link_open()))
+            f.update(sim.clock.now_us())
+    # quiet, turbulent, a gust left to clear or an outage: each was there
+    assert {(False, False, True), (True, True, True), (True, False, False)} <= seen
