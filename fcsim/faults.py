@@ -151,6 +151,10 @@ class SimFaults:
         self._rngf_held_v: float | None = None
         self._rngf_dead = False
         self._rngf_active = False
+        self._rngf_state = (False, False)
+        #: moves whenever rangefinder_filtered or rangefinder_dead changes its answer (the
+        #: analog pins re-ask them then)
+        self.rangefinder_epoch = 0
         self._gps_fail = FAIL_OK
         self._gps_dead = False
         self._gps_held: GpsFix | None = None
@@ -224,6 +228,9 @@ class SimFaults:
             self._rngf_held_v = None
         self._rngf_dead = r.mode == FAIL_DEAD
         self._rngf_active = r.active          # asked on every frame: derived here, with the rest
+        if (self._rngf_active, self._rngf_dead) != self._rngf_state:
+            self._rngf_state = (self._rngf_active, self._rngf_dead)
+            self.rangefinder_epoch += 1
         self._gps_fail = int(v("SIM_GPS_FAIL"))
         if self._changed("SIM_GPS_FAIL"):
             self._gps_dead = self._gps_fail == FAIL_DEAD

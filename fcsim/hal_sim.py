@@ -49,6 +49,7 @@ class DeviceFaults(Protocol):
 
     imu_active: bool
     nack_epoch: int
+    rangefinder_epoch: int
 
     def filter_imu(self, sf, rate, mag):
         """Specific force, rate and field as the faulty IMU shows them."""
@@ -180,6 +181,9 @@ class SimAnalog:
         self._pending_draws = False      # that sample draws a range-finder deviate
         self._skipped = 0                # deviates of unread frames not yet passed over
         self._thesis = plant.thesis      # the plant's variant, fixed when it was built
+        #: the fault state's range-finder answers, re-asked when its rangefinder_epoch moves
+        self._rf_epoch = -1
+        self._rf_filtered = self._rf_dead = False
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -207,18 +211,23 @@ class SimAnalog:
         if self._pending_us is not None and self._pending_draws:
             self._skipped += 1               # the unread frame's deviate
         faults = self._faults
-        if faults.rangefinder_filtered():
+        if faults.rangefinder_epoch != self._rf_epoch:
+            self._rf_epoch = faults.rangefinder_epoch
+            self._rf_filtered = faults.rangefinder_filtered()
+            self._rf_dead = faults.rangefinder_dead()
+        if self._rf_filtered:
             self._pending_us = None
             self._sample()
             return
         self._pending_us = self._plant.time_us
-        self._pending_draws = not faults.rangefinder_dead()
+        self._pending_draws = not self._rf_dead
 
     def _sample(self, filtered: bool = True) -> None:
-        """The pins' values from the plant now.  ``filtered=False`` (a sample taken at its
-        first read): :meth:`update` found the fault state passing the range finder's voltage
-        through, and it cannot have changed since (it re-derives its settings only in its
-        own update, before a plant advance), so the filter call is left out."""
+        """The pins' values from the plant now, with the fault state's range-finder answers
+        as :meth:`update` last read them (the fault state re-derives them only in its own
+        update, before a plant advance, and moves ``rangefinder_epoch`` when they change).
+        ``filtered=False`` (a sample taken at its first read): the filter passes the voltage
+        through, so its call is left out."""
         pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
         y, x = pl.y, pl.x
@@ -227,7 +236,7 @@ class SimAnalog:
         volts[PIN_BATTERY_A] = y.item(_Y_CURRENT)
         # this sample's range-finder deviate: the one after those of the unread frames
         i = self._next_deviate + self._skipped
-        if faults.rangefinder_dead():
+        if self._rf_dead:
             if self._skipped:
                 self._skip_deviates()
             volts[PIN_RANGEFINDER] = 0.0

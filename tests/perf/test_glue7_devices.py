@@ -30,6 +30,7 @@ def test_rangefinder_filtered_follows_every_setting():
     f.update(0)
     assert f.rangefinder_filtered() is False
     prev, changes = False, 0
+    answers, epoch = (False, False), f.rangefinder_epoch
     for t, (fail, rnd, bias) in enumerate(itertools.product((0, 1, 2), (0.0, 0.05), (0.0, -0.1, 0.2))):
         for name, value in (("SIM_RNGF_FAIL", fail), ("SIM_RNGF_RND", rnd), ("SIM_RNGF_BIAS", bias)):
             assert params.set(name, value).name == "OK"
@@ -37,6 +38,11 @@ def test_rangefinder_filtered_follows_every_setting():
         f.update(1000 * (t + 1))
         want = rnd > 0.0 or bias != 0.0 or fail == 1
         assert f.rangefinder_filtered() is want is f._rngf.active, (fail, rnd, bias)
+        assert f.rangefinder_dead() is (fail == 2)
+        # the epoch the analog pins watch moves exactly when one of the two answers changed
+        now = (f.rangefinder_filtered(), f.rangefinder_dead())
+        assert (f.rangefinder_epoch != epoch) == (now != answers), (fail, rnd, bias)
+        answers, epoch = now, f.rangefinder_epoch
         changes += want != prev
         prev = want
         # the filter passes the voltage through exactly when it is not active
