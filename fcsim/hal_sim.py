@@ -40,6 +40,8 @@ NEUTRAL_RC_US = (1500, 1500, 1500, 950) + (1500,) * (len(DEFAULT_RC_US) - 4)
 RC_FAIL_NO_PULSES, RC_FAIL_NEUTRAL = 1, 2
 #: deviates per draw of the range finder's noise generator
 NOISE_BLOCK = 1024
+_MOVED_PAST = ("SimAnalog: pins read after the plant moved past the frame they were due in "
+               "(read them between update and the next plant advance)")
 # the plant's slots the analog pins read, bound once
 _Y_VBAT, _Y_CURRENT, _X_QX, _X_QY, _X_PD = L.Y_VBAT, L.Y_CURRENT, L.X_QX, L.X_QY, L.X_PD
 
@@ -249,7 +251,10 @@ class SimAnalog:
         else:
             qx, qy = x.item(_X_QX), x.item(_X_QY)
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
-        height = max(0.0, -x.item(_X_PD))
+        # the clamps as max(lo, v) / min(hi, v) decide (v only when strictly beyond the bound,
+        # so -0.0 and NaN give the bound as they do), without a builtin call each
+        height = -x.item(_X_PD)
+        height = height if height > 0.0 else 0.0
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
         block = self._deviates
         if i < len(block):                   # within the block drawn: skip and draw at once
@@ -260,23 +265,29 @@ class SimAnalog:
             if self._skipped:
                 self._skip_deviates()
             z = self._standard_normal()
-        dist = min(self._max, max(0.0, dist + self._noise * z))
-        volts_rf = max(1e-4, dist * SONAR_VOLTS_PER_M)
+        dist = dist + self._noise * z
+        dist = dist if dist > 0.0 else 0.0
+        top = self._max
+        dist = dist if dist < top else top
+        volts_rf = dist * SONAR_VOLTS_PER_M
+        volts_rf = volts_rf if volts_rf > 1e-4 else 1e-4
         volts[PIN_RANGEFINDER] = (faults.filter_rangefinder_v(volts_rf, SONAR_VOLTS_PER_M)
                                   if filtered else volts_rf)
 
     def _take_pending(self) -> None:
         if self._plant.time_us != self._pending_us:
-            raise RuntimeError("SimAnalog: pins read after the plant moved past the frame "
-                               "they were due in (read them between update and the next "
-                               "plant advance)")
+            raise RuntimeError(_MOVED_PAST)
         self._pending_us = None
         self._sample(False)
 
     def read_volts(self, pin: int) -> float:
         """The last sample of ``pin`` (0 V for an unknown pin)."""
-        if self._pending_us is not None:
-            self._take_pending()
+        pending = self._pending_us
+        if pending is not None:               # _take_pending, inline (one call fewer a read)
+            if self._plant.time_us != pending:
+                raise RuntimeError(_MOVED_PAST)
+            self._pending_us = None
+            self._sample(False)
         return self._volts.get(pin, 0.0)
 
     @property

@@ -144,6 +144,7 @@ class AltitudeModule:
         elif fix is not None and now - self._gps_seen_us < 500_000:
             valid, source = True, "gps"
         height, climb = kf.x0, kf.x1
+        # valid is a bool already (a comparison, or True)
         self._out.publish(new_altitude_estimate(now, height, climb, source,
-                                                bool(valid) and (self.present or source == "gps")
+                                                valid and (self.present or source == "gps")
                                                 and math.isfinite(height)))

@@ -137,7 +137,7 @@ class ReceiverModule:
     @property
     def pilot_present(self) -> bool:
         """Someone is flying: RC, or MANUAL_CONTROL / RC_CHANNELS_OVERRIDE within the timeout."""
-        return self.rc_present or self.gcs_controlled
+        return (self.rc_seen and not self.rc_lost) or self.gcs_controlled   # rc_present, inline
 
     @property
     def throttle_us(self) -> int:

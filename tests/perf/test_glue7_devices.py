@@ -163,3 +163,36 @@ def test_quiet_version_and_turbulent_derived_in_update_equal_the_live_state():
             f.update(sim.clock.now_us())
     # quiet, turbulent, a gust left to clear or an outage: each was there
     assert {(False, False, True), (True, True, True), (True, False, False)} <= seen
+
+
+def _reference_rangefinder_v(pl, z: float, noise: float, top: float) -> float:
+    """The range finder's voltage in the builtin max/min form the sample replaced."""
+    from fcsim.hal_sim import SONAR_VOLTS_PER_M
+    qx, qy = pl.x.item(L.X_QX), pl.x.item(L.X_QY)
+    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
+    height = max(0.0, -pl.x.item(L.X_PD))
+    dist = height / cos_tilt if cos_tilt > 0.2 else top
+    dist = min(top, max(0.0, dist + noise * z))
+    return max(1e-4, dist * SONAR_VOLTS_PER_M)
+
+
+def test_sample_clamps_decide_as_max_and_min():
+    sim, pins = _pins(7)
+    pl = sim.plant
+    x0 = pl.x.copy()
+    rng = np.random.default_rng(11)
+    pds = [0.0, -0.0, 1e-9, -1e-9, 0.3, -0.3, -4.4, -9.0, math.nan, -math.inf, math.inf]
+    try:
+        for k in range(400):
+            pd = pds[k % len(pds)] if k < 2 * len(pds) else float(rng.uniform(-6.0, 0.5))
+            pl.x[L.X_PD] = pd
+            pl.x[L.X_QX], pl.x[L.X_QY] = rng.uniform(-0.7, 0.7, 2) * (k % 3 != 0)
+            z = float(rng.standard_normal()) * (1.0, 0.0, 500.0, -500.0)[k % 4]
+            pins._deviates, pins._next_deviate, pins._skipped = [z], 0, 0
+            pins.update()
+            got = pins.read_volts(PIN_RANGEFINDER)
+            want = _reference_rangefinder_v(pl, z, pins._noise, pins._max)
+            assert got == want or (math.isnan(got) and math.isnan(want)), (k, pd, z)
+            assert math.copysign(1.0, got) == math.copysign(1.0, want)
+    finally:
+        pl.x[:] = x0
