@@ -4,7 +4,12 @@
   as the range finder's fault settings do, through every SIM_RNGF_* combination;
 * the analog sample skips the unread frames' deviates and draws its own in one step: the
   same deviate as passing them over one by one, at every position around a block's end;
-* ``Plant.crashed_or_not_finite`` decides as ``crashed or not state_finite()``.
+* ``Plant.crashed_or_not_finite`` decides as ``crashed or not state_finite()``;
+* ``rangefinder_epoch`` moves exactly when the range finder's answers (filtered, dead) change;
+* ``quiet_version`` and ``turbulent``, derived at the end of ``update``, equal the live
+  state's answer through turbulence, a gust left to clear and a link outage;
+* the analog sample's clamps written as comparisons give what ``max``/``min`` give
+  (-0.0, NaN, infinities, below-ground and out-of-range heights).
 """
 from __future__ import annotations
 
