@@ -150,6 +150,11 @@ class SimFaults:
         self._rngf = _SensorFault()
         self._rngf_held_v: float | None = None
         self._rngf_dead = False
+        self._rngf_active = False
+        self._rngf_state = (False, False)
+        #: moves whenever rangefinder_filtered or rangefinder_dead changes its answer (the
+        #: analog pins re-ask them then)
+        self.rangefinder_epoch = 0
         self._gps_fail = FAIL_OK
         self._gps_dead = False
         self._gps_held: GpsFix | None = None
@@ -167,6 +172,10 @@ class SimFaults:
         self._wind_heading_rad = 0.0
         self._wind_speed = 0.0
         self._turb = (0.0, 30.0)
+        # what quiet_version and turbulent ask (the link outage, the turbulence, a gust left
+        # to clear), derived at the end of every update: nothing else changes them
+        self._turbulent = False
+        self._quiet = True
 
     # -- configuration -----------------------------------------------------------------
     def _v(self, name: str) -> float:
@@ -218,6 +227,10 @@ class SimFaults:
         if r.mode != FAIL_STUCK:
             self._rngf_held_v = None
         self._rngf_dead = r.mode == FAIL_DEAD
+        self._rngf_active = r.active          # asked on every frame: derived here, with the rest
+        if (self._rngf_active, self._rngf_dead) != self._rngf_state:
+            self._rngf_state = (self._rngf_active, self._rngf_dead)
+            self.rangefinder_epoch += 1
         self._gps_fail = int(v("SIM_GPS_FAIL"))
         if self._changed("SIM_GPS_FAIL"):
             self._gps_dead = self._gps_fail == FAIL_DEAD
@@ -265,6 +278,8 @@ class SimFaults:
         if self._link_until_us is not None and now_us >= self._link_until_us:
             self._link_until_us = None
             self._params.set("SIM_GCS_FAIL_S", 0.0)   # the outage is over; a GCS sees it end
+        self._turbulent = turbulent = self._turb[0] > 0.0 or self._gust.gust_ned_m_s != _ZERO3
+        self._quiet = self._link_until_us is None and not turbulent
 
     @property
     def registry(self) -> ParamRegistry:
@@ -278,10 +293,7 @@ class SimFaults:
         :meth:`note_update` the last skipped instant instead (the frame burst does)."""
         if not self._h:                   # no SIM_ parameters: update never does anything
             return self._params.version
-        if self._link_until_us is not None or self._turb[0] > 0.0 \
-                or self._gust.gust_ned_m_s != _ZERO3:
-            return None
-        return self._version
+        return self._version if self._quiet else None
 
     def note_update(self, now_us: int) -> None:
         """What :meth:`update` at ``now_us`` does while :meth:`quiet_version` holds."""
@@ -292,7 +304,7 @@ class SimFaults:
     def turbulent(self) -> bool:
         """True while :meth:`update` moves :attr:`plant_epoch` on every call: SIM_WIND_TURB is
         set, or a gust is left to be cleared (the runner's frame burst stands aside then)."""
-        return self._turb[0] > 0.0 or self._gust.gust_ned_m_s != _ZERO3
+        return self._turbulent
 
     # -- queries of the plant ----------------------------------------------------------
     def motor_scale(self, motor_index: int) -> float:
@@ -333,13 +345,13 @@ class SimFaults:
     def rangefinder_filtered(self) -> bool:
         """True while :meth:`filter_rangefinder_v` changes or holds the voltage (bias, noise
         or a stuck value configured); otherwise it returns its input and draws nothing."""
-        return self._rngf.active
+        return self._rngf_active
 
     def filter_rangefinder_v(self, volts: float, volts_per_m: float) -> float:
         """The range finder's output voltage after bias, noise or a stuck value."""
-        r = self._rngf
-        if not r.active:
+        if not self._rngf_active:
             return volts
+        r = self._rngf
         if r.mode == FAIL_STUCK:
             if self._rngf_held_v is None:
                 self._rngf_held_v = volts

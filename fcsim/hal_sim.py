@@ -40,6 +40,10 @@ NEUTRAL_RC_US = (1500, 1500, 1500, 950) + (1500,) * (len(DEFAULT_RC_US) - 4)
 RC_FAIL_NO_PULSES, RC_FAIL_NEUTRAL = 1, 2
 #: deviates per draw of the range finder's noise generator
 NOISE_BLOCK = 1024
+_MOVED_PAST = ("SimAnalog: pins read after the plant moved past the frame they were due in "
+               "(read them between update and the next plant advance)")
+# the plant's slots the analog pins read, bound once
+_Y_VBAT, _Y_CURRENT, _X_QX, _X_QY, _X_PD = L.Y_VBAT, L.Y_CURRENT, L.X_QX, L.X_QY, L.X_PD
 
 
 class DeviceFaults(Protocol):
@@ -47,6 +51,7 @@ class DeviceFaults(Protocol):
 
     imu_active: bool
     nack_epoch: int
+    rangefinder_epoch: int
 
     def filter_imu(self, sf, rate, mag):
         """Specific force, rate and field as the faulty IMU shows them."""
@@ -177,6 +182,10 @@ class SimAnalog:
         self._pending_us: int | None = None
         self._pending_draws = False      # that sample draws a range-finder deviate
         self._skipped = 0                # deviates of unread frames not yet passed over
+        self._thesis = plant.thesis      # the plant's variant, fixed when it was built
+        #: the fault state's range-finder answers, re-asked when its rangefinder_epoch moves
+        self._rf_epoch = -1
+        self._rf_filtered = self._rf_dead = False
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -204,52 +213,81 @@ class SimAnalog:
         if self._pending_us is not None and self._pending_draws:
             self._skipped += 1               # the unread frame's deviate
         faults = self._faults
-        if faults.rangefinder_filtered():
+        if faults.rangefinder_epoch != self._rf_epoch:
+            self._rf_epoch = faults.rangefinder_epoch
+            self._rf_filtered = faults.rangefinder_filtered()
+            self._rf_dead = faults.rangefinder_dead()
+        if self._rf_filtered:
             self._pending_us = None
             self._sample()
             return
         self._pending_us = self._plant.time_us
-        self._pending_draws = not faults.rangefinder_dead()
+        self._pending_draws = not self._rf_dead
 
-    def _sample(self) -> None:
-        """The pins' values from the plant now."""
-        if self._skipped:
-            self._skip_deviates()
+    def _sample(self, filtered: bool = True) -> None:
+        """The pins' values from the plant now, with the fault state's range-finder answers
+        as :meth:`update` last read them (the fault state re-derives them only in its own
+        update, before a plant advance, and moves ``rangefinder_epoch`` when they change).
+        ``filtered=False`` (a sample taken at its first read): the filter passes the voltage
+        through, so its call is left out."""
         pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
         y, x = pl.y, pl.x
-        v = y.item(L.Y_VBAT)
+        v = y.item(_Y_VBAT)
         volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
-        volts[PIN_BATTERY_A] = y.item(L.Y_CURRENT)
-        if faults.rangefinder_dead():
+        volts[PIN_BATTERY_A] = y.item(_Y_CURRENT)
+        # this sample's range-finder deviate: the one after those of the unread frames
+        i = self._next_deviate + self._skipped
+        if self._rf_dead:
+            if self._skipped:
+                self._skip_deviates()
             volts[PIN_RANGEFINDER] = 0.0
             return
         # the sonar looks along body z from the centre-of-mass plane; the quaternion's x, y
         # read as Python floats (q_ned_frd's tuple of numpy scalars cost 4 µs a frame here)
-        if pl.p.item(L.P_VARIANT) == 1.0:
+        if self._thesis:
             q = pl.q_ned_frd
             qx, qy = float(q[1]), float(q[2])
         else:
-            qx, qy = x.item(L.X_QX), x.item(L.X_QY)
+            qx, qy = x.item(_X_QX), x.item(_X_QY)
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
-        height = max(0.0, -x.item(L.X_PD))
+        # the clamps as max(lo, v) / min(hi, v) decide (v only when strictly beyond the bound,
+        # so -0.0 and NaN give the bound as they do), without a builtin call each
+        height = -x.item(_X_PD)
+        height = height if height > 0.0 else 0.0
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
-        dist = min(self._max, max(0.0, dist + self._noise * self._standard_normal()))
-        volts[PIN_RANGEFINDER] = faults.filter_rangefinder_v(
-            max(1e-4, dist * SONAR_VOLTS_PER_M), SONAR_VOLTS_PER_M)
+        block = self._deviates
+        if i < len(block):                   # within the block drawn: skip and draw at once
+            self._skipped = 0
+            self._next_deviate = i + 1
+            z = block[i]
+        else:
+            if self._skipped:
+                self._skip_deviates()
+            z = self._standard_normal()
+        dist = dist + self._noise * z
+        dist = dist if dist > 0.0 else 0.0
+        top = self._max
+        dist = dist if dist < top else top
+        volts_rf = dist * SONAR_VOLTS_PER_M
+        volts_rf = volts_rf if volts_rf > 1e-4 else 1e-4
+        volts[PIN_RANGEFINDER] = (faults.filter_rangefinder_v(volts_rf, SONAR_VOLTS_PER_M)
+                                  if filtered else volts_rf)
 
     def _take_pending(self) -> None:
         if self._plant.time_us != self._pending_us:
-            raise RuntimeError("SimAnalog: pins read after the plant moved past the frame "
-                               "they were due in (read them between update and the next "
-                               "plant advance)")
+            raise RuntimeError(_MOVED_PAST)
         self._pending_us = None
-        self._sample()
+        self._sample(False)
 
     def read_volts(self, pin: int) -> float:
         """The last sample of ``pin`` (0 V for an unknown pin)."""
-        if self._pending_us is not None:
-            self._take_pending()
+        pending = self._pending_us
+        if pending is not None:               # _take_pending, inline (one call fewer a read)
+            if self._plant.time_us != pending:
+                raise RuntimeError(_MOVED_PAST)
+            self._pending_us = None
+            self._sample(False)
         return self._volts.get(pin, 0.0)
 
     @property
@@ -357,7 +395,17 @@ class SimHal:
                 self.i2c.set_nack(chip.address, faults.chip_nacked(name))
 
     def update_slow(self) -> None:
-        """Receiver frame, analog pins and GPS (once per firmware frame)."""
-        self.rc.update()
+        """Receiver frame, analog pins and GPS (once per firmware frame).
+
+        The receiver's and the GPS's ``update`` are called only on the frames where they
+        can do something: a receiver frame due (every 20 ms), a fix due (every 200 ms) or
+        the fault state calling the GPS dead (it then drops its fix); on every other frame
+        both return at their first test."""
+        now = self.clock.now_us()
+        rc = self.rc
+        if now - rc._last_frame_us >= rc.FRAME_US:
+            rc.update()
         self.analog.update()
-        self.gps.update()
+        gps = self.gps
+        if now >= gps._next_us or self._faults.gps_dead():
+            gps.update()
