@@ -91,6 +91,16 @@ class FirmwareApi:
         return (fw.hal.clock.now_us(), fw.home, len(fw.commander.texts), len(nav._reached_out),
                 nav.current)
 
+    def outbox_quiet(self, before_us: int, home: GpsFix | None, current: int) -> bool:
+        """True when :meth:`outbox` would say that nothing waits: the clock is before
+        ``before_us``, home is the object ``home``, no status text and no reached mission item
+        waits, and the mission index is ``current``. One call that builds nothing, for the
+        telemetry tick that has nothing to do (most of them)."""
+        fw = self._fw
+        nav = fw.navigator
+        return (fw.hal.clock.now_us() < before_us and fw.home is home and not fw.commander.texts
+                and not nav._reached_out and nav.current == current)
+
     # -- commands ----------------------------------------------------------------------
     def arm(self, force: bool = False) -> CommandOutcome:
         return self._fw.commander.arm(force=force, source="gcs")

@@ -58,6 +58,12 @@ class VehicleApi(Protocol):
         to know that nothing but its streams can have changed (then it reads nothing else).
         Optional: the bridge looks it up once and makes every check each tick without it."""
         ...
+    def outbox_quiet(self, before_us: int, home: GpsFix | None, current: int) -> bool:
+        """True when :meth:`outbox` would show nothing waiting: ``now_us() < before_us``, home
+        is the object ``home``, no texts and no reached items wait, and
+        ``mission_current() == current``. Optional (with :meth:`outbox`): without it the
+        bridge calls :meth:`outbox` on every tick."""
+        ...
 
     # -- commands (all through the commander) --------------------------------------------
     def arm(self, force: bool = False) -> CommandOutcome: ...

@@ -244,6 +244,7 @@ class MavlinkBridge:
         self._text_id = 0
         self._recent_text: dict[str, int] = {}
         self._hb_key: tuple | None = None
+        self._hb_state: tuple | None = None    # a heartbeat_state() whose key is _hb_key
         self._status_tick = -1
         self._home_key: tuple | None = None
         self._home_seen: object = _NOT_SEEN    # the home object the key was taken from
@@ -260,6 +261,8 @@ class MavlinkBridge:
                                              epoch_us=epoch_us)
         self._wire: dict[int, tuple[str, int, int, bytes]] = {}   # msg id -> wire_pack.wire_spec
         self._api_outbox = getattr(api, "outbox", None)    # see telemetry_task
+        self._api_quiet = (getattr(api, "outbox_quiet", None) if self._api_outbox is not None
+                           else None)
         self.reference = False
         self.streams = StreamScheduler(STREAMS, api.now_us())
         send, say = self.send, self.statustext
@@ -317,6 +320,8 @@ class MavlinkBridge:
     def reference(self, on: bool) -> None:
         self._reference = bool(on)
         self._outbox = None if on else self._api_outbox
+        self._rx_idle_refresh()
+        self._quiet = None if on else self._api_quiet
 
     # -- output -------------------------------------------------------------------------
     def send(self, msg) -> None:
@@ -412,10 +417,8 @@ class MavlinkBridge:
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
         and the mission retry timer (the replies leave at the end of the tick)."""
-        idle = self._idle_poller
-        if (idle is not None and not self._waiting and self._burst is None
-                and self._sign_state.secret_key is None and not self._reference
-                and not idle.poll(0)):
+        poll = self._rx_idle_poll
+        if poll is not None and self._sign_state.secret_key is None and not poll(0):
             # the idle tick of an unsigned link: nothing read, nothing sent, so the signing
             # timestamp nothing reads need not move (the next tick that reads or signs
             # brings it to sim time first: the same value, it only ever takes the maximum);
@@ -425,6 +428,7 @@ class MavlinkBridge:
             return
         now = self._api.now_us()
         self.signing.tick(now)
+        idle = self._idle_poller
         if (idle is not None and not self._waiting and self._burst is None
                 and not idle.poll(0)):
             # the idle tick: no socket has a datagram, nothing waits, no drop burst to
@@ -441,6 +445,16 @@ class MavlinkBridge:
             if out:
                 self._flush()
             self._out = None
+            self._rx_idle_refresh()
+
+    def _rx_idle_refresh(self) -> None:
+        """``_rx_idle_poll``: the idle poller's ``poll`` while the next receive tick may be the
+        epoll wait alone (a poller over every link, nothing waiting in a backlog, no drop burst
+        to report, the fast paths), else None; set again wherever one of these changes (the
+        end of a tick that read, ``reference``, ``close``)."""
+        idle = self._idle_poller
+        self._rx_idle_poll = (idle.poll if idle is not None and not self._waiting
+                              and self._burst is None and not self._reference else None)
 
     def _rx_tick(self, now: int) -> None:
         wall = self._wall_us
@@ -554,7 +568,31 @@ class MavlinkBridge:
         items wait, the mission index) the tick looks only where something changed: the quiet
         tick (most of them: no heartbeat check due, no stream due, nothing changed) is that
         call and a few compares. It sends, drains and reads what :meth:`_telemetry_reference`
-        (every check each tick; without ``outbox`` or with ``reference``) would."""
+        (every check each tick; without ``outbox`` or with ``reference``) would.
+
+        With the vehicle's ``outbox_quiet`` too, the quiet tick is one call of it (is the clock
+        before the next stream, home the same, nothing waiting?) and no tuple: when it says no,
+        the tick goes on as above."""
+        quiet = self._quiet
+        if quiet is not None:
+            tick = self._status_tick + 1
+            if tick and self.logs.transfer is None:
+                try:
+                    q = quiet(self.streams.next_due_us, self._home_seen,
+                              self.mission.reported_current)
+                    if q and tick == STATUS_CHECK_EVERY:
+                        # the heartbeat check's tick: quiet too when the state is the last one
+                        # looked at (then _check_heartbeat would send nothing)
+                        q = self._api.heartbeat_state() == self._hb_state
+                        tick = 0
+                except Exception:
+                    q = False                    # the outbox path below meets (and counts) it
+                if q:
+                    self._status_tick = tick     # the quiet tick
+                    tlog = self._tlog
+                    if tlog is not None and tlog.pending:
+                        tlog.flush()             # what rx logged this frame, as every tick
+                    return
         outbox = self._outbox
         if outbox is None:
             self._telemetry_reference()
@@ -656,6 +694,7 @@ class MavlinkBridge:
     def _check_heartbeat(self, api: VehicleApi) -> None:
         hb = api.heartbeat_state()
         key = (hb[0], hb[1], int(hb[2]))
+        self._hb_state = hb
         if key != self._hb_key:
             self._hb_key = key
             self.send(heartbeat_of_state(self.ctx.mav, hb))
@@ -752,6 +791,7 @@ class MavlinkBridge:
             hb = self._api.heartbeat_state()
             self.send(heartbeat_of_state(self.ctx.mav, hb))
             self._hb_key = (hb[0], hb[1], int(hb[2]))
+            self._hb_state = hb
         except Exception:
             self._errors += 1
 
@@ -786,6 +826,7 @@ class MavlinkBridge:
         if self._idle_poller is not None and hasattr(self._idle_poller, "close"):
             self._idle_poller.close()
         self._idle_poller = None
+        self._rx_idle_refresh()
         if self._tlog is not None:
             self._tlog.close()
         for link in self._links:

@@ -123,6 +123,10 @@ class FakeVehicle:
     def outbox(self):
         return self.clock.now_us(), self.home_value, len(self.texts), 0, self.current
 
+    def outbox_quiet(self, before_us: int, home, current: int) -> bool:
+        return (self.clock.now_us() < before_us and self.home_value is home and not self.texts
+                and self.current == current)
+
     def drain_status_text(self) -> list[StatusText]:
         out, self.texts = self.texts, []
         return out

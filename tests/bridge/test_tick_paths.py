@@ -39,6 +39,16 @@ class ReachingVehicle(FakeVehicle):
         return (self.clock.now_us(), self.home_value, len(self.texts), len(self.reached),
                 self.current)
 
+    def outbox_quiet(self, before_us: int, home, current: int) -> bool:
+        return (self.clock.now_us() < before_us and self.home_value is home and not self.texts
+                and not self.reached and self.current == current)
+
+
+class OutboxOnlyVehicle(ReachingVehicle):
+    """A vehicle with ``outbox`` but without ``outbox_quiet``: the quiet tick is the outbox's."""
+
+    outbox_quiet = None
+
 
 class NoOutboxVehicle(FakeVehicle):
     """A vehicle without ``outbox``: the bridge makes every check each tick."""
@@ -103,7 +113,7 @@ def _run(reference: bool, vehicle=ReachingVehicle):
     return sent, tlog_file.getvalue(), stats, fast_used
 
 
-@pytest.mark.parametrize("vehicle", [ReachingVehicle, NoOutboxVehicle])
+@pytest.mark.parametrize("vehicle", [ReachingVehicle, OutboxOnlyVehicle, NoOutboxVehicle])
 def test_fast_tick_sends_the_bytes_of_the_readable_path_tick_by_tick(vehicle):
     fast, fast_tlog, fast_stats, used = _run(False, vehicle)
     ref, ref_tlog, ref_stats, ref_used = _run(True, vehicle)
@@ -116,7 +126,7 @@ def test_fast_tick_sends_the_bytes_of_the_readable_path_tick_by_tick(vehicle):
     assert ref_stats.handler_errors > 0           # the raising builders were met (and counted)
     assert ref_stats.tx["PROTOCOL_VERSION"] > 0   # and the message class of our own
     assert ref_stats.tx["STATUSTEXT"] == 54
-    if vehicle is ReachingVehicle:
+    if issubclass(vehicle, ReachingVehicle):
         assert ref_stats.tx["MISSION_ITEM_REACHED"] == 4
 
 
@@ -208,3 +218,41 @@ def test_every_streams_row_encodes_the_message_of_its_id():
         assert wire_pack.frame_payload(p, lo, hi, extra, mav.seq, 7, 1) == wire_pack.pack(m, mav)
         framed += 1
     assert framed == len(STREAMS) - 1
+
+
+class QuietCountingVehicle(ReachingVehicle):
+    def __init__(self, clock=None) -> None:
+        super().__init__(clock)
+        self.outboxes = self.quiets = self.states = 0
+
+    def outbox(self):
+        self.outboxes += 1
+        return super().outbox()
+
+    def outbox_quiet(self, before_us: int, home, current: int) -> bool:
+        self.quiets += 1
+        return super().outbox_quiet(before_us, home, current)
+
+    def heartbeat_state(self):
+        self.states += 1
+        return super().heartbeat_state()
+
+
+def test_a_quiet_tick_is_one_outbox_quiet_call_and_the_heartbeat_check_one_state_read():
+    rig = Rig()
+    rig.vehicle = QuietCountingVehicle(rig.clock)
+    rig.bridge = MavlinkBridge(rig.vehicle, [rig.vehicle_end], loop_rate_hz=100)
+    rig.scheduler = Scheduler(100, rig.bridge.tasks())
+    rig.step(100)                      # boot: the first ticks send home, heartbeat, streams
+    v = rig.vehicle
+    v.outboxes = v.quiets = v.states = 0
+    got = rig.step(100)                # one second: the default streams are due on 12 ticks
+    # every tick asks outbox_quiet; only the 12 with a stream due go on to outbox()
+    assert v.quiets == 100 and v.outboxes == 12
+    # the heartbeat task's 1 Hz read, the 20 checks (every 5th tick, quiet or not) and
+    # MISSION_CURRENT's (1 Hz), none else
+    assert v.states == 1 + 20 + 1
+    assert len(rig.of("HEARTBEAT", got)) == 1
+    v.set_status(armed=True, system_state=SystemState.ACTIVE)
+    got = rig.step(5)                  # the next check sends the extra heartbeat
+    assert len(rig.of("HEARTBEAT", got)) == 1

@@ -25,15 +25,23 @@ def test_the_firmware_outbox_is_what_its_getters_say():
         api = app.sim.api
         app.sim.run(1.5)
         fw = api._fw
+        now, home, current = api.now_us(), api.home(), api.mission_current()
+        assert api.outbox_quiet(now + 1, home, current)          # nothing waits
+        assert not api.outbox_quiet(now, home, current)          # a stream due now
+        assert not api.outbox_quiet(now + 1, None, current)      # another home
+        assert not api.outbox_quiet(now + 1, home, current + 1)  # the mission index moved
         fw.commander.texts.append(StatusText(api.now_us(), 6, "one"))
+        assert not api.outbox_quiet(now + 1, home, current)      # a text waits
         fw.navigator.mark_reached(0)
         now, home, texts, reached, current = api.outbox()
         assert (now, home, current) == (api.now_us(), api.home(), api.mission_current())
         assert home is not None                       # the first fix became home
         assert (texts, reached) == (1, 1)
         assert [t.text for t in api.drain_status_text()] == ["one"]
+        assert not api.outbox_quiet(now + 1, home, current)      # a reached item waits
         assert api.drain_mission_reached() == [0]
         assert api.outbox()[2:4] == (0, 0)             # drained: nothing waits
+        assert api.outbox_quiet(now + 1, home, current)
     finally:
         app.close()
 
