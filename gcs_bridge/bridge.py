@@ -29,6 +29,7 @@ from __future__ import annotations
 import select
 from collections import deque
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable, Mapping, Sequence
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -163,6 +164,17 @@ def _idle_poller(links: Sequence[_Link]):
     return p
 
 
+def _idle_wait(poller):
+    """``poller``'s wait without blocking, as a call without arguments that is truthy when a
+    socket has a datagram: ``epoll.poll(0, 1)`` (one event is enough to know; without
+    ``maxevents`` CPython allocates room for 1023 events per call), ``poll.poll(0)``."""
+    if poller is None:
+        return None
+    if hasattr(select, "epoll") and isinstance(poller, select.epoll):
+        return partial(poller.poll, 0, 1)
+    return partial(poller.poll, 0)
+
+
 class MavlinkBridge:
     """See the module docstring.
 
@@ -224,6 +236,7 @@ class MavlinkBridge:
         self._sign_state = self.signing.state      # pymavlink's MAVLinkSigning (shared)
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
         self._idle_poller = _idle_poller(self._links)
+        self._idle_wait = _idle_wait(self._idle_poller)
         self._waiting = False                 # a backlog holds datagrams for the next tick
         self._wall_us = wall_us
         self.rx_budget_us = rx_budget_us
@@ -418,7 +431,7 @@ class MavlinkBridge:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
         and the mission retry timer (the replies leave at the end of the tick)."""
         poll = self._rx_idle_poll
-        if poll is not None and self._sign_state.secret_key is None and not poll(0):
+        if poll is not None and self._sign_state.secret_key is None and not poll():
             # the idle tick of an unsigned link: nothing read, nothing sent, so the signing
             # timestamp nothing reads need not move (the next tick that reads or signs
             # brings it to sim time first: the same value, it only ever takes the maximum);
@@ -430,7 +443,7 @@ class MavlinkBridge:
         self.signing.tick(now)
         idle = self._idle_poller
         if (idle is not None and not self._waiting and self._burst is None
-                and not idle.poll(0)):
+                and not self._idle_wait()):
             # the idle tick: no socket has a datagram, nothing waits, no drop burst to
             # report (one epoll_wait(2) call instead of a failed recvfrom per endpoint)
             try:
@@ -453,7 +466,7 @@ class MavlinkBridge:
         to report, the fast paths), else None; set again wherever one of these changes (the
         end of a tick that read, ``reference``, ``close``)."""
         idle = self._idle_poller
-        self._rx_idle_poll = (idle.poll if idle is not None and not self._waiting
+        self._rx_idle_poll = (self._idle_wait if idle is not None and not self._waiting
                               and self._burst is None and not self._reference else None)
 
     def _rx_tick(self, now: int) -> None:

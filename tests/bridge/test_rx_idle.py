@@ -163,3 +163,40 @@ def test_the_signing_timestamp_is_the_readable_paths_whenever_it_is_read(key):
         assert fast[0] < ref[0]                           # behind while nothing reads it
     else:
         assert fast[0] == ref[0]                          # a signed link ticks every tick
+
+
+@pytest.mark.udp
+@pytest.mark.parametrize("kind", ["epoll", "poll"])
+def test_the_idle_wait_is_truthy_exactly_while_a_datagram_waits(kind):
+    """``_idle_wait`` (epoll asked for one event; poll) on two sockets: empty while nothing
+    arrived, truthy while either has a datagram, empty again once it is read."""
+    import select
+
+    from gcs_bridge.bridge import _idle_wait
+    if not hasattr(select, kind):
+        pytest.skip(f"no select.{kind} here")
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2)]
+    poller = getattr(select, kind)()
+    try:
+        for s in socks:
+            s.bind(("127.0.0.1", 0))
+            s.setblocking(False)
+            poller.register(s.fileno(), select.EPOLLIN if kind == "epoll" else select.POLLIN)
+        wait = _idle_wait(poller)
+        assert not wait()
+        out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for s in (socks[1], socks[0]):
+            out.sendto(b"x", s.getsockname())
+            for _ in range(200):               # loopback delivery is synchronous; be generous
+                if wait():
+                    break
+            assert wait()
+            s.recv(16)
+            assert not wait()
+        out.close()
+    finally:
+        if kind == "epoll":
+            poller.close()
+        for s in socks:
+            s.close()
+    assert _idle_wait(None) is None
