@@ -461,8 +461,8 @@ class MavlinkBridge:
             self._rx_idle_refresh()
 
     def _rx_idle_refresh(self) -> None:
-        """``_rx_idle_poll``: the idle poller's ``poll`` while the next receive tick may be the
-        epoll wait alone (a poller over every link, nothing waiting in a backlog, no drop burst
+        """``_rx_idle_poll``: the idle poller's wait (:func:`_idle_wait`) while the next receive
+        tick may be the epoll wait alone (a poller over every link, nothing waiting in a backlog, no drop burst
         to report, the fast paths), else None; set again wherever one of these changes (the
         end of a tick that read, ``reference``, ``close``)."""
         idle = self._idle_poller
