@@ -360,23 +360,11 @@ class FlightControl:
         it changes; ``kind`` is ``control_law.PROG_ALT_HOLD``).
         ``sp.yaw_rad``, ``rates_rad_s`` and ``rate_mode`` keep the None, None, False the mode's
         own run of the frame before left.  Proven equal bit for bit (tests/perf/test_fw_ctl_program.py)."""
-        b = self._b
-        if prog is not self._prog:
-            self._load(prog, dt_s)
-        roll, pitch, yaw = att.euler_rad
-        gx, gy, gz = att.rates_rad_s
-        base = self.hover_us = hover.value_us
-        sp.throttle_us = stick = cmds[_CH_THROTTLE]
-        _pack_program(b, _PROG_AT, CL.PROG_ALT_HOLD, self._hal.clock.now_us(), roll, pitch, gx, gy, gz,
-                      yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
-                      cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
-        self._law(b)
-        (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
-         o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
+        (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s,
+         sp.altitude_m) = self._fly(CL.PROG_ALT_HOLD, sp, cmds, att, height_m, climb_m_s, heading_rad,
+                                    hover, prog, dt_s)
         if self._prog_learn:
             hover.value_us = value_us
-        self.motors_us = motors = [o0, o1, o2, o3]
-        self._hal.pwm.write_us(motors)
 
     def fly_sticks(self, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float, climb_m_s: float,
                    heading_rad: float | None, hover, prog: tuple, dt_s: float) -> None:
@@ -389,10 +377,23 @@ class FlightControl:
         learning, and (the task's condition) no battery failsafe's ceiling.  ``prog`` as for
         :meth:`fly_alt_hold`; ``sp.rates_rad_s`` is made (RATE), the other fields keep what the
         mode's run of the frame before left."""
+        kind = prog[0]
+        _, sp_a, sp_b, yaw_rate, _, _ = self._fly(kind, sp, cmds, att, height_m, climb_m_s, heading_rad,
+                                                  hover, prog, dt_s)
+        sp.yaw_rate_rad_s = yaw_rate
+        if kind == CL.PROG_RATE:
+            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+        else:
+            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+
+    def _fly(self, kind: float, sp: Setpoint, cmds, att: AttitudeEstimate, height_m: float,
+             climb_m_s: float, heading_rad: float | None, hover, prog: tuple, dt_s: float) -> tuple:
+        """The programs' one call: the settings (once per ``prog``), the frame's inputs in one
+        ``pack_into``, the law, the motor pulses to the PWM HAL; returns the program's setpoint
+        outputs ``(hover value, a, b, yaw rate, climb, altitude target)``."""
         b = self._b
         if prog is not self._prog:
             self._load(prog, dt_s)
-        kind = prog[0]
         roll, pitch, yaw = att.euler_rad
         gx, gy, gz = att.rates_rad_s
         base = self.hover_us = hover.value_us
@@ -401,14 +402,10 @@ class FlightControl:
                       yaw if heading_rad is None else heading_rad, height_m, climb_m_s,
                       cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
         self._law(b)
-        _, sp_a, sp_b, yaw_rate, _, _, o0, o1, o2, o3 = _unpack_program(b, _OUT_AT)
-        sp.yaw_rate_rad_s = yaw_rate
-        if kind == CL.PROG_RATE:
-            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
-        else:
-            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
-        self.motors_us = motors = [o0, o1, o2, o3]
+        out = _unpack_program(b, _OUT_AT)
+        self.motors_us = motors = list(out[6:])
         self._hal.pwm.write_us(motors)
+        return out[:6]
 
     def _load(self, prog: tuple, dt_s: float) -> None:
         """A program's settings into the law's buffer (once per program tuple)."""
