@@ -224,8 +224,8 @@ class FrameBurst:
         :meth:`applies`; False (nothing done) when it does not."""
         fast = self._fast
         if fast is not None:
-            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, bus, hg,
-             ha, plan, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
+             ha, serve, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
@@ -261,9 +261,8 @@ class FrameBurst:
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
-                bus.serve_periodic_frame(plan, (held[k:], held[:k]),
-                                         (ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
-                                          ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None))
+                serve(held[k:], held[:k], ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
+                      ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
                 self.frames_burst += 1
                 self.frames_engine += 1
@@ -438,7 +437,8 @@ class FrameBurst:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
-                      accel, gyro, board.mag, bus, hg, ha, plan, self._synced[0][2], self._synced[1][2],
+                      accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
+                      self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],

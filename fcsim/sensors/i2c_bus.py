@@ -257,6 +257,39 @@ class SimI2cBus:
             else:
                 h.results.append(data)
 
+    def periodic_frame_server(self, plan):
+        """:meth:`serve_periodic_frame` of a two-handle ``plan`` bound once, as a function
+        ``serve(data0, data1, sums0, sums1)`` (handle i's bytes of all passes and its words'
+        totals or None): the plan's rows, counters and register files are closure constants, so
+        a frame pays one call and no row loop.  The same counters, NACKs, clears and results in
+        the same order; valid as long as the plan is (the handle's ``deliver`` is read per call)."""
+        total, passes, rows = plan
+        if len(rows) != 2 or rows[0][2] is None or rows[1][2] is None:   # a NACKing device
+            frame = self.serve_periodic_frame
+            return lambda d0, d1, s0, s1: frame(plan, (d0, d1), (s0, s1))
+        (h0, st0, r0, i0, m0, c0), (h1, st1, r1, i1, m1, c1) = rows
+        bus = self
+
+        def serve(d0, d1, s0, s1) -> None:
+            bus.transactions += total
+            st0.transactions += passes
+            if c0:
+                r0[i0] &= m0
+            f = h0.deliver
+            if f is not None:
+                f(d0, passes, s0)
+            else:
+                h0.results.append(d0)
+            st1.transactions += passes
+            if c1:
+                r1[i1] &= m1
+            f = h1.deliver
+            if f is not None:
+                f(d1, passes, s1)
+            else:
+                h1.results.append(d1)
+        return serve
+
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register``; ``False`` on NACK (absent, forced, refused)."""

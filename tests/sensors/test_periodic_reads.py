@@ -4,9 +4,11 @@ drivers' ``add_samples``: the same counters, NACKs, data-ready clears and sums a
 import struct
 
 import numpy as np
+import pytest
 
 from fcsim.sensors.adxl345 import DATA_READY_BIT, REG_DATAX0, REG_INT_SOURCE
 from fcsim.sensors.i2c_bus import SimI2cBus
+from fcsim.sensors.itg3200 import RAW_DATA_RDY_BIT, REG_INT_STATUS
 from firmware_model.drivers.adxl345 import Adxl345
 from firmware_model.drivers.itg3200 import Itg3200
 from firmware_model.hal import PeriodicI2c, PeriodicRead
@@ -173,3 +175,43 @@ def test_the_frame_serve_counts_clears_and_delivers_as_one_serve_per_handle(quie
     assert out[1][3] == 3 and out[1][4][REG_INT_SOURCE] & DATA_READY_BIT == 0
     bus, board = _fresh_board()
     assert bus.periodic_frame_plan((bus.register_periodic(0x53, 0x32, 6),), 5) is None   # not read yet
+
+
+@pytest.mark.parametrize("nack,accel_first", [(False, False), (True, False), (False, True)])
+def test_the_bound_frame_server_is_the_frame_serve(quiet_board, nack, accel_first):
+    """periodic_frame_server's function (rows bound once) leaves what serve_periodic_frame
+    leaves: the counters, NACKs, both chips' data-ready clears, both drivers' sums and health,
+    a handle without a deliver keeping its result -- over two frames (the clear of a bit set
+    again between them)."""
+    out = []
+    for bound in (False, True):
+        bus, board = _fresh_board()
+        for reg in (0x32, 0x1D):
+            bus.read(0x53 if reg == 0x32 else 0x68, reg, 6)    # cached slices now
+        g, a = Itg3200(bus), Adxl345(bus)
+        hg, ha = g.register_periodic(), a.register_periodic()
+        ha.deliver = None                                       # the accel's results wait for take()
+        if nack:
+            bus.set_nack(0x68, True)
+        plan = bus.periodic_frame_plan((ha, hg) if accel_first else (hg, ha), 3)
+        serve = bus.periodic_frame_server(plan) if bound else None
+        taken = []
+        for frame in range(2):
+            board.accel._regs[REG_INT_SOURCE] |= DATA_READY_BIT
+            board.gyro._regs[REG_INT_STATUS] |= RAW_DATA_RDY_BIT
+            dg, da = bytes(range(frame, 18 + frame)), bytes(range(40 + frame, 58 + frame))
+            w = struct.unpack(">9h", dg)
+            sg = [sum(w[j::3]) for j in range(3)]
+            chunks, sums = ((da, dg), (None, sg)) if accel_first else ((dg, da), (sg, None))
+            if bound:
+                serve(*chunks, *sums)
+            else:
+                bus.serve_periodic_frame(plan, chunks, sums)
+            taken.append(ha.take())
+        out.append((bus.transactions, bus.nacks, bus.stats(0x53).transactions, bus.stats(0x68).transactions,
+                    bus.stats(0x68).nacks, bytes(board.accel._regs), bytes(board.gyro._regs),
+                    _driver_state(g), g.served, taken))
+    assert out[0] == out[1]
+    assert out[1][0] == 2 + 12 and out[1][2] == out[1][3] == 1 + 6 and out[1][9][1] == [bytes(range(41, 59))]
+    assert out[1][5][REG_INT_SOURCE] & DATA_READY_BIT == 0
+    assert (out[1][4] == 6) == nack       # (the gyro's data read leaves INT_STATUS: no clear)
