@@ -48,8 +48,27 @@ import math
 
 import numpy as np
 
-from fcsim.plant.jit import jit
-from fcsim.plant.vehicle import _B_VIEW, _advance_buf, _imu_view_buf
+from fcsim.plant import jit_kernel
+from fcsim.plant import vehicle as _vehicle
+from fcsim.plant.jit_kernel import kernel_jit
+from fcsim.plant.vehicle import _B_VIEW
+
+
+def _inlined(fn):
+    """The plant's compiled helper ``fn`` (a view of the plant buffer: ``_advance_buf``,
+    ``_imu_view_buf``) compiled again as the burst's own inlined, runtime-free helper (see
+    :mod:`fcsim.plant.jit_kernel`): the same source, so the same arithmetic, without the
+    reference counting of its buffer slices at every pass.  Not cached on its own (numba would
+    file it under the plant's function): the burst kernel's cache holds it inlined."""
+    py = getattr(fn, "py_func", None)
+    if py is None or not jit_kernel._supported():
+        return fn
+    import numba
+    return numba.njit(error_model="numpy", _nrt=False, forceinline=True)(py)
+
+
+_advance_buf = _inlined(_vehicle._advance_buf)
+_imu_view_buf = _inlined(_vehicle._imu_view_buf)
 
 # control slots
 (C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP, C_LAY,
@@ -71,7 +90,7 @@ OUT_COLS = 14
 TWO_PI = 2.0 * math.pi
 
 
-@jit
+@kernel_jit
 def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
     """One chip's ``sample`` at ``t_us``; returns the stop reason (0: sampled or held)."""
     out[k, col] = 0
@@ -145,7 +164,7 @@ def _chip_sample(ist, fst, c, noise, u0, u1, u2, t_us, out, k, col):
     return STOP_NONE
 
 
-@jit
+@kernel_jit
 def _lay_registers(ist, out, regs, c, passes, held):
     """Chip ``c``'s data registers pass by pass as the per-pass loop lays them (a pass's new
     sample's bytes, the data-ready bit set), handing back each pass's register bytes and the
@@ -180,7 +199,7 @@ def _lay_registers(ist, out, regs, c, passes, held):
     ctl[at], ctl[at + 1], ctl[at + 2] = s0, s1, s2
 
 
-@jit
+@kernel_jit(inline=False)
 def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held):
     """Every pass of one frame on the simulated side (see the module's docstring)."""
     ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]

@@ -198,15 +198,37 @@ def test_compiled_chip_sample_writes_the_bytes_of_the_chips_sample(kind, setup, 
 def test_numba_integer_and_floor_semantics_match_python():
     """What the kernel relies on: ``//`` floors (negative numerators too), ``math.floor`` of
     ties and negatives, ``&`` and ``>>`` on negative int64 as two's complement."""
-    floordiv = numba.njit(lambda a, b: a // b)
-    floor = numba.njit(lambda x: math.floor(x))
-    low16 = numba.njit(lambda v, s: ((v << s) & 0xFFFF, (v & 0xFFFF) >> 8))
-    for a in (-2001, -1000, -999, -1, 0, 1, 999, 1000, 2500, 12_345_678_901):
-        assert floordiv(a, 1000) == a // 1000
-    for x in (-2.5, -1.5, -0.5, -0.0, 0.5, 1.5, 2.5, -1e-300, 1e15 + 0.5, -32768.5):
-        assert floor(x) == math.floor(x)
-    for v, s in ((-1, 0), (-512, 6), (511, 6), (-32768, 0), (32767, 0), (-3, 3)):
-        assert low16(v, s) == (((v << s) & 0xFFFF), ((v & 0xFFFF) >> 8))
+    # (the kernel compiles with numba's "numpy" error model, as the plant kernel: it differs from
+    # the default only for a zero divisor, which the pass schedule never has)
+    for opts in ({}, {"error_model": "numpy"}):
+        floordiv = numba.njit(**opts)(lambda a, b: a // b)
+        floor = numba.njit(**opts)(lambda x: math.floor(x))
+        low16 = numba.njit(**opts)(lambda v, s: ((v << s) & 0xFFFF, (v & 0xFFFF) >> 8))
+        for a in (-2001, -1000, -999, -1, 0, 1, 999, 1000, 2500, 12_345_678_901):
+            assert floordiv(a, 1000) == a // 1000 and floordiv(a, 3) == a // 3
+        for x in (-2.5, -1.5, -0.5, -0.0, 0.5, 1.5, 2.5, -1e-300, 1e15 + 0.5, -32768.5):
+            assert floor(x) == math.floor(x)
+        for v, s in ((-1, 0), (-512, 6), (511, 6), (-32768, 0), (32767, 0), (-3, 3)):
+            assert low16(v, s) == (((v << s) & 0xFFFF), ((v & 0xFFFF) >> 8))
+
+
+@pytest.mark.skipif(not compiled(), reason="FCSIM_JIT=0: nothing is compiled")
+def test_the_burst_kernel_is_runtime_free_with_the_plant_helpers_inlined():
+    """The burst kernel and its helpers compile as the plant kernel does (fcsim/plant/jit_kernel.py:
+    no reference counting, helpers inlined), the plant's two buffer helpers recompiled from their
+    own source for it (the flights above prove the bytes); a numba without the options keeps
+    the plant's compiled helpers."""
+    from fcsim.plant import jit_kernel, vehicle
+    if not jit_kernel._supported():
+        assert BK._advance_buf is vehicle._advance_buf and BK._imu_view_buf is vehicle._imu_view_buf
+        return
+    assert BK.frame_burst.targetoptions["_nrt"] is False
+    assert BK.frame_burst.targetoptions["forceinline"] is False          # the entry point
+    for helper in (BK._chip_sample, BK._lay_registers, BK._advance_buf, BK._imu_view_buf):
+        assert helper.targetoptions["_nrt"] is False and helper.targetoptions["forceinline"] is True
+    assert BK._advance_buf.py_func is vehicle._advance_buf.py_func
+    assert BK._imu_view_buf.py_func is vehicle._imu_view_buf.py_func
+    assert BK._advance_buf is not vehicle._advance_buf
 
 
 def test_python_reference_kernels_run_the_per_pass_loop():
