@@ -84,6 +84,9 @@ class FrameBurst:
         self._ist = np.zeros((3, BK.I_LEN), dtype=np.int64)
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
+        #: the same slots through the buffer protocol (``_ist`` is never reallocated): an item
+        #: set and ``tolist`` there cost less than numpy's scalar path (the stamped frames)
+        self._ctl_mv = memoryview(self._ctl)
         self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
         self._held_bytes = np.zeros((2, 6 * self.passes), dtype=np.uint8)
         self._noise_lists: list = [None, None]
@@ -238,7 +241,7 @@ class FrameBurst:
                     and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
                     and gyro.noise_rad_s == sig_g \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
-                ctl = self._ctl
+                ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
                 BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
                 ctl_l = ctl.tolist()
