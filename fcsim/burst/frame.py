@@ -101,11 +101,11 @@ class FrameBurst:
         self._engine = self._engine_key = None
         self._checks: tuple = ()
         self._compiled = compiled()
-        #: frames flown on the burst path, and on the per-pass path (since construction)
-        self.frames_burst = 0
+        #: frames flown on the per-pass path (since construction); :attr:`frames_burst` and
+        #: :attr:`frames_engine` count the others
         self.frames_per_pass = 0
-        #: of the burst frames, those whose passes' reads the bus engine served
-        self.frames_engine = 0
+        self._frames_burst = self._frames_engine = 0   # (without the stamped frames)
+        self._frames_stamped = 0             # stamped frames: burst and engine frames both
         self._engine_on = True
         #: the chips whose signal state the kernel's arrays hold since the last burst frame
         #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
@@ -116,6 +116,16 @@ class FrameBurst:
         #: what the last engine frame found true, for :meth:`run`'s fast check (see
         #: :meth:`_stamp`), or None: the next frame asks :meth:`applies`
         self._fast: tuple | None = None
+
+    @property
+    def frames_burst(self) -> int:
+        """Frames flown on the burst path (since construction)."""
+        return self._frames_burst + self._frames_stamped
+
+    @property
+    def frames_engine(self) -> int:
+        """Of the burst frames, those whose passes' reads the bus engine served."""
+        return self._frames_engine + self._frames_stamped
 
     @property
     def engine(self) -> bool:
@@ -267,8 +277,7 @@ class FrameBurst:
                 serve(held[k:], held[:k], ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
                       ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
-                self.frames_burst += 1
-                self.frames_engine += 1
+                self._frames_stamped += 1
                 return True
             self._fast = None
         if not self.applies(sim):
@@ -319,8 +328,8 @@ class FrameBurst:
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         if lay and stop == _STOP_NONE:
             self._engine_frame(sim, engine, start_us, end_us)
-            self.frames_burst += 1
-            self.frames_engine += 1
+            self._frames_burst += 1
+            self._frames_engine += 1
             self._stamp(sim, engine, quiet, plant_epoch, nack_epoch)
             return True
         return self._pass_tail(sim, start_us, end_us, done, stop, quiet, registry, plant_epoch, nack_epoch)
@@ -374,7 +383,7 @@ class FrameBurst:
                 or writes != (accel.writes, gyro.writes):
             raise RuntimeError("frame burst: the fault state or an IMU chip's configuration changed "
                                "inside a frame (a parameter set or a register write during a pass?)")
-        self.frames_burst += 1
+        self._frames_burst += 1
         return True
 
     def _engine_frame(self, sim, engine, start_us: int, end_us: int) -> None:
