@@ -84,6 +84,9 @@ class FrameBurst:
         self._ist = np.zeros((3, BK.I_LEN), dtype=np.int64)
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
+        #: the same slots through the buffer protocol (``_ist`` is never reallocated): an item
+        #: set and ``tolist`` there cost less than numpy's scalar path (the stamped frames)
+        self._ctl_mv = memoryview(self._ctl)
         self._out = np.zeros((self.passes, BK.OUT_COLS), dtype=np.uint8)
         self._held_bytes = np.zeros((2, 6 * self.passes), dtype=np.uint8)
         self._noise_lists: list = [None, None]
@@ -98,11 +101,11 @@ class FrameBurst:
         self._engine = self._engine_key = None
         self._checks: tuple = ()
         self._compiled = compiled()
-        #: frames flown on the burst path, and on the per-pass path (since construction)
-        self.frames_burst = 0
+        #: frames flown on the per-pass path (since construction); :attr:`frames_burst` and
+        #: :attr:`frames_engine` count the others
         self.frames_per_pass = 0
-        #: of the burst frames, those whose passes' reads the bus engine served
-        self.frames_engine = 0
+        self._frames_burst = self._frames_engine = 0   # (without the stamped frames)
+        self._frames_stamped = 0             # stamped frames: burst and engine frames both
         self._engine_on = True
         #: the chips whose signal state the kernel's arrays hold since the last burst frame
         #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
@@ -113,6 +116,16 @@ class FrameBurst:
         #: what the last engine frame found true, for :meth:`run`'s fast check (see
         #: :meth:`_stamp`), or None: the next frame asks :meth:`applies`
         self._fast: tuple | None = None
+
+    @property
+    def frames_burst(self) -> int:
+        """Frames flown on the burst path (since construction)."""
+        return self._frames_burst + self._frames_stamped
+
+    @property
+    def frames_engine(self) -> int:
+        """Of the burst frames, those whose passes' reads the bus engine served."""
+        return self._frames_engine + self._frames_stamped
 
     @property
     def engine(self) -> bool:
@@ -224,8 +237,8 @@ class FrameBurst:
         :meth:`applies`; False (nothing done) when it does not."""
         fast = self._fast
         if fast is not None:
-            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, bus, hg,
-             ha, plan, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
+             ha, serve, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
@@ -238,7 +251,7 @@ class FrameBurst:
                     and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
                     and gyro.noise_rad_s == sig_g \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
-                ctl = self._ctl
+                ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
                 BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
                 ctl_l = ctl.tolist()
@@ -261,12 +274,10 @@ class FrameBurst:
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
-                bus.serve_periodic_frame(plan, (held[k:], held[:k]),
-                                         (ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
-                                          ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None))
+                serve(held[k:], held[:k], ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
+                      ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
-                self.frames_burst += 1
-                self.frames_engine += 1
+                self._frames_stamped += 1
                 return True
             self._fast = None
         if not self.applies(sim):
@@ -317,8 +328,8 @@ class FrameBurst:
         done, stop = ctl_l[_C_DONE], ctl_l[_C_STOP]
         if lay and stop == _STOP_NONE:
             self._engine_frame(sim, engine, start_us, end_us)
-            self.frames_burst += 1
-            self.frames_engine += 1
+            self._frames_burst += 1
+            self._frames_engine += 1
             self._stamp(sim, engine, quiet, plant_epoch, nack_epoch)
             return True
         return self._pass_tail(sim, start_us, end_us, done, stop, quiet, registry, plant_epoch, nack_epoch)
@@ -372,7 +383,7 @@ class FrameBurst:
                 or writes != (accel.writes, gyro.writes):
             raise RuntimeError("frame burst: the fault state or an IMU chip's configuration changed "
                                "inside a frame (a parameter set or a register write during a pass?)")
-        self.frames_burst += 1
+        self._frames_burst += 1
         return True
 
     def _engine_frame(self, sim, engine, start_us: int, end_us: int) -> None:
@@ -438,7 +449,8 @@ class FrameBurst:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
-                      accel, gyro, board.mag, bus, hg, ha, plan, self._synced[0][2], self._synced[1][2],
+                      accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
+                      self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
