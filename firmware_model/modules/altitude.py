@@ -62,14 +62,15 @@ class HeightKalman:
     def predict(self, u_m_s2: float) -> None:
         """x ← F·x + B·u, P ← F·P·Fᵀ + Q."""
         dt = self._dt
-        self.x0 = self.x0 + dt * self.x1 + self._b0 * u_m_s2
-        self.x1 = self.x1 + self._b1 * u_m_s2
-        f00, f01 = self.p00 + dt * self.p10, self.p01 + dt * self.p11
-        f10, f11 = self.p10, self.p11
+        x1 = self.x1
+        self.x0 = self.x0 + dt * x1 + self._b0 * u_m_s2
+        self.x1 = x1 + self._b1 * u_m_s2
+        p10, p11 = self.p10, self.p11
+        f00, f01 = self.p00 + dt * p10, self.p01 + dt * p11
         self.p00 = f00 + dt * f01 + self._q00
         self.p01 = f01 + self._q01
-        self.p10 = f10 + dt * f11 + self._q10
-        self.p11 = f11 + self._q11
+        self.p10 = p10 + dt * p11 + self._q10
+        self.p11 = p11 + self._q11
 
     def update(self, z_m: float, r_m2: float) -> None:
         """Fuse a height measurement ``z_m`` of variance ``r_m2`` (Joseph form)."""
@@ -103,12 +104,16 @@ class AltitudeModule:
         self._gps_seen_us = -1
         self._r_range = RANGE_NOISE_M ** 2
         self._r_gps = GPS_ALT_NOISE_M ** 2
+        # the HAL's clock, analog input and GPS, bound once (the HAL outlives the module)
+        self._now_us = hal.clock.now_us
+        self._read_volts = hal.analog.read_volts
+        self._gps_latest = hal.gps.latest
 
     def boot(self) -> None:
         self.present = self._hal.analog.read_volts(PIN_RANGEFINDER) > 0.0
 
     def run(self) -> None:
-        now = self._hal.clock.now_us()
+        now = self._now_us()
         att = self._att.latest
         imu = self._imu.latest
         up_accel = 0.0
@@ -125,11 +130,11 @@ class AltitudeModule:
             cos_tilt = 1.0 - 2.0 * (x * x + y * y)
         kf = self._kf
         kf.predict(up_accel)
-        rng = range_from_volts(self._hal.analog.read_volts(PIN_RANGEFINDER))
+        rng = self._read_volts(PIN_RANGEFINDER) / VOLTS_PER_M   # range_from_volts
         self.range_m = rng
         valid = 0.02 < rng < RANGE_MAX_M * 0.98 and cos_tilt > 0.7
         source = "rangefinder" if self.present else "none"
-        fix = self._hal.gps.latest()
+        fix = self._gps_latest()
         if fix is not None and fix.fix_type >= 3 and self._gps_ref_m is None:
             self._gps_ref_m = fix.altitude_msl_m
         if valid:

@@ -40,14 +40,17 @@ class PositionModule:
         self.origin: GpsFix | None = None
         self._fix_us = -1
         self.n = self.e = self.vn = self.ve = 0.0
+        # the HAL's clock and GPS, bound once (the HAL outlives the module)
+        self._now_us = hal.clock.now_us
+        self._gps_latest = hal.gps.latest
 
     def to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float] | None:
         o = self.origin
         return None if o is None else ne_offset_m(lat_deg, lon_deg, o.latitude_deg, o.longitude_deg)
 
     def run(self) -> None:
-        now = self._hal.clock.now_us()
-        fix = self._hal.gps.latest()
+        now = self._now_us()
+        fix = self._gps_latest()
         att, imu = self._att.latest, self._imu.latest
         if self.origin is None:
             if fix is None or fix.fix_type < 3:
@@ -69,17 +72,23 @@ class PositionModule:
             ae = vy + w * ty + (z * tx - x * tz)
         else:
             an = ae = 0.0
-        self.n += self.vn * dt + 0.5 * an * dt * dt
-        self.e += self.ve * dt + 0.5 * ae * dt * dt
-        self.vn += an * dt
-        self.ve += ae * dt
-        if fix is not None and fix.fix_type >= 3 and fix.timestamp_us != self._fix_us:
-            self._fix_us = fix.timestamp_us
-            gn, ge = self.to_local(fix.latitude_deg, fix.longitude_deg)
-            self.n += K_POS * (gn - self.n)
-            self.e += K_POS * (ge - self.e)
-            self.vn += K_VEL * (fix.velocity_ned_m_s[0] - self.vn)
-            self.ve += K_VEL * (fix.velocity_ned_m_s[1] - self.ve)
-        valid = fix is not None and fix.fix_type >= 3 and now - self._fix_us <= FIX_STALE_US \
-            and math.isfinite(self.n + self.e)
-        self._out.publish(new_position_estimate(now, self.n, self.e, self.vn, self.ve, valid))
+        vn, ve = self.vn, self.ve
+        n = self.n + (vn * dt + 0.5 * an * dt * dt)
+        e = self.e + (ve * dt + 0.5 * ae * dt * dt)
+        vn += an * dt
+        ve += ae * dt
+        if fix is not None and fix.fix_type >= 3:
+            fix_us = fix.timestamp_us
+            if fix_us != self._fix_us:
+                self._fix_us = fix_us
+                gn, ge = self.to_local(fix.latitude_deg, fix.longitude_deg)
+                n += K_POS * (gn - n)
+                e += K_POS * (ge - e)
+                v = fix.velocity_ned_m_s
+                vn += K_VEL * (v[0] - vn)
+                ve += K_VEL * (v[1] - ve)
+            valid = now - self._fix_us <= FIX_STALE_US and math.isfinite(n + e)
+        else:
+            valid = False
+        self.n, self.e, self.vn, self.ve = n, e, vn, ve
+        self._out.publish(new_position_estimate(now, n, e, vn, ve, valid))
