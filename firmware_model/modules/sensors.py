@@ -82,7 +82,9 @@ class ImuModule:
             self._m[IL.SIGN:IL.SIGN + 3] = np.array(GYRO_SIGN, dtype=float)
             self._m[IL.LSB] = GYRO_LSB
             self._filter = _LawFilter(self._m)
-            self._consts = None
+            #: the gyro zero, accel scale and accel bias tuples last packed (the drivers replace
+            #: them whole, so an identity check finds every change; None: never packed)
+            self._c_zero = self._c_scale = self._c_bias = None
         self._bias_version = -1
         self._gyro_zero_known = False
         self.present = False
@@ -211,10 +213,10 @@ class ImuModule:
             self._run_reference()
             return
         g, a, b = self.gyro, self.accel, self._b
-        consts = (g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2)
-        if consts != self._consts:
-            self._consts = consts
-            (z0, z1, z2), (k0, k1, k2), (b0, b1, b2) = consts
+        zero, scale, bias = g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2
+        if zero is not self._c_zero or scale is not self._c_scale or bias is not self._c_bias:
+            self._c_zero, self._c_scale, self._c_bias = zero, scale, bias
+            (z0, z1, z2), (k0, k1, k2), (b0, b1, b2) = zero, scale, bias
             _IL_PACK_CONSTS(b, _IL_CONSTS_AT, z0, z1, z2, k0, k1, k2, b0, b1, b2)
         gs, as_ = g._sum, a._sum
         _IL_PACK_INPUTS(b, _IL_IN_AT, gs[0], gs[1], gs[2], g._count, as_[0], as_[1], as_[2], a._count,
