@@ -44,6 +44,8 @@ class EstimatorModule:
         self._filter = self._make()
         #: the DCM runs as its compiled law (DcmLaw): run() takes its one-call step
         self._law = isinstance(self._filter, DcmLaw)
+        #: the law's one-call step, bound once (the filter object lives as long as the module)
+        self._step_field = self._filter.step_field if self._law else None
         self._last_imu_seq = 0
         self._last_us: int | None = None
         self._initialised = False
@@ -99,9 +101,10 @@ class EstimatorModule:
         self._last_us = ts
         if self._law:
             # DcmLaw: the heading vector, the step and its outputs in one call
-            q, euler = f.step_field(s.gyro_rad_s, s.accel_filtered_m_s2, dt,
-                                    None if mag is None else mag.field_gauss)
-            self._out.publish(new_attitude_estimate(ts, q, euler, s.gyro_rad_s), ts)
+            gyro = s.gyro_rad_s
+            q, euler = self._step_field(gyro, s.accel_filtered_m_s2, dt,
+                                        None if mag is None else mag.field_gauss)
+            self._out.publish(new_attitude_estimate(ts, q, euler, gyro), ts)
             return
         kind = self.kind
         if kind == DCM:

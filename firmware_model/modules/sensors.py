@@ -253,6 +253,7 @@ class MagModule:
         self._params = params
         self._topic = topic
         self.mag = Hmc5883l(hal.i2c)
+        self._now_us = hal.clock.now_us      # the HAL's clock, bound once
         self.present = False
         self._bias_version = -1
 
@@ -268,4 +269,4 @@ class MagModule:
             self._bias_version = p.version
             mag.bias_counts = (p.get("MAG_BIAS_X"), p.get("MAG_BIAS_Y"), p.get("MAG_BIAS_Z"))
         if mag.measure():
-            self._topic.publish(new_mag_sample(self._hal.clock.now_us(), mag.field_gauss, mag.raw_body))
+            self._topic.publish(new_mag_sample(self._now_us(), mag.field_gauss, mag.raw_body))
