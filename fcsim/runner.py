@@ -192,12 +192,15 @@ class Simulation:
             for f in self.pwm_filters:
                 pulses = f(list(pulses))
             pl.set_pwm_channels(pulses)
+            bad = pl.crashed_or_not_finite()
         else:
-            pl.set_pwm_channels(hal.pwm.pulses_us)
+            # the hand-off and the crash/NaN question in one call (the recorder below reads
+            # the plant and changes nothing the answer depends on)
+            bad = pl.set_pwm_and_check(hal.pwm.pulses_us)
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)
-        if not pl.crashed_or_not_finite():
+        if not bad:
             return self.outcome
         if pl.crashed:
             if self.crash is None:

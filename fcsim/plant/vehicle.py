@@ -152,6 +152,10 @@ class Plant:
         #: (motor index, channel) pairs and the highest channel, for set_pwm_channels
         self._motor_channels = tuple(enumerate(self._channel_of_motor))
         self._top_channel = max(self._channel_of_motor, default=-1)
+        #: the pulses and the outputs as memoryviews of the plant's buffer (fixed for its life):
+        #: an element stored or read through one costs a third of a numpy scalar's
+        self._pwm_mv = memoryview(self._pwm)
+        self._y_mv = memoryview(self.y)
         self._ones_x = np.ones(len(self.x))
         self._delay = np.zeros((delay_steps(cfg) + 1, L.MAX_MOTORS))
         self._delay_head = 0
@@ -222,6 +226,19 @@ class Plant:
         """``crashed or not state_finite()`` in one call (the runner asks it every frame; the
         crash flag read as a Python float rather than through ``bool`` of a numpy scalar)."""
         return self.y.item(_Y_CRASHED) != 0.0 or not math.isfinite(self.x.dot(self._ones_x))
+
+    def set_pwm_and_check(self, channel_pulses_us: Sequence[int]) -> bool:
+        """:meth:`set_pwm_channels` then :meth:`crashed_or_not_finite`, in one call (the runner's
+        frame tail): the pulses stored through a memoryview of the plant's buffer (the same
+        float64 a numpy store makes of an int, a float or a numpy scalar), the crash flag read
+        through one; the same routing, the same answer."""
+        if len(channel_pulses_us) > self._top_channel:
+            mv = self._pwm_mv
+            for i, ch in self._motor_channels:
+                mv[i] = channel_pulses_us[ch]
+        else:
+            self.set_pwm_channels(channel_pulses_us)
+        return self._y_mv[_Y_CRASHED] != 0.0 or not math.isfinite(self.x.dot(self._ones_x))
 
     def set_wind_ned(self, wind_ned_m_s: Vec3) -> None:
         """Wind added to any constant ``wind`` effect (turbulence, fault injection)."""
