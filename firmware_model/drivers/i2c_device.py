@@ -121,28 +121,20 @@ class OversampledAxes(I2cDeviceDriver):
         added as :meth:`add_samples` adds ``[data]`` (or ``[None] * passes``), and noted in
         :attr:`served`."""
         self.served = True
-        if sums is not None:                 # (given with bytes of ``passes`` whole bursts only)
+        if sums is None:
+            self.add_samples([None] * passes if data is None else [data])
+        else:                                # (given with bytes of ``passes`` whole bursts only)
             g0, g1, g2 = self._body(sums)
-            s = self._sum
-            s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
-            self._count += passes
-            if not self.healthy:
-                self.consecutive_failures = 0
-                self.healthy = True
-            return
-        if data is not None and len(data) == 6 * passes:
-            f = self._sums_n.get(passes)
-            if f is None:
-                f = self._sums_n[passes] = _axis_sums(self._layout.format, self._pair, passes)
-            g0, g1, g2 = f(data)
-            s = self._sum
-            s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
-            self._count += passes
-            if not self.healthy:
-                self.consecutive_failures = 0
-                self.healthy = True
-            return
-        self.add_samples([None] * passes if data is None else [data])
+            self._add_totals(g0, g1, g2, passes)
+
+    def _add_totals(self, g0: int, g1: int, g2: int, n: int) -> None:
+        """``n`` good bursts whose body-axis words total ``g0, g1, g2`` added to the sums."""
+        s = self._sum
+        s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
+        self._count += n
+        if not self.healthy:
+            self.consecutive_failures = 0
+            self.healthy = True
 
     def add_samples(self, results: Sequence[bytes | None]) -> None:
         """The engine's results of several passes (:class:`firmware_model.hal.PeriodicRead`:
@@ -157,12 +149,7 @@ class OversampledAxes(I2cDeviceDriver):
                 if sums is None:
                     sums = self._sums_n[n] = _axis_sums(self._layout.format, self._pair, n)
                 g0, g1, g2 = sums(data)
-                s = self._sum
-                s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
-                self._count += n
-                if not self.healthy:
-                    self.consecutive_failures = 0
-                    self.healthy = True
+                self._add_totals(g0, g1, g2, n)
                 return
         for data in results:             # NACKs among them, several chunks: pass by pass
             if data is not None and len(data) > 6 and len(data) % 6 == 0:
