@@ -219,7 +219,7 @@ class SimI2cBus:
             handle.results.append(data)
 
     def periodic_frame_plan(self, handles, passes: int):
-        """What :meth:`serve_periodic_frame` needs to serve ``handles`` at ``passes`` passes
+        """What :meth:`periodic_frame_server` needs to serve ``handles`` at ``passes`` passes
         each, bound once: (the bus's transactions per frame, per handle (the handle, its address's
         counters, the cached slice's register bytes, status register, clear mask and whether the
         burst clears it, or None for a handle whose device does not answer)); None when a handle's
@@ -233,40 +233,22 @@ class SimI2cBus:
             rows.append((h, self.stats(h.address)) + (served if served is not None else (None,) * 4))
         return passes * len(rows), passes, tuple(rows)
 
-    def serve_periodic_frame(self, plan, chunks, sums) -> None:
-        """:meth:`serve_periodic` of every handle of ``plan`` (:meth:`periodic_frame_plan`) in one
-        call, ``chunks[i]`` being handle i's bytes of all passes and ``sums[i]`` its words' totals
-        (or None): the same counters, NACKs, data-ready clears and results."""
-        total, passes, rows = plan
-        self.transactions += total
-        for (h, st, regs, status, mask, clears), data, total in zip(rows, chunks, sums):
-            st.transactions += passes
-            deliver = h.deliver
-            if regs is None:
-                self.nacks += passes
-                st.nacks += passes
-                if deliver is not None:
-                    deliver(None, passes, None)
-                else:
-                    h.results.extend([None] * passes)
-                continue
-            if clears:
-                regs[status] &= mask
-            if deliver is not None:
-                deliver(data, passes, total)
-            else:
-                h.results.append(data)
-
     def periodic_frame_server(self, plan):
-        """:meth:`serve_periodic_frame` of a two-handle ``plan`` bound once, as a function
+        """:meth:`serve_periodic` of each handle of a two-handle ``plan`` (:meth:`periodic_frame_plan`) bound once, as a function
         ``serve(data0, data1, sums0, sums1)`` (handle i's bytes of all passes and its words'
         totals or None): the plan's rows, counters and register files are closure constants, so
         a frame pays one call and no row loop.  The same counters, NACKs, clears and results in
         the same order; valid as long as the plan is (the handle's ``deliver`` is read per call)."""
         total, passes, rows = plan
         if len(rows) != 2 or rows[0][2] is None or rows[1][2] is None:   # a NACKing device
-            frame = self.serve_periodic_frame
-            return lambda d0, d1, s0, s1: frame(plan, (d0, d1), (s0, s1))
+            served = tuple((h, None if r[0] is None else tuple(r)) for h, _, *r in rows)
+            serve_one = self.serve_periodic
+
+            def serve_each(*args) -> None:   # (handle i's bytes, then handle i's sums)
+                n = len(served)
+                for (h, answer), data, sums in zip(served, args[:n], args[n:]):
+                    serve_one(h, data, passes, answer, sums)
+            return serve_each
         (h0, st0, r0, i0, m0, c0), (h1, st1, r1, i1, m1, c1) = rows
         bus = self
 

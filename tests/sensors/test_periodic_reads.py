@@ -165,7 +165,7 @@ def test_the_frame_serve_counts_clears_and_delivers_as_one_serve_per_handle(quie
         if frame:
             plan = bus.periodic_frame_plan((hg, ha), 3)
             w = struct.unpack("<9h", da)                        # the accel's words' totals
-            bus.serve_periodic_frame(plan, (dg, da), (None, [sum(w[j::3]) for j in range(3)]))
+            bus.periodic_frame_server(plan)(dg, da, None, [sum(w[j::3]) for j in range(3)])
         else:
             bus.serve_periodic(hg, dg, 3, bus.periodic_slice(hg))
             bus.serve_periodic(ha, da, 3, bus.periodic_slice(ha))
@@ -179,8 +179,8 @@ def test_the_frame_serve_counts_clears_and_delivers_as_one_serve_per_handle(quie
 
 @pytest.mark.parametrize("nack,accel_first", [(False, False), (True, False), (False, True)])
 def test_the_bound_frame_server_is_the_frame_serve(quiet_board, nack, accel_first):
-    """periodic_frame_server's function (rows bound once) leaves what serve_periodic_frame
-    leaves: the counters, NACKs, both chips' data-ready clears, both drivers' sums and health,
+    """periodic_frame_server's function (rows bound once) leaves what a serve_periodic per
+    handle leaves: the counters, NACKs, both chips' data-ready clears, both drivers' sums and health,
     a handle without a deliver keeping its result -- over two frames (the clear of a bit set
     again between them)."""
     out = []
@@ -206,7 +206,8 @@ def test_the_bound_frame_server_is_the_frame_serve(quiet_board, nack, accel_firs
             if bound:
                 serve(*chunks, *sums)
             else:
-                bus.serve_periodic_frame(plan, chunks, sums)
+                for h, data, total in zip(plan[2], chunks, sums):
+                    bus.serve_periodic(h[0], data, 3, bus.periodic_slice(h[0]), total)
             taken.append(ha.take())
         out.append((bus.transactions, bus.nacks, bus.stats(0x53).transactions, bus.stats(0x68).transactions,
                     bus.stats(0x68).nacks, bytes(board.accel._regs), bytes(board.gyro._regs),
