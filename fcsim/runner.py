@@ -187,16 +187,12 @@ class Simulation:
         if fw.reboot_requested:
             self.reboot()
             return self.outcome
-        if self.pwm_filters:
-            pulses = hal.pwm.pulses_us
-            for f in self.pwm_filters:
-                pulses = f(list(pulses))
-            pl.set_pwm_channels(pulses)
-            bad = pl.crashed_or_not_finite()
-        else:
-            # the hand-off and the crash/NaN question in one call (the recorder below reads
-            # the plant and changes nothing the answer depends on)
-            bad = pl.set_pwm_and_check(hal.pwm.pulses_us)
+        pulses = hal.pwm.pulses_us
+        for f in self.pwm_filters:
+            pulses = f(list(pulses))
+        pl.set_pwm_channels(pulses)
+        # (asked before the recorder, which reads the plant and changes nothing it depends on)
+        bad = pl.crashed_or_not_finite()
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)

@@ -205,11 +205,14 @@ class Plant:
     def set_pwm_channels(self, channel_pulses_us: Sequence[int]) -> None:
         """Flight-controller output pulses by channel, routed per ``frame.motors.pwm_channel``
         (a motor whose channel the outputs lack gets ``esc.pwm_min_us``)."""
-        pwm = self._pwm
         if len(channel_pulses_us) > self._top_channel:      # every motor's channel is there
+            # (through a memoryview of the buffer: the same float64 a numpy store makes of an
+            # int, a float, a bool or a numpy scalar, at a third of the cost)
+            mv = self._pwm_mv
             for i, ch in self._motor_channels:
-                pwm[i] = channel_pulses_us[ch]
+                mv[i] = channel_pulses_us[ch]
             return
+        pwm = self._pwm
         for i, ch in enumerate(self._channel_of_motor):
             pwm[i] = channel_pulses_us[ch] if ch < len(channel_pulses_us) else self.cfg.esc.pwm_min_us
 
@@ -224,20 +227,8 @@ class Plant:
 
     def crashed_or_not_finite(self) -> bool:
         """``crashed or not state_finite()`` in one call (the runner asks it every frame; the
-        crash flag read as a Python float rather than through ``bool`` of a numpy scalar)."""
-        return self.y.item(_Y_CRASHED) != 0.0 or not math.isfinite(self.x.dot(self._ones_x))
-
-    def set_pwm_and_check(self, channel_pulses_us: Sequence[int]) -> bool:
-        """:meth:`set_pwm_channels` then :meth:`crashed_or_not_finite`, in one call (the runner's
-        frame tail): the pulses stored through a memoryview of the plant's buffer (the same
-        float64 a numpy store makes of an int, a float or a numpy scalar), the crash flag read
-        through one; the same routing, the same answer."""
-        if len(channel_pulses_us) > self._top_channel:
-            mv = self._pwm_mv
-            for i, ch in self._motor_channels:
-                mv[i] = channel_pulses_us[ch]
-        else:
-            self.set_pwm_channels(channel_pulses_us)
+        crash flag read as a Python float through a memoryview rather than through ``bool`` of a
+        numpy scalar)."""
         return self._y_mv[_Y_CRASHED] != 0.0 or not math.isfinite(self.x.dot(self._ones_x))
 
     def set_wind_ned(self, wind_ned_m_s: Vec3) -> None:

@@ -1,12 +1,12 @@
-"""The runner's frame tail in one plant call gives what its two calls give.
+"""The runner's frame tail: the plant's PWM routing and its crash/NaN question.
 
-``Plant.set_pwm_and_check`` (the pulses stored through a memoryview of the plant's buffer, the
-crash flag read through one) leaves the same PWM buffer, bit for bit, and answers as
-``set_pwm_channels`` then ``crashed_or_not_finite``: Python ints, floats, numpy scalars and
-bools as pulses, channel lists long enough and too short for a motor (the pass-through to the
-readable routing), a motor map that is not the identity, NaN and infinities in the state, the
-crash flag set, clear and NaN.  A flight whose frames take the shortcut ends where one with a
-PWM filter (the readable two calls) does.
+``Plant.set_pwm_channels`` (the pulses stored through a memoryview of the plant's buffer when
+every motor's channel is there) leaves the PWM buffer numpy's per-element stores leave, bit for
+bit, and ``crashed_or_not_finite`` (the crash flag read through a memoryview) answers as
+``crashed or not state_finite()``: Python ints, floats, numpy scalars and bools as pulses,
+channel lists long enough and too short for a motor, a motor map that is not the identity, NaN
+and infinities in the state, the crash flag set, clear and NaN.  A flight without a PWM filter
+ends where one with a filter that changes nothing does.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def _pair(name: str = "configs/vehicles/daza-quad.toml"):
     return Simulation(load_vehicle(name), seed=1).plant, Simulation(load_vehicle(name), seed=1).plant
 
 
-def test_set_pwm_and_check_equals_its_two_calls():
+def test_pwm_routing_and_the_crash_question_equal_their_readable_forms():
     a, b = _pair()
     rng = np.random.default_rng(8)
     with np.errstate(invalid="ignore", over="ignore"):
@@ -41,26 +41,30 @@ def test_set_pwm_and_check_equals_its_two_calls():
             for pl in (a, b):
                 pl.x[:] = x
                 pl.y[L.Y_CRASHED] = crash
-            a.set_pwm_channels(pulses)
-            want = a.crashed_or_not_finite()
-            got = b.set_pwm_and_check(pulses)
+            for i, ch in enumerate(a._channel_of_motor):   # numpy's stores, the readable routing
+                a._pwm[i] = pulses[ch] if ch < len(pulses) else a.cfg.esc.pwm_min_us
+            want = a.crashed or not a.state_finite()
+            b.set_pwm_channels(pulses)
+            got = b.crashed_or_not_finite()
             assert got == want, k
             assert a._pwm.tobytes() == b._pwm.tobytes(), (k, pulses)
 
 
-def test_set_pwm_and_check_routes_a_permuted_motor_map():
+def test_pwm_routing_follows_a_permuted_motor_map():
     a, b = _pair()
     # daza-quad maps motors to channels 0, 3, 1, 2 (not the identity): every motor its own pulse
     assert [ch for _, ch in b._motor_channels] != sorted(ch for _, ch in b._motor_channels)
     pulses = [1100, 1200, 1300, 1400, 1500, 1600, 1700, 1800]
-    a.set_pwm_channels(pulses)
-    assert b.set_pwm_and_check(pulses) is False
+    for i, ch in enumerate(a._channel_of_motor):
+        a._pwm[i] = pulses[ch]
+    b.set_pwm_channels(pulses)
+    assert b.crashed_or_not_finite() is False
     assert b._pwm.tolist()[:4] == [float(pulses[ch]) for _, ch in b._motor_channels]
     assert a._pwm.tobytes() == b._pwm.tobytes()
 
 
 class _Identity:
-    """A PWM filter that changes nothing: its frames take the readable two calls."""
+    """A PWM filter that changes nothing (its frames hand the plant a list copy of the pulses)."""
 
     def __call__(self, pulses):
         return pulses
@@ -75,7 +79,7 @@ def _fly(filtered: bool):
     return sim, out
 
 
-def test_flight_through_the_shortcut_equals_the_filtered_path():
+def test_flight_without_a_filter_equals_the_filtered_path():
     fast, out_fast = _fly(False)
     ref, out_ref = _fly(True)
     assert out_fast is out_ref is SimOutcome.COMPLETE
@@ -95,7 +99,7 @@ def _after_tick(sim: Simulation, setter, value: float) -> None:
     sim.firmware.tick = tick_then_set
 
 
-def test_nan_and_crash_outcomes_through_the_shortcut():
+def test_nan_and_crash_outcomes_of_the_frame_tail():
     sim = Simulation(load_vehicle(), seed=1)
     assert sim.step_frame() is SimOutcome.RUNNING
     _after_tick(sim, lambda v: sim.plant.x.__setitem__(L.X_VN, v), math.nan)
