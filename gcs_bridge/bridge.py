@@ -272,7 +272,7 @@ class MavlinkBridge:
                                              sysid=sysid, compid=compid,
                                              capabilities=self.ctx.capabilities,
                                              epoch_us=epoch_us)
-        self._wire: dict[int, tuple[str, int, int, bytes]] = {}   # msg id -> wire_pack.wire_spec
+        self._wire: tuple[tuple, ...] | None = None    # _wire_rows(), on the first fast busy tick
         self._api_outbox = getattr(api, "outbox", None)    # see telemetry_task
         self._api_quiet = (getattr(api, "outbox_quiet", None) if self._api_outbox is not None
                            else None)
@@ -725,28 +725,36 @@ class MavlinkBridge:
     def _send_due(self, now: int) -> None:
         """Build and send the streams due at ``now`` (the vehicle's status built at most once).
 
-        Inside the telemetry tick with signing off (the usual case) the builders encode into
-        payload bytes (``_payload_ctx``, gcs_bridge/wire_pack.py's PayloadEncoder) and each
-        is framed here from the streams table's message id: no message object, no Frame, no
-        call per message besides its builder; the same bytes, sequence numbers, tlog records
-        and counters as :meth:`send` of each builder's message (``reference = True`` runs
-        that path; tests/perf/test_bridge_paths.py compares them)."""
-        due = self.streams.due(now)
+        Inside the telemetry tick with signing off (the usual case) one loop over the due rows
+        of the streams table does it all: each row's builder encodes payload bytes
+        (``_payload_ctx``, gcs_bridge/wire_pack.py's PayloadEncoder) and the payload is framed
+        with the row's message id and CRC_EXTRA (:meth:`_wire_rows`, looked up once per
+        bridge), the sequence number and the datagram's length kept in locals: no message
+        object, no Frame, no call per message besides its builder and its framing; the same
+        bytes, sequence numbers, tlog records and counters as :meth:`send` of each builder's
+        message (``reference = True`` runs that path; tests/perf/test_bridge_paths.py and
+        tests/bridge/test_tick_paths.py compare them)."""
+        if self._reference or self._out is None or self._sign_state.sign_outgoing:
+            due = self.streams.due(now)
+            if due:
+                self._send_due_messages(due, now)
+            return
+        due = self.streams.due_rows(now)
         if not due:
             return
-        if self._reference or self._out is None or self.signing.state.sign_outgoing:
-            self._send_due_messages(due, now)
-            return
+        rows = self._wire or self._wire_rows()
         ctx = self._payload_ctx
         ctx.memo_status(True, now)
-        mav, out, tx, tlog, specs = self._mav, self._out, self._tx, self._tlog, self._wire
+        mav, out, tx, tlog = self._mav, self._out, self._tx, self._tlog
         src, comp = mav.srcSystem, mav.srcComponent
         frame = wire_pack.frame_payload
         logged: list[bytes] | None = [] if tlog is not None else None   # this tick's records
+        seq, size = mav.seq, self._out_len
         try:
-            for sd in due:
+            for i in due:
+                builder, name, lo, hi, extra = rows[i]
                 try:
-                    p = sd.builder(ctx)
+                    p = builder(ctx)
                 except Exception:
                     self._errors += 1
                     continue
@@ -756,26 +764,38 @@ class MavlinkBridge:
                     if logged:
                         tlog.write_many(now, logged)      # the records keep their order
                         logged.clear()
+                    mav.seq, self._out_len = seq, size
                     self.send(p)
+                    seq, size = mav.seq, self._out_len
                     continue
-                spec = specs.get(sd.msg_id)
-                if spec is None:
-                    spec = specs[sd.msg_id] = wire_pack.wire_spec(sd.msg_id)
-                name, lo, hi, extra = spec
-                seq = mav.seq
                 buf = frame(p, lo, hi, extra, seq, src, comp)
-                mav.seq = (seq + 1) % 256
-                if out and self._out_len + len(buf) > MAX_DATAGRAM_BYTES:
+                seq = (seq + 1) % 256
+                n = len(buf)
+                if out and size + n > MAX_DATAGRAM_BYTES:
                     self._flush()
+                    size = 0
                 out.append(buf)
-                self._out_len += len(buf)
+                size += n
                 if logged is not None:
                     logged.append(buf)
                 tx[name] = tx.get(name, 0) + 1
         finally:
+            mav.seq, self._out_len = seq, size
             ctx.memo_status(False)
             if logged:
                 tlog.write_many(now, logged)
+
+    def _wire_rows(self) -> tuple[tuple, ...]:
+        """Per row of the streams table: ``(builder, name, id low 16 bits, id high 8 bits,
+        CRC_EXTRA byte)`` (wire_pack.wire_spec; a row outside the dialect has its builder and
+        placeholders: its builder returns a message class of our own, which :meth:`send`
+        packs). Built on the first busy tick of the fast path."""
+        rows = []
+        for sd in self.streams.table:
+            spec = wire_pack.wire_spec(sd.msg_id) or (sd.name, 0, 0, b"")
+            rows.append((sd.builder, *spec))
+        self._wire = tuple(rows)
+        return self._wire
 
     def _send_due_messages(self, due, now: int) -> None:
         """The readable path of :meth:`_send_due`: each builder's message through :meth:`send`."""

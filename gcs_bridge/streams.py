@@ -149,21 +149,35 @@ class StreamScheduler:
         self._find_active()
         return changed
 
+    @property
+    def table(self) -> tuple[StreamDef, ...]:
+        """The streams table (the rows :meth:`due_rows` numbers)."""
+        return self._defs
+
     def due(self, now_us: int) -> Sequence[StreamDef]:
         """Streams due at ``now_us``; advances their next-due time without drift.
 
         Nothing is built or allocated between two due times: the idle tick is one
         comparison and returns the same empty tuple.
         """
+        rows = self.due_rows(now_us)
+        if not rows:
+            return _NOTHING_DUE
+        defs = self._defs
+        return [defs[i] for i in rows]
+
+    def due_rows(self, now_us: int) -> Sequence[int]:
+        """What :meth:`due` returns, as row numbers of :attr:`table` (in table order): for a
+        caller that keeps its own per-row data (the bridge's telemetry tick)."""
         if now_us < self.next_due_us:
             return _NOTHING_DUE
-        out: list[StreamDef] = []
-        nxt, ivl, defs = self._next, self._interval, self._defs
+        out: list[int] = []
+        nxt, ivl = self._next, self._interval
         soonest = now_us + 3_600_000_000
         for i in self._active:                 # streaming rows only, in table order
             t = nxt[i]
             if now_us >= t:
-                out.append(defs[i])
+                out.append(i)
                 iv = ivl[i]
                 t += iv
                 if t <= now_us:          # fell behind (a long tick): restart the phase
