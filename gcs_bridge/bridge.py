@@ -36,7 +36,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_model.scheduler import Task
 from firmware_model.vehicle_api import VehicleApi
-from gcs_bridge import identity, wire_pack
+from gcs_bridge import identity, rx_signal, wire_pack
 from gcs_bridge.codec import ParamEncoding, encode_text
 from gcs_bridge.command_protocol import CommandProtocol
 from gcs_bridge.framing import DatagramReceiver, RxCounters, StreamReceiver
@@ -164,6 +164,11 @@ def _idle_poller(links: Sequence[_Link]):
     return p
 
 
+#: ``_rx_idle_poll`` while the idle receive tick is the signal count's compare (gcs_bridge/rx_signal.py)
+_SIGNALLED = object()
+_thread_ident = rx_signal.threading.get_ident
+
+
 def _idle_wait(poller):
     """``poller``'s wait without blocking, as a call without arguments that is truthy when a
     socket has a datagram: ``epoll.poll(0, 1)`` (one event is enough to know; without
@@ -210,6 +215,10 @@ class MavlinkBridge:
         it (lockstep runs) each tick decodes up to ``RX_MAX_PER_TICK`` datagrams per link.
     rx_budget_us : int
         Wall µs of receive work per tick when ``wall_us`` is given.
+    rx_signals : bool
+        With only UDP endpoints, ask the kernel for ``SIGIO`` on their sockets
+        (gcs_bridge/rx_signal.py) so that an idle receive tick in the main thread is one
+        compare; False, or where that cannot be done, every idle tick asks ``epoll``.
     """
 
     def __init__(self, api: VehicleApi, endpoints: Sequence[Transport], *, sysid: int = 1,
@@ -221,7 +230,7 @@ class MavlinkBridge:
                  inject_failure: Callable[[int, int, int], bool] | None = None,
                  log_dir=None,
                  wall_us: Callable[[], int] | None = None,
-                 rx_budget_us: int = RX_BUDGET_US) -> None:
+                 rx_budget_us: int = RX_BUDGET_US, rx_signals: bool = True) -> None:
         if not 1 <= sysid <= 255 or not 1 <= compid <= 255:
             raise ValueError(f"MavlinkBridge: sysid {sysid} / compid {compid} must be in 1..255")
         if isinstance(loop_rate_hz, bool) or not isinstance(loop_rate_hz, int) or loop_rate_hz <= 0:
@@ -237,6 +246,11 @@ class MavlinkBridge:
         self._links = [_Link(t, self._new_parser()) for t in endpoints]
         self._idle_poller = _idle_poller(self._links)
         self._idle_wait = _idle_wait(self._idle_poller)
+        # SIGIO on the sockets (gcs_bridge/rx_signal.py): the signal count the last real idle
+        # wait saw (None: ask epoll on the next tick: the first, and after any tick that read)
+        self._rx_signalled = (rx_signals and self._idle_poller is not None
+                              and rx_signal.arm(l.transport.fileno() for l in self._links))
+        self._rx_seen: int | None = None
         self._waiting = False                 # a backlog holds datagrams for the next tick
         self._wall_us = wall_us
         self.rx_budget_us = rx_budget_us
@@ -431,14 +445,24 @@ class MavlinkBridge:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
         and the mission retry timer (the replies leave at the end of the tick)."""
         poll = self._rx_idle_poll
-        if poll is not None and self._sign_state.secret_key is None and not poll():
+        if poll is not None and self._sign_state.secret_key is None:
             # the idle tick of an unsigned link: nothing read, nothing sent, so the signing
             # timestamp nothing reads need not move (the next tick that reads or signs
             # brings it to sim time first: the same value, it only ever takes the maximum);
             # the mission upload's retry timer runs only while an upload does
-            if self.mission.upload is not None:
-                self._mission_poll()
-            return
+            if poll is _SIGNALLED:
+                # no SIGIO since the last real wait found nothing (Python has run the handler
+                # of any signal before this line, in the main thread): nothing arrived
+                n = rx_signal.count
+                if n == self._rx_seen and _thread_ident() == rx_signal.MAIN_THREAD:
+                    if self.mission.upload is not None:
+                        self._mission_poll()
+                    return
+                self._rx_seen = n                # the epoll wait below looks
+            elif not poll():
+                if self.mission.upload is not None:
+                    self._mission_poll()
+                return
         now = self._api.now_us()
         self.signing.tick(now)
         idle = self._idle_poller
@@ -452,6 +476,7 @@ class MavlinkBridge:
                 self._errors += 1
             return
         out = self._out = self._out_buf
+        self._rx_seen = None                     # a socket may hold more: ask epoll next tick
         try:
             self._rx_tick(now)
         finally:
@@ -466,7 +491,8 @@ class MavlinkBridge:
         to report, the fast paths), else None; set again wherever one of these changes (the
         end of a tick that read, ``reference``, ``close``)."""
         idle = self._idle_poller
-        self._rx_idle_poll = (self._idle_wait if idle is not None and not self._waiting
+        self._rx_idle_poll = ((_SIGNALLED if self._rx_signalled else self._idle_wait)
+                              if idle is not None and not self._waiting
                               and self._burst is None and not self._reference else None)
 
     def _rx_tick(self, now: int) -> None:
