@@ -9,7 +9,9 @@ update_send``).
   parsed per datagram (a datagram that is not whole valid frames is dropped
   whole, counted, without a byte scan), streams resynchronise on the next good
   frame; any receiver exception resets that receiver, counted.
-* An idle receive tick (UDP endpoints only) is one ``epoll_wait`` over their sockets.
+* An idle receive tick (UDP endpoints only) is one ``epoll_wait`` over their sockets, or, with
+  ``SIGIO`` asked for on them (gcs_bridge/rx_signal.py, in the main thread), one compare of the
+  signal count: ``epoll_wait`` runs only when a signal came or the last tick read.
 * The receive work per tick is bounded: a datagram is checked (header, CRC) as
   it is read, at most ``_MAX_READS_PER_POLL`` a tick, and garbage is dropped there;
   the frames that pass wait in order in a bounded backlog (the oldest dropped when
