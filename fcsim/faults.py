@@ -157,6 +157,8 @@ class SimFaults:
         self.rangefinder_epoch = 0
         self._gps_fail = FAIL_OK
         self._gps_dead = False
+        #: moves whenever gps_dead changes its answer (the HAL's slow devices re-plan then)
+        self.gps_epoch = 0
         self._gps_held: GpsFix | None = None
         self._gps_seen: GpsFix | None = None      # the last fix the firmware was given
         self._gps_cache: tuple = (None, None)
@@ -233,7 +235,10 @@ class SimFaults:
             self.rangefinder_epoch += 1
         self._gps_fail = int(v("SIM_GPS_FAIL"))
         if self._changed("SIM_GPS_FAIL"):
-            self._gps_dead = self._gps_fail == FAIL_DEAD
+            dead = self._gps_fail == FAIL_DEAD
+            if dead != self._gps_dead:
+                self._gps_dead = dead
+                self.gps_epoch += 1
             self._gps_held = None              # stuck: the next read holds the last fix given
         self._gps_cache = (None, None)
         self._gps_active = (v("SIM_GPS_RND") > 0

@@ -52,6 +52,7 @@ class DeviceFaults(Protocol):
     imu_active: bool
     nack_epoch: int
     rangefinder_epoch: int
+    gps_epoch: int
 
     def filter_imu(self, sf, rate, mag):
         """Specific force, rate and field as the faulty IMU shows them."""
@@ -232,10 +233,11 @@ class SimAnalog:
         through, so its call is left out."""
         pl, faults, volts = self._plant, self._faults, self._volts
         # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
-        y, x = pl.y, pl.x
-        v = y.item(_Y_VBAT)
+        # (through the plant's memoryviews: the values ``item`` gives)
+        y, x = pl.y_mv, pl.x_mv
+        v = y[_Y_VBAT]
         volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
-        volts[PIN_BATTERY_A] = y.item(_Y_CURRENT)
+        volts[PIN_BATTERY_A] = y[_Y_CURRENT]
         # this sample's range-finder deviate: the one after those of the unread frames
         i = self._next_deviate + self._skipped
         if self._rf_dead:
@@ -249,11 +251,11 @@ class SimAnalog:
             q = pl.q_ned_frd
             qx, qy = float(q[1]), float(q[2])
         else:
-            qx, qy = x.item(_X_QX), x.item(_X_QY)
+            qx, qy = x[_X_QX], x[_X_QY]
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         # the clamps as max(lo, v) / min(hi, v) decide (v only when strictly beyond the bound,
         # so -0.0 and NaN give the bound as they do), without a builtin call each
-        height = -x.item(_X_PD)
+        height = -x[_X_PD]
         height = height if height > 0.0 else 0.0
         dist = height / cos_tilt if cos_tilt > 0.2 else self._max
         block = self._deviates
@@ -328,12 +330,12 @@ class SimGps:
         # the plant's position and velocity and the deviates as Python floats: the same
         # IEEE operations as on numpy scalars, without their cost (and the fix's altitude a
         # float like its other fields)
-        x = self._plant.x
-        n, e, d = x.item(L.X_PN), x.item(L.X_PE), x.item(L.X_PD)
+        x = self._plant.x_mv
+        n, e, d = x[L.X_PN], x[L.X_PE], x[L.X_PD]
         z0, z1, z2 = self._rng.standard_normal(3).tolist()
         lat = self._lat0 + math.degrees((n + z0 * 0.3) / EARTH_RADIUS_M)
         lon = self._lon0 + math.degrees((e + z1 * 0.3) / self._east_m_per_rad)
-        vel = (x.item(L.X_VN), x.item(L.X_VE), x.item(L.X_VD))
+        vel = (x[L.X_VN], x[L.X_VE], x[L.X_VD])
         self._fix = GpsFix(now, 3, lat, lon, self._alt0 - d + z2 * 0.5, vel, 10, 0.8, 1.2)
 
     def latest(self) -> GpsFix | None:
@@ -373,6 +375,10 @@ class SimHal:
         self.analog = SimAnalog(plant, rng_analog, rf.noise_m, rf.max_range_m, faults)
         self.gps = SimGps(plant, clock, rng_gps, faults)
         self.storage = storage if storage is not None else MemoryStorage()
+        #: the first instant at which the receiver or the GPS has work in update_slow, valid
+        #: while the fault state's gps_epoch stays at _gps_epoch (0: at once)
+        self._slow_due_us = 0
+        self._gps_epoch = -1
 
     def update_sensors(self) -> None:
         """Present the plant's truth to the IMU chips (every loop pass), through the
@@ -400,12 +406,25 @@ class SimHal:
         The receiver's and the GPS's ``update`` are called only on the frames where they
         can do something: a receiver frame due (every 20 ms), a fix due (every 200 ms) or
         the fault state calling the GPS dead (it then drops its fix); on every other frame
-        both return at their first test."""
+        both would return at their first test.  The earliest of those instants is kept
+        (:meth:`_update_rc_gps` sets it), so such a frame asks one comparison and the fault
+        state's ``gps_epoch`` (which moves when the GPS dies or comes back)."""
         now = self.clock.now_us()
-        rc = self.rc
+        if now >= self._slow_due_us or self._faults.gps_epoch != self._gps_epoch:
+            self._update_rc_gps(now)
+        self.analog.update()
+
+    def _update_rc_gps(self, now: int) -> None:
+        """The receiver's and the GPS's update where due, then the next instant either is due:
+        the receiver's next frame (now again while it takes none: lost, no pulses, not wired),
+        the GPS's next fix (now again while the fault state calls it dead)."""
+        rc, gps, faults = self.rc, self.gps, self._faults
+        self._gps_epoch = faults.gps_epoch
         if now - rc._last_frame_us >= rc.FRAME_US:
             rc.update()
-        self.analog.update()
-        gps = self.gps
-        if now >= gps._next_us or self._faults.gps_dead():
+        dead = faults.gps_dead()
+        if now >= gps._next_us or dead:
             gps.update()
+        due = rc._last_frame_us + rc.FRAME_US
+        gps_due = now if dead else gps._next_us
+        self._slow_due_us = due if due < gps_due else gps_due

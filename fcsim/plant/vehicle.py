@@ -156,6 +156,11 @@ class Plant:
         #: an element stored or read through one costs a third of a numpy scalar's
         self._pwm_mv = memoryview(self._pwm)
         self._y_mv = memoryview(self.y)
+        #: the state through the buffer protocol (the slow devices read single slots as Python
+        #: floats: the same value ``x.item(i)`` gives, at half its cost)
+        self.x_mv = memoryview(self.x)
+        #: the outputs the same way (``y.item(i)``)
+        self.y_mv = self._y_mv
         self._ones_x = np.ones(len(self.x))
         self._delay = np.zeros((delay_steps(cfg) + 1, L.MAX_MOTORS))
         self._delay_head = 0
