@@ -188,8 +188,10 @@ class Simulation:
             self.reboot()
             return self.outcome
         pulses = hal.pwm.pulses_us
-        for f in self.pwm_filters:
-            pulses = f(list(pulses))
+        filters = self.pwm_filters
+        if filters:                              # (no loop set up for the usual empty list)
+            for f in filters:
+                pulses = f(list(pulses))
         pl.set_pwm_channels(pulses)
         # (asked before the recorder, which reads the plant and changes nothing it depends on)
         bad = pl.crashed_or_not_finite()
