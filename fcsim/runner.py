@@ -170,10 +170,16 @@ class Simulation:
         if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
             self._apply_scenario()
         # the first pass's fault update, before either path; while the registry stays at the
-        # version the fault state called quiet it would only note the time
+        # version the fault state called quiet it would only note the time, and with more than
+        # one pass and no physics hook not even that: the note is read only by an update that
+        # steps turbulence, none can before the frame's later passes note or update their own
+        # instants (the burst notes its last pass, the per-pass loop updates at each), and a
+        # quiet version has no turbulence (only a registry change, between frames or by a hook,
+        # could start it; a hook keeps the note)
         faults = self.faults
         if self.params.version == self._faults_quiet_version:
-            faults.note_update(start)
+            if self.spins_per_frame == 1 or self.physics_hooks:
+                faults.note_update(start)
         else:
             faults.update(start)
             self._faults_quiet_version = faults.quiet_version()
