@@ -23,7 +23,8 @@ from fcsim.plant import jit
 LAW_DIRS = (jit.FIRMWARE_LAW_DIR,)
 #: (module, function) of every firmware law: one call per frame each, over one float64 buffer
 LAWS = (("firmware_model.lib.imu_law", "imu_step"), ("firmware_model.lib.dcm_law", "dcm_step"),
-        ("firmware_model.lib.control_law", "control_step"))
+        ("firmware_model.lib.control_law", "control_step"),
+        ("firmware_model.lib.altitude_law", "height_step"))
 
 _stamped = False
 #: law function -> its numba dispatcher (one per process)

@@ -65,7 +65,8 @@ class Firmware:
         self.mag = MagModule(hal, params, self.mag_topic)
         self.estimator = EstimatorModule(params, self.imu_topic, self.mag_topic, self.attitude_topic,
                                          compile=compile)
-        self.altitude = AltitudeModule(hal, self.imu_topic, self.attitude_topic, self.altitude_topic)
+        self.altitude = AltitudeModule(hal, self.imu_topic, self.attitude_topic, self.altitude_topic,
+                                       compile=compile)
         self.position = PositionModule(hal, self.imu_topic, self.attitude_topic, self.position_topic)
         self.heading_fusion = HeadingFusion(self.imu_topic, self.mag_topic)
         self.receiver = ReceiverModule(hal, params)

@@ -14,8 +14,13 @@ takes over with its own, larger measurement noise.
 from __future__ import annotations
 
 import math
+import struct
+
+import numpy as np
 
 from firmware_model.bus import Topic
+from firmware_model.lib import altitude_law as AL
+from firmware_model.lib.law_compiler import compiled
 from firmware_model.hal import PIN_RANGEFINDER, Hal
 from firmware_model.messages import AltitudeEstimate, AttitudeEstimate, ImuSample, new_altitude_estimate
 
@@ -25,6 +30,8 @@ RANGE_MAX_M = 4.5
 RANGE_NOISE_M = 0.01
 GPS_ALT_NOISE_M = 0.7
 ACCEL_NOISE_M_S2 = 0.5
+_pack_inputs = struct.Struct(AL.INPUTS_FORMAT).pack_into
+_INPUTS_OFFSET = AL.PREDICT * 8
 
 
 def range_from_volts(volts: float) -> float:
@@ -38,6 +45,9 @@ class HeightKalman:
     x = [height_m, climb_m_s]; F = [[1, dt], [0, 1]], B = [½dt², dt], H = [1, 0],
     Q = σa²·[[dt⁴/4, dt³/2], [dt³/2, dt²]] (filterpy's ``Q_discrete_white_noise``
     form).  ``update`` uses the Joseph form, as filterpy's ``KalmanFilter.update``.
+    The arithmetic is :func:`firmware_model.lib.altitude_law.height_step` over this
+    filter's buffer: as written on a list (``compile`` None, the reference) or compiled
+    by the builder's hook on a ``float64`` array; the same lines either way.
 
     Parameters
     ----------
@@ -45,58 +55,71 @@ class HeightKalman:
         Step, s.
     accel_noise_m_s2 : float
         σa of the acceleration input, m/s².
+    compile : callable, optional
+        The firmware's compile hook (``Firmware(compile=...)``); None: the law as written.
     """
 
-    __slots__ = ("x0", "x1", "p00", "p01", "p10", "p11", "_dt", "_b0", "_b1",
-                 "_q00", "_q01", "_q10", "_q11")
+    __slots__ = ("_b", "_law", "_set")
 
-    def __init__(self, dt_s: float, accel_noise_m_s2: float) -> None:
+    def __init__(self, dt_s: float, accel_noise_m_s2: float, compile=None) -> None:
         dt = dt_s
         q = accel_noise_m_s2 ** 2
-        self._dt, self._b0, self._b1 = dt, 0.5 * dt * dt, dt
-        self._q00, self._q01 = q * (dt ** 4 / 4), q * (dt ** 3 / 2)
-        self._q10, self._q11 = q * (dt ** 3 / 2), q * (dt * dt)
-        self.x0 = self.x1 = 0.0
-        self.p00, self.p01, self.p10, self.p11 = 1.0, 0.0, 0.0, 1.0
+        consts = (dt, 0.5 * dt * dt, dt, q * (dt ** 4 / 4), q * (dt ** 3 / 2), q * (dt ** 3 / 2),
+                  q * (dt * dt))
+        if compile is None:
+            self._b = b = [0.0] * AL.LEN
+            self._law = AL.height_step
+            self._set = self._set_list
+        else:
+            self._b = b = np.zeros(AL.LEN)
+            self._law = compiled(AL.height_step, compile)
+            self._set = self._set_array
+        b[AL.DT:AL.Q00 + 4] = consts
+        b[AL.P00:AL.P00 + 4] = (1.0, 0.0, 0.0, 1.0)
+
+    def _set_list(self, predict: float, u: float, update: float, z: float, r: float) -> None:
+        self._b[AL.PREDICT:AL.R + 1] = (predict, u, update, z, r)
+
+    def _set_array(self, predict: float, u: float, update: float, z: float, r: float) -> None:
+        _pack_inputs(self._b, _INPUTS_OFFSET, predict, u, update, z, r)
 
     def predict(self, u_m_s2: float) -> None:
         """x ← F·x + B·u, P ← F·P·Fᵀ + Q."""
-        dt = self._dt
-        x1 = self.x1
-        self.x0 = self.x0 + dt * x1 + self._b0 * u_m_s2
-        self.x1 = x1 + self._b1 * u_m_s2
-        p10, p11 = self.p10, self.p11
-        f00, f01 = self.p00 + dt * p10, self.p01 + dt * p11
-        self.p00 = f00 + dt * f01 + self._q00
-        self.p01 = f01 + self._q01
-        self.p10 = p10 + dt * p11 + self._q10
-        self.p11 = p11 + self._q11
+        self._set(1.0, u_m_s2, 0.0, 0.0, 0.0)
+        self._law(self._b)
 
     def update(self, z_m: float, r_m2: float) -> None:
         """Fuse a height measurement ``z_m`` of variance ``r_m2`` (Joseph form)."""
-        p00, p01, p10, p11 = self.p00, self.p01, self.p10, self.p11
-        y = z_m - self.x0
-        si = 1.0 / (p00 + r_m2)
-        k0, k1 = p00 * si, p10 * si
-        self.x0 += k0 * y
-        self.x1 += k1 * y
-        a00, a01 = (1.0 - k0) * p00, (1.0 - k0) * p01
-        a10, a11 = p10 - k1 * p00, p11 - k1 * p01
-        self.p00 = a00 * (1.0 - k0) + k0 * r_m2 * k0
-        self.p01 = a01 - a00 * k1 + k0 * r_m2 * k1
-        self.p10 = a10 * (1.0 - k0) + k1 * r_m2 * k0
-        self.p11 = a11 - a10 * k1 + k1 * r_m2 * k1
+        self._set(0.0, 0.0, 1.0, z_m, r_m2)
+        self._law(self._b)
+
+    def step(self, u_m_s2: float, z_m: float | None, r_m2: float) -> tuple[float, float]:
+        """:meth:`predict`, then :meth:`update` unless ``z_m`` is None, in one law call;
+        returns ``(x0, x1)``."""
+        if z_m is None:
+            self._set(1.0, u_m_s2, 0.0, 0.0, 0.0)
+        else:
+            self._set(1.0, u_m_s2, 1.0, z_m, r_m2)
+        return self._law(self._b)
+
+    # the state, read from the buffer as Python floats
+    x0 = property(lambda self: float(self._b[AL.X0]))
+    x1 = property(lambda self: float(self._b[AL.X1]))
+    p00 = property(lambda self: float(self._b[AL.P00]))
+    p01 = property(lambda self: float(self._b[AL.P00 + 1]))
+    p10 = property(lambda self: float(self._b[AL.P00 + 2]))
+    p11 = property(lambda self: float(self._b[AL.P00 + 3]))
 
 
 class AltitudeModule:
     def __init__(self, hal: Hal, imu: Topic[ImuSample], attitude: Topic[AttitudeEstimate],
-                 out: Topic[AltitudeEstimate], rate_hz: int = 50) -> None:
+                 out: Topic[AltitudeEstimate], rate_hz: int = 50, compile=None) -> None:
         self._hal = hal
         self._imu = imu
         self._att = attitude
         self._out = out
         self._dt = 1.0 / rate_hz
-        self._kf = HeightKalman(self._dt, ACCEL_NOISE_M_S2)
+        self._kf = HeightKalman(self._dt, ACCEL_NOISE_M_S2, compile)
         self.present = False
         self.range_m = 0.0
         self._ground_range_m: float | None = None
@@ -128,8 +151,6 @@ class AltitudeModule:
             tz = 2.0 * (x * vy - y * vx)
             up_accel = -((vz + w * tz + (x * ty - y * tx)) + 9.8065)
             cos_tilt = 1.0 - 2.0 * (x * x + y * y)
-        kf = self._kf
-        kf.predict(up_accel)
         rng = self._read_volts(PIN_RANGEFINDER) / VOLTS_PER_M   # range_from_volts
         self.range_m = rng
         valid = 0.02 < rng < RANGE_MAX_M * 0.98 and cos_tilt > 0.7
@@ -137,18 +158,29 @@ class AltitudeModule:
         fix = self._gps_latest()
         if fix is not None and fix.fix_type >= 3 and self._gps_ref_m is None:
             self._gps_ref_m = fix.altitude_msl_m
+        z_m = None                           # this run's measurement (none: predict only)
+        r = 0.0
         if valid:
             h = rng * cos_tilt
             if self._ground_range_m is None:
                 self._ground_range_m = h
-            kf.update(h - self._ground_range_m, self._r_range)
+            z_m, r = h - self._ground_range_m, self._r_range
         elif fix is not None and self._gps_ref_m is not None and fix.timestamp_us != self._gps_seen_us:
             self._gps_seen_us = fix.timestamp_us
-            kf.update(fix.altitude_msl_m - self._gps_ref_m, self._r_gps)
+            z_m, r = fix.altitude_msl_m - self._gps_ref_m, self._r_gps
             valid, source = True, "gps"
         elif fix is not None and now - self._gps_seen_us < 500_000:
             valid, source = True, "gps"
-        height, climb = kf.x0, kf.x1
+        # the filter's predict with this run's acceleration, then the update with its
+        # measurement (nothing above reads the filter): one law call for HeightKalman
+        kf = self._kf
+        if kf.__class__ is HeightKalman:
+            height, climb = kf.step(up_accel, z_m, r)
+        else:                                # a stand-in filter (predict/update/x0/x1 only)
+            kf.predict(up_accel)
+            if z_m is not None:
+                kf.update(z_m, r)
+            height, climb = kf.x0, kf.x1
         # valid is a bool already (a comparison, or True)
         self._out.publish(new_altitude_estimate(now, height, climb, source,
                                                 valid and (self.present or source == "gps")
