@@ -226,8 +226,9 @@ class Firmware:
 
     def _commander_task(self) -> None:
         c = self.commander
+        rx = self.receiver
         in_flight = self.control.in_flight
-        c.run_sticks(self.receiver.commands_us, in_flight, self.receiver.rc_present)
+        c.run_sticks(rx.commands_us, in_flight, rx.rc_seen and not rx.rc_lost)   # rc_present
         gyro_ok, accel_ok = self.imu.healthy()
         mag_ok = self.mag.healthy() or not self.mag.present
         if mag_ok != self._mag_ok:           # a compass dying is a warning, not a failsafe
@@ -235,10 +236,13 @@ class Firmware:
             c.say(SEV_NOTICE if mag_ok else SEV_WARNING,
                   "Compass back" if mag_ok else "Compass failed: heading from gyro only")
         # the receiver flies a manual mode unless a ground station's joystick does
-        rc_in_control = c.mode in PILOT_MODES and not self.receiver.gcs_controlled
-        c.check_failsafes(self.receiver.rc_lost, rc_in_control, self.offboard_age_s(),
+        mode = c.mode
+        rc_in_control = mode in PILOT_MODES and not rx.gcs_controlled
+        # the offboard age matters only in OFFBOARD (no failsafe enters OFFBOARD)
+        c.check_failsafes(rx.rc_lost, rc_in_control,
+                          self.offboard_age_s() if mode is FlightMode.OFFBOARD else None,
                           self.battery.alarm_latched, gyro_ok, accel_ok, in_flight,
-                          self.receiver.pilot_present)
+                          rx.pilot_present)
 
     def _control_task(self) -> None:
         """The active mode fills the setpoint; the cascade, mixer and PWM follow.

@@ -63,6 +63,10 @@ class Commander:
         self._last_switch_mode: FlightMode | None = None
         self._gcs_seen_us: int | None = None
         self._stick_version = -1             # parameter version run_sticks' settings are from
+        #: the commands (a copy) and rc_present of the last run_sticks when it left a fixed
+        #: point, None otherwise
+        self._still_cmds: list[int] | None = None
+        self._still_rc: bool | None = None
         self._fs_version = -1                # ... and check_failsafes' settings
         self.texts: collections.deque[StatusText] = collections.deque(maxlen=64)
         # hooks set by the composition root
@@ -177,11 +181,22 @@ class Commander:
 
         The mode switch is read only from a receiver that delivers frames: without
         one (a ground station flying alone) its neutral pulses must not pick a mode.
+
+        A run that touched no gesture (the throttle up, or low with the yaw stick between
+        the corners) leaves a fixed point: the gesture state idempotent, the mode switch
+        read into ``_last_switch_mode``.  The next run with the same commands, the same
+        ``rc_present`` and the same parameter version would decide nothing: it returns.
         """
         if self._params.version != self._stick_version:
             self._bind_stick_params()
+        elif rc_present is self._still_rc and commands_us == self._still_cmds:
+            return                           # the fixed point's inputs again (see above)
         throttle = commands_us[_THROTTLE]
         yaw = commands_us[_YAW]
+        # this run leaves a fixed point unless a gesture corner is held
+        self._still_cmds = (list(commands_us) if throttle >= MINCHECK_US
+                            or MINCHECK_US <= yaw <= MAXCHECK_US else None)
+        self._still_rc = rc_present
         cal = (throttle < MINCHECK_US and yaw < MINCHECK_US and commands_us[_ROLL] > MAXCHECK_US
                and commands_us[_PITCH] < MINCHECK_US and self._cal_gesture_on)
         if throttle < MINCHECK_US:
