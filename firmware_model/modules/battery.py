@@ -23,10 +23,12 @@ Where this differs from AeroQuad v3.2, and the switch that gives AeroQuad's form
 from __future__ import annotations
 
 from firmware_model.hal import PIN_BATTERY_A, PIN_BATTERY_V, Hal
-from firmware_model.messages import BatteryStatus
+from firmware_model.messages import BatteryStatus, positional_builder
 from firmware_model.params import ParamRegistry
 
 ALARM_SAMPLES = 10
+#: ``BatteryStatus(*fields)``, positional (the monitor's one message, built every run)
+_new_status = positional_builder(BatteryStatus)
 
 
 def descent_ceiling_us(start_throttle_us: int, target_us: int, elapsed_ms: int, ramp_ms: int) -> int:
@@ -73,19 +75,24 @@ class BatteryModule:
         self.alarm_latched = False
 
     def run(self) -> None:
-        now = self._hal.clock.now_us()
-        v = self._hal.analog.read_volts(PIN_BATTERY_V)
-        a = self._hal.analog.read_volts(PIN_BATTERY_A)
+        hal = self._hal
+        now = hal.clock.now_us()
+        read_volts = hal.analog.read_volts
+        v = read_volts(PIN_BATTERY_V)
+        a = read_volts(PIN_BATTERY_A)
         if self._last_us is not None:
             self.consumed_mah += a * (now - self._last_us) / 3.6e6
         self._last_us = now
         cells = self.cells(v)
-        alarm_v = cells * self._params.get("BAT_ALARM_CELL")
+        get = self._params.get
+        alarm_v = cells * get("BAT_ALARM_CELL")
         below = 0.5 < v < alarm_v
-        self._alarm_count = self._alarm_count + 1 if below else 0
-        if self._alarm_count >= ALARM_SAMPLES:
+        self._alarm_count = count = self._alarm_count + 1 if below else 0
+        if count >= ALARM_SAMPLES:
             self.alarm_latched = True
-        cap = self._params.get("BAT_CAPACITY")
-        remaining = int(max(0.0, min(100.0, 100.0 * (1.0 - self.consumed_mah / cap)))) if cap > 0 else -1
-        self.status = BatteryStatus(now, v, a, self.consumed_mah, remaining, cells,
-                                    warning=v < 1.1 * alarm_v, critical=self.alarm_latched)
+        cap = get("BAT_CAPACITY")
+        mah = self.consumed_mah
+        remaining = int(max(0.0, min(100.0, 100.0 * (1.0 - mah / cap)))) if cap > 0 else -1
+        # BatteryStatus(now, v, a, mah, remaining, cells, warning=..., critical=...), positional
+        self.status = _new_status(now, v, a, mah, remaining, cells, v < 1.1 * alarm_v,
+                                  self.alarm_latched)

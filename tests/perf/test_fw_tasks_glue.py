@@ -17,11 +17,12 @@ from fcsim.config import load_vehicle
 from fcsim.runner import Simulation
 from firmware_model.bus import Topic
 from firmware_model.messages import (
-    AltitudeEstimate, AttitudeEstimate, FlightMode, ImuSample, MagSample, PositionEstimate,
+    AltitudeEstimate, AttitudeEstimate, BatteryStatus, FlightMode, ImuSample, MagSample, PositionEstimate,
     new_altitude_estimate, new_attitude_estimate, new_imu_sample, new_mag_sample,
     new_position_estimate, positional_builder,
 )
 from firmware_model.modes.base import Frame, new_frame
+from firmware_model.modules.battery import _new_status
 from firmware_model.modules.flight_control import Setpoint
 from firmware_model.modules.hover import HoverThrottle
 from firmware_model.param_defs import FIRMWARE_PARAMS
@@ -36,6 +37,7 @@ CASES = [
     (AltitudeEstimate, new_altitude_estimate, (20, 1.25, -0.5, "rangefinder", True)),
     (PositionEstimate, new_position_estimate, (21, 3.0, -4.0, 0.5, 0.25, False)),
     (Frame, new_frame, (None, 1.0, 0.1, 0.2, None, 0.01)),
+    (BatteryStatus, _new_status, (22, 11.1, 4.5, 12.5, 87, 3, True, False)),
 ]
 
 
