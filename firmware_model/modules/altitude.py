@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Callable
 
 import numpy as np
 
@@ -59,7 +60,7 @@ class HeightKalman:
         The firmware's compile hook (``Firmware(compile=...)``); None: the law as written.
     """
 
-    __slots__ = ("_b", "_law", "_set")
+    __slots__ = ("_b", "_law", "step")
 
     def __init__(self, dt_s: float, accel_noise_m_s2: float, compile=None) -> None:
         dt = dt_s
@@ -68,20 +69,20 @@ class HeightKalman:
                   q * (dt * dt))
         if compile is None:
             self._b = b = [0.0] * AL.LEN
-            self._law = AL.height_step
-            self._set = self._set_list
+            self._law = law = AL.height_step
         else:
             self._b = b = np.zeros(AL.LEN)
-            self._law = compiled(AL.height_step, compile)
-            self._set = self._set_array
+            self._law = law = compiled(AL.height_step, compile)
         b[AL.DT:AL.Q00 + 4] = consts
         b[AL.P00:AL.P00 + 4] = (1.0, 0.0, 0.0, 1.0)
+        self.step = _list_step(b, law) if compile is None else _array_step(b, law)
 
-    def _set_list(self, predict: float, u: float, update: float, z: float, r: float) -> None:
-        self._b[AL.PREDICT:AL.R + 1] = (predict, u, update, z, r)
-
-    def _set_array(self, predict: float, u: float, update: float, z: float, r: float) -> None:
-        _pack_inputs(self._b, _INPUTS_OFFSET, predict, u, update, z, r)
+    def _set(self, predict: float, u: float, update: float, z: float, r: float) -> None:
+        b = self._b
+        if type(b) is list:
+            b[AL.PREDICT:AL.R + 1] = (predict, u, update, z, r)
+        else:
+            _pack_inputs(b, _INPUTS_OFFSET, predict, u, update, z, r)
 
     def predict(self, u_m_s2: float) -> None:
         """x ← F·x + B·u, P ← F·P·Fᵀ + Q."""
@@ -93,14 +94,9 @@ class HeightKalman:
         self._set(0.0, 0.0, 1.0, z_m, r_m2)
         self._law(self._b)
 
-    def step(self, u_m_s2: float, z_m: float | None, r_m2: float) -> tuple[float, float]:
-        """:meth:`predict`, then :meth:`update` unless ``z_m`` is None, in one law call;
-        returns ``(x0, x1)``."""
-        if z_m is None:
-            self._set(1.0, u_m_s2, 0.0, 0.0, 0.0)
-        else:
-            self._set(1.0, u_m_s2, 1.0, z_m, r_m2)
-        return self._law(self._b)
+    #: step(u_m_s2, z_m, r_m2) -> (x0, x1): :meth:`predict`, then :meth:`update` unless
+    #: ``z_m`` is None, in one law call (a closure over the buffer and the law, set in __init__)
+    step: Callable[[float, float | None, float], tuple[float, float]]
 
     # the state, read from the buffer as Python floats
     x0 = property(lambda self: float(self._b[AL.X0]))
@@ -109,6 +105,28 @@ class HeightKalman:
     p01 = property(lambda self: float(self._b[AL.P00 + 1]))
     p10 = property(lambda self: float(self._b[AL.P00 + 2]))
     p11 = property(lambda self: float(self._b[AL.P00 + 3]))
+
+
+def _list_step(b: list, law: Callable):
+    """HeightKalman.step for the reference filter's list buffer."""
+    def step(u_m_s2: float, z_m: float | None, r_m2: float) -> tuple[float, float]:
+        if z_m is None:
+            b[AL.PREDICT:AL.R + 1] = (1.0, u_m_s2, 0.0, 0.0, 0.0)
+        else:
+            b[AL.PREDICT:AL.R + 1] = (1.0, u_m_s2, 1.0, z_m, r_m2)
+        return law(b)
+    return step
+
+
+def _array_step(b, law: Callable):
+    """HeightKalman.step for the compiled filter's float64 buffer (the inputs in one pack)."""
+    def step(u_m_s2: float, z_m: float | None, r_m2: float) -> tuple[float, float]:
+        if z_m is None:
+            _pack_inputs(b, _INPUTS_OFFSET, 1.0, u_m_s2, 0.0, 0.0, 0.0)
+        else:
+            _pack_inputs(b, _INPUTS_OFFSET, 1.0, u_m_s2, 1.0, z_m, r_m2)
+        return law(b)
+    return step
 
 
 class AltitudeModule:
