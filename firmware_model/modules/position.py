@@ -54,7 +54,7 @@ class PositionModule:
         att, imu = self._att.latest, self._imu.latest
         if self.origin is None:
             if fix is None or fix.fix_type < 3:
-                self._out.publish(PositionEstimate(now, 0.0, 0.0, 0.0, 0.0, False))
+                self._out.publish(new_position_estimate(now, 0.0, 0.0, 0.0, 0.0, False))
                 return
             self.origin = fix
             self._fix_us = fix.timestamp_us

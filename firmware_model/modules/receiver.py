@@ -47,6 +47,10 @@ class ReceiverModule:
         #: list it left) when that run was at a fixed point (see run); None: the next run
         #: goes the whole way
         self._still_key: tuple | None = None
+        # the HAL's clock and receiver, bound once (the HAL outlives the module)
+        self._now_us = hal.clock.now_us
+        self._channels_us = hal.rc.channels_us
+        self._last_frame_us = hal.rc.last_frame_us
 
     def set_override(self, channels_us: Sequence[int]) -> None:
         vals = [int(c) if 800 <= c <= 2200 else 0 for c in list(channels_us)[:CHANNELS]]
@@ -75,10 +79,9 @@ class ReceiverModule:
         if self._params.version != self._version:
             self._refresh_params()
             self._still_key = None
-        hal = self._hal
-        now = hal.clock.now_us()
-        src = hal.rc.channels_us()
-        last = hal.rc.last_frame_us()
+        now = self._now_us()
+        src = self._channels_us()
+        last = self._last_frame_us()
         rc_seen = self.rc_seen or last > 0
         self.rc_seen = rc_seen
         key = self._still_key
