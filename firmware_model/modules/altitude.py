@@ -4,10 +4,12 @@ The thesis asks for "a distance sensor for vertical control" (future work); the
 MaxSonar (AeroQuad's sonar builds) is read on an analog pin at 50 Hz, tilt
 compensated, and fused with the earth-frame vertical acceleration in a
 two-state Kalman filter: x = [height_m, climb_m_s], up positive.  The filter
-is written out in plain floats (:class:`HeightKalman`, the same equations as
-filterpy's ``KalmanFilter`` with its Joseph-form update; tests/perf checks
-they agree to 1e-9) because a filterpy step costs ~70 µs of numpy on 2×2
-matrices and this runs at 50 Hz inside a lockstep that should run 100×+.
+is written out on scalars (:class:`HeightKalman` over the pure law
+``firmware_model/lib/altitude_law.py``: the same equations as filterpy's
+``KalmanFilter`` with its Joseph-form update; tests/perf checks they agree to
+1e-9) because a filterpy step costs ~70 µs of numpy on 2×2 matrices and this
+runs at 50 Hz inside a lockstep that should run 100×+; the law runs as written
+(the reference) or compiled by the firmware's hook, one call a run.
 Above the sonar's range (4.5 m) the GPS altitude (relative to its first fix)
 takes over with its own, larger measurement noise.
 """
