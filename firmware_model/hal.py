@@ -69,6 +69,12 @@ class PeriodicRead(Protocol):
     #: None, or the burst's words as a ``struct`` format (``">hhh"``: three big-endian int16),
     #: for an engine that may total them (:attr:`deliver`'s ``sums``)
     words: "str | None"
+    # Optional, not part of the check (an engine may lack it): ``fifo``, None or a writable
+    # buffer of 8 int64 slots the engine owns (a FIFO's accumulator mapped for the driver:
+    # the three word totals in the driver's axis order, then the count), and ``fifo_axes``,
+    # which the driver sets (slot i totals word ``fifo_axes[i]``) once it keeps its sums and
+    # count in ``fifo``: from then on the engine may add its passes' totals and count there
+    # itself instead of calling :attr:`deliver` (setting ``deliver`` again withdraws it).
 
     def take(self) -> "list[bytes | None]":
         """The engine's results since the last call, in pass order: ``None`` for a NACKed pass,

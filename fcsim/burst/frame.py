@@ -63,6 +63,7 @@ _C_DONE, _C_HEAD, _C_LAY, _C_NOISE_OK, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_
     BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_NOISE_OK, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP,
     BK.STOP_NONE)
 _C_SUM_A, _C_SUM_G = BK.C_SUM_A, BK.C_SUM_G
+_C_FIFO_A, _C_FIFO_G, _C_CLEAR_A, _C_CLEAR_G = BK.C_FIFO_A, BK.C_FIFO_G, BK.C_CLEAR_A, BK.C_CLEAR_G
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
@@ -81,9 +82,14 @@ class FrameBurst:
 
     def __init__(self, spins_per_frame: int) -> None:
         self.passes = int(spins_per_frame)
-        self._ist = np.zeros((3, BK.I_LEN), dtype=np.int64)
+        self._ist = np.zeros((3, BK.IST_WIDTH), dtype=np.int64)
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
+        self._ctl[_C_FIFO_A:_C_CLEAR_G + 1] = -1     # (no FIFO: see _stamp)
+        #: the bus whose FIFO block the kernel's ``fifo`` argument views, and the view (a
+        #: placeholder before the first stamp: the kernel touches it only at FIFO offsets)
+        self._fifo_bus = None
+        self._fifo = np.zeros(BK.C_LEN, dtype=np.int64)
         #: the same slots through the buffer protocol (``_ist`` is never reallocated): an item
         #: set and ``tolist`` there cost less than numpy's scalar path (the stamped frames)
         self._ctl_mv = memoryview(self._ctl)
@@ -238,7 +244,8 @@ class FrameBurst:
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+             ha, serve, sig_a, sig_g, kargs, note, note_off, counts, dg, da, d0, n0, d1, n1, d2, n2, d3,
+             n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
@@ -249,7 +256,7 @@ class FrameBurst:
                     and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
                     and sim.hal is hal and sim.clock is clock and sim.faults is faults \
                     and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
-                    and gyro.noise_rad_s == sig_g \
+                    and gyro.noise_rad_s == sig_g and dg.healthy and da.healthy \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
@@ -264,8 +271,6 @@ class FrameBurst:
                     self._fast = None
                     return self._pass_tail(sim, start_us, end_us, ctl_l[_C_DONE], stop, version, registry,
                                            faults.plant_epoch, faults.nack_epoch)
-                held = self._held_bytes.tobytes()
-                k = self._split
                 clock._now_us = end_us       # SimClock.advance over the passes (forward only)
                 due = mag._due_us
                 if due is not None and due <= end_us:
@@ -273,6 +278,15 @@ class FrameBurst:
                 mag._t_us = end_us
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
+                if counts is not None:       # the kernel served both bursts into the drivers' FIFOs
+                    bus, total, passes, st0, st1 = counts
+                    bus.transactions += total
+                    st0.transactions += passes
+                    st1.transactions += passes
+                    self._frames_stamped += 1
+                    return True
+                held = self._held_bytes.tobytes()
+                k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
                 serve(held[k:], held[:k], ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
                       ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None)
@@ -315,8 +329,9 @@ class FrameBurst:
         quiet, registry = self._quiet, faults.registry       # (applies asked for this frame)
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
+        ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1   # (only stamped frames)
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes)
+                       self._held_bytes, self._fifo)
         ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
@@ -448,13 +463,46 @@ class FrameBurst:
         for keys, names in self._shadows:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
+        counts = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
                       accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
                       self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes), note, self._pass_us[-2] if self.passes > 1 else 0, *shadows)
+                       self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
+                      counts, fw.imu.gyro, fw.imu.accel, *shadows)
+
+    def _fifo_plan(self, bus, plan, accel, gyro, fw):
+        """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):
+        both handles' drivers adopted their FIFO (``fifo_axes``, set after ``deliver``; setting
+        either moves the sensor epoch), asked for their words' totals in the byte order the
+        kernel totals them, both devices answer with the kernel's status register, and both
+        drivers are healthy (a good burst changes nothing more in them; the fast check asks
+        their health every frame).  Then the kernel's FIFO
+        offsets and clear masks are set, and the answer is what the frame still counts in Python
+        (the bus, its transactions per frame, the passes, the two handles' counters); else the
+        slots stay -1 and the answer is None (the bound serve and the drivers' ``add_passes``)."""
+        ctl = self._ctl
+        ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1
+        total, passes, rows = plan
+        if len(rows) != 2 or not self._spin_is_imu:
+            return None
+        (hg, stg, rg, ig, mg, cg), (ha, sta, ra, ia, ma, ca) = rows
+        imu = fw.imu
+        if rg is None or ra is None or rg is not gyro._regs or ra is not accel._regs \
+                or hg.fifo_axes is None or ha.fifo_axes is None or hg._deliver is None \
+                or ha._deliver is None or hg.words != ">hhh" or ha.words != "<hhh" \
+                or ig != self._ist[1, BK.I_REG_STATUS] or ia != self._ist[0, BK.I_REG_STATUS] \
+                or not (imu.gyro.healthy and imu.accel.healthy) \
+                or imu.gyro.periodic is not hg or imu.accel.periodic is not ha:
+            return None
+        if self._fifo_bus is not bus:
+            self._fifo_bus = bus
+            self._fifo = np.frombuffer(bus.fifo_block, dtype=np.int64)
+        ctl[_C_FIFO_A], ctl[_C_FIFO_G] = ha.fifo_at, hg.fifo_at
+        ctl[_C_CLEAR_A], ctl[_C_CLEAR_G] = (ma if ca else -1), (mg if cg else -1)
+        return bus, total, passes, stg, sta
 
     @staticmethod
     def _stop(stop: int) -> None:
@@ -488,7 +536,7 @@ class FrameBurst:
         gyro_base = len(self._noise_arrays[0])
         data, status, ready = (_A0, REG_INT_SOURCE, DATA_READY_BIT) if kind == BK.KIND_ADXL345 else \
             (_G0, REG_INT_STATUS, RAW_DATA_RDY_BIT)
-        self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
+        self._ist[c, :BK.I_LEN] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
                         g._i, 0 if c == 0 else gyro_base, bool(enabled), bool(fs_ok),
                         f.cutoff_hz is not None, shift, lo, hi, kind, data, status, ready)
         self._ist[1, BK.I_NOISE_BASE] = gyro_base      # (a new accel block moves the gyro's)

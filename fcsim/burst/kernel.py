@@ -41,6 +41,12 @@ Layouts (written by ``FrameBurst``):
   registers' bytes before the frame).
 * ``aregs``, ``gregs`` uint8 (256): the accel's and the gyro's register files (views of the
   chips' bytearrays), written only with ``lay``.
+* ``fifo`` int64: the bus's FIFO block (``SimI2cBus.fifo_block``).  With ``lay`` and a chip's
+  FIFO offset set in the control row (from :data:`C_FIFO_A` / :data:`C_FIFO_G`, -1: none) its
+  word totals are added into that accumulator in its axis order and its count moved on (what
+  the driver's ``add_passes`` of those totals would do), and with its clear mask set (from
+  :data:`C_CLEAR_A` / :data:`C_CLEAR_G`, -1: none) its status register is ANDed with it (the
+  data-ready clear of the frame's last read): the stamped frames' serve without Python.
 """
 from __future__ import annotations
 
@@ -72,14 +78,17 @@ _imu_view_buf = _inlined(_vehicle._imu_view_buf)
 
 # control slots
 (C_PLANT_US, C_DT_US, C_START_US, C_FRAME_US, C_PASSES, C_HEAD, C_DONE, C_STOP, C_STOP_CHIP, C_LAY,
- C_NOISE_OK, C_SUM_A, C_SUM_G) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 14)
-C_LEN = 17
+ C_NOISE_OK, C_SUM_A, C_SUM_G, C_FIFO_A, C_FIFO_G, C_CLEAR_A, C_CLEAR_G) = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 14, 17, 18, 19, 20)
+C_LEN = 21
 STOP_NONE, STOP_NAN, STOP_INF = 0, 1, 2
 # per-chip int64 slots
 (I_LPF_T_SET, I_LPF_T_US, I_LPF_DT_US, I_NEXT_SET, I_NEXT_US, I_PERIOD_US, I_NOISE_I, I_NOISE_BASE,
  I_ENABLED, I_FS_OK, I_CUTOFF_SET, I_SHIFT, I_LO, I_HI, I_KIND, I_REG_DATA, I_REG_STATUS,
  I_READY_BIT) = range(18)
 I_LEN = 18
+#: the width of ``ist``'s rows (the chips' slots and the control row's)
+IST_WIDTH = max(I_LEN, C_LEN)
 CTL_ROW = MOUNT_ROW = 2
 MAG_ROW = 3
 # per-chip float64 slots
@@ -199,8 +208,28 @@ def _lay_registers(ist, out, regs, c, passes, held):
     ctl[at], ctl[at + 1], ctl[at + 2] = s0, s1, s2
 
 
+@kernel_jit
+def _fifo_add(ist, fifo, regs, c, passes):
+    """With a FIFO offset set for chip ``c`` (:data:`C_FIFO_A` / :data:`C_FIFO_G` >= 0): its
+    word totals (:data:`C_SUM_A` / :data:`C_SUM_G`) added into the FIFO accumulator in its axis
+    order and its count moved on by ``passes``; with a clear mask (:data:`C_CLEAR_A` /
+    :data:`C_CLEAR_G` >= 0) the status register ANDed with it (the last pass's read's clear)."""
+    ctl = ist[CTL_ROW]
+    o = ctl[C_FIFO_A] if c == 0 else ctl[C_FIFO_G]
+    if o >= 0:
+        at = C_SUM_A if c == 0 else C_SUM_G
+        fifo[o] += ctl[at + fifo[o + 4]]
+        fifo[o + 1] += ctl[at + fifo[o + 5]]
+        fifo[o + 2] += ctl[at + fifo[o + 6]]
+        fifo[o + 3] += passes
+    m = ctl[C_CLEAR_A] if c == 0 else ctl[C_CLEAR_G]
+    if m >= 0:
+        st = ist[c, I_REG_STATUS]
+        regs[st] = regs[st] & m
+
+
 @kernel_jit(inline=False)
-def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held):
+def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held, fifo):
     """Every pass of one frame on the simulated side (see the module's docstring)."""
     ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]
     plant_us, dt_us, start, frame_us, passes = ctl[C_PLANT_US], ctl[C_DT_US], ctl[C_START_US], \
@@ -242,6 +271,8 @@ def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held):
     if ctl[C_LAY] != 0:
         _lay_registers(ist, out, aregs, 0, passes, held)
         _lay_registers(ist, out, gregs, 1, passes, held)
+        _fifo_add(ist, fifo, aregs, 0, passes)
+        _fifo_add(ist, fifo, gregs, 1, passes)
     # whether the next frame's draws fit the blocks (the accel's ends where the gyro's begins)
     gyro_base = ist[1, I_NOISE_BASE]
     ok = 1

@@ -14,6 +14,7 @@ chips build on it (docs/sensors.md, "Unknown registers").
 """
 from __future__ import annotations
 
+from array import array
 from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol, runtime_checkable
 
@@ -45,24 +46,69 @@ class DeviceStats:
 
 #: the cached bursts of a device that has none (every read goes through read_registers)
 _NO_SLICES: Mapping[tuple[int, int], bool] = {}
+#: int64 slots of one periodic burst's FIFO accumulator: word totals x3, count, axis order x3, spare
+FIFO_SLOTS = 8
+#: periodic bursts with FIFO slots per bus (registrations beyond it get none: fifo None)
+FIFO_HANDLES = 32
 
 
 class SimPeriodicRead:
     """A burst registered with :meth:`SimI2cBus.register_periodic`
     (:class:`firmware_model.hal.PeriodicRead`): what the bus engine read for the driver since
     its last :meth:`take`, in pass order (``None``: a NACKed pass; bytes: one or more passes'
-    bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served."""
+    bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served.
 
-    __slots__ = ("address", "register", "count", "_active", "results", "deliver", "words")
+    :attr:`fifo` is the burst's accumulator in the bus's FIFO block (:data:`FIFO_SLOTS` int64:
+    the three word totals in the driver's axis order, the count, the driver's axis order), or
+    None when the block is full; once the driver adopted it (:attr:`fifo_axes` set) an engine
+    may add a frame's totals and count there itself instead of calling :attr:`deliver`."""
 
-    def __init__(self, address: int, register: int, count: int) -> None:
+    __slots__ = ("address", "register", "count", "_active", "results", "_deliver", "words", "fifo",
+                 "fifo_at", "_fifo_axes")
+
+    def __init__(self, address: int, register: int, count: int, fifo=None, fifo_at: int = -1) -> None:
         self.address, self.register, self.count = address, register, count
         self._active = True
         self.results: list = []
         #: the driver's ``deliver(data, passes, sums)`` and its burst's word format
         #: (:class:`firmware_model.hal.PeriodicRead`), or None
-        self.deliver = None
+        self._deliver = None
         self.words = None
+        self.fifo, self.fifo_at = fifo, fifo_at    # (the slots' offset in the bus's block)
+        self._fifo_axes = None
+
+    @property
+    def deliver(self):
+        """The driver's function the engine hands each result to, or None; setting it moves
+        :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH` and withdraws :attr:`fifo_axes` (a new
+        receiver of the results has not adopted the FIFO)."""
+        return self._deliver
+
+    @deliver.setter
+    def deliver(self, fn) -> None:
+        self._deliver = fn
+        self._fifo_axes = None
+        SENSOR_EPOCH.bump()
+
+    @property
+    def fifo_axes(self):
+        """None, or the driver's axis order (slot i of :attr:`fifo` totals the burst's word
+        ``fifo_axes[i]``), set when the driver reads its sums and count from :attr:`fifo` and
+        takes the engine's totals added there as :attr:`deliver`'s would be; a change moves
+        :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH`."""
+        return self._fifo_axes
+
+    @fifo_axes.setter
+    def fifo_axes(self, axes) -> None:
+        if axes is not None:
+            if self.fifo is None:
+                raise ValueError("SimPeriodicRead.fifo_axes: this burst has no FIFO slots")
+            axes = tuple(int(i) for i in axes)
+            if sorted(axes) != [0, 1, 2]:
+                raise ValueError(f"SimPeriodicRead.fifo_axes: {axes!r} is not an order of the three words")
+            self.fifo[4], self.fifo[5], self.fifo[6] = axes
+        self._fifo_axes = axes
+        SENSOR_EPOCH.bump()
 
     @property
     def active(self) -> bool:
@@ -107,6 +153,12 @@ class SimI2cBus:
         self.nacks = 0
         #: (address, register, count) → the periodic burst registered for it (registration order)
         self._periodic: dict[tuple[int, int, int], SimPeriodicRead] = {}
+        #: the periodic bursts' FIFO accumulators (:attr:`SimPeriodicRead.fifo`), end to end; an
+        #: engine views it once (a buffer of fixed size: never reallocated); each registration
+        #: takes fresh slots (a rebooted firmware's old driver keeps its own)
+        self.fifo_block = array("q", bytes(8 * FIFO_SLOTS * FIFO_HANDLES))
+        self._fifo_view = memoryview(self.fifo_block)
+        self._fifo_next = 0
         #: moves on every registration (an engine re-reads :meth:`periodic_reads` then)
         self.periodic_version = 0
         #: moves whenever who answers changes (attach, detach, set_nack); both versions move
@@ -166,7 +218,13 @@ class SimI2cBus:
         same burst again (a rebooted firmware's driver) replaces the earlier handle."""
         key = (address, register, count)
         self._periodic.pop(key, None)
-        handle = self._periodic[key] = SimPeriodicRead(address, register, count)
+        at = self._fifo_next
+        if at + FIFO_SLOTS <= len(self.fifo_block):
+            self._fifo_next = at + FIFO_SLOTS
+            handle = SimPeriodicRead(address, register, count, self._fifo_view[at:at + FIFO_SLOTS], at)
+        else:
+            handle = SimPeriodicRead(address, register, count)
+        self._periodic[key] = handle
         self.periodic_version += 1
         SENSOR_EPOCH.bump()
         return handle
@@ -201,7 +259,7 @@ class SimI2cBus:
         self.transactions += passes
         st = self.stats(handle.address)
         st.transactions += passes
-        deliver = handle.deliver
+        deliver = handle._deliver
         if served is None:
             self.nacks += passes
             st.nacks += passes
@@ -257,7 +315,7 @@ class SimI2cBus:
             st0.transactions += passes
             if c0:
                 r0[i0] &= m0
-            f = h0.deliver
+            f = h0._deliver
             if f is not None:
                 f(d0, passes, s0)
             else:
@@ -265,7 +323,7 @@ class SimI2cBus:
             st1.transactions += passes
             if c1:
                 r1[i1] &= m1
-            f = h1.deliver
+            f = h1._deliver
             if f is not None:
                 f(d1, passes, s1)
             else:

@@ -10,9 +10,14 @@ from __future__ import annotations
 
 import struct
 from operator import itemgetter
+from array import array
 from typing import Callable, Sequence
 
 from firmware_model.hal import I2cBus
+
+
+#: int64 slots of a driver's accumulator: body-axis sums x3, count, (a bus FIFO's axis order x3, spare)
+ACC_SLOTS = 8
 
 
 def c_div(total: int, count: int) -> int:
@@ -80,8 +85,10 @@ class OversampledAxes(I2cDeviceDriver):
         self._unpack = layout.unpack
         self._pair = pair
         self._body = itemgetter(*pair)       # register-order words -> body axes
-        self._sum = [0, 0, 0]
-        self._count = 0
+        #: the accumulator: body-axis sums, the count (int64 slots, :meth:`_adopt`); the bus
+        #: engine's FIFO slots once :meth:`register_periodic` adopted them
+        self._acc = memoryview(array("q", bytes(8 * ACC_SLOTS)))
+        self._sum = self._acc[0:3]
         #: the bus engine's handle of this driver's burst (:meth:`register_periodic`), or None
         self.periodic = None
         #: True once the engine delivered passes (:meth:`add_passes`); the loop's pass clears it
@@ -111,7 +118,28 @@ class OversampledAxes(I2cDeviceDriver):
         if h is not None and hasattr(h, "deliver"):   # the engine hands each result over as served
             h.words = self._layout.format
             h.deliver = self.add_passes
+            fifo = getattr(h, "fifo", None)
+            if fifo is not None and hasattr(h, "fifo_axes"):
+                self._adopt(fifo)
+                h.fifo_axes = self._pair     # the engine may add its totals there itself
         return h
+
+    def _adopt(self, fifo) -> None:
+        """Sum and count into the engine's FIFO accumulator (``fifo``: int64 slots, the three
+        body-axis sums then the count, as :attr:`_acc`), carrying over what was summed."""
+        acc = self._acc
+        fifo[0], fifo[1], fifo[2], fifo[3] = acc[0], acc[1], acc[2], acc[3]
+        self._acc = fifo
+        self._sum = fifo[0:3]
+
+    @property
+    def _count(self) -> int:
+        """Samples summed since the last evaluation (the accumulator's count slot)."""
+        return self._acc[3]
+
+    @_count.setter
+    def _count(self, n: int) -> None:
+        self._acc[3] = n
 
     def add_passes(self, data: bytes | None, passes: int, sums=None) -> None:
         """The engine's result of ``passes`` passes handed over as it served them
@@ -129,9 +157,8 @@ class OversampledAxes(I2cDeviceDriver):
 
     def _add_totals(self, g0: int, g1: int, g2: int, n: int) -> None:
         """``n`` good bursts whose body-axis words total ``g0, g1, g2`` added to the sums."""
-        s = self._sum
-        s[0], s[1], s[2] = s[0] + g0, s[1] + g1, s[2] + g2
-        self._count += n
+        s = self._acc
+        s[0], s[1], s[2], s[3] = s[0] + g0, s[1] + g1, s[2] + g2, s[3] + n
         if not self.healthy:
             self.consecutive_failures = 0
             self.healthy = True
@@ -169,29 +196,27 @@ class OversampledAxes(I2cDeviceDriver):
             self.consecutive_failures = 0
             self.healthy = True
         p0, p1, p2 = self._pair
-        s = self._sum
-        s[0], s[1], s[2] = s[0] + r[p0], s[1] + r[p1], s[2] + r[p2]
-        self._count += 1
+        s = self._acc
+        s[0], s[1], s[2], s[3] = s[0] + r[p0], s[1] + r[p1], s[2] + r[p2], s[3] + 1
         return True
 
     @property
     def sample_count(self) -> int:
         """Samples summed since the last evaluation."""
-        return self._count
+        return self._acc[3]
 
     def _take_mean(self) -> list | None:
         """Mean per body axis of the samples since the last call (None if none); resets."""
-        n = self._count
+        s = self._acc
+        n = s[3]
         mean = None
-        s = self._sum
         if n:
-            s0, s1, s2 = s
+            s0, s1, s2 = s[0], s[1], s[2]
             if self.integer_mean:       # c_div written out: C's truncation toward zero
                 mean = [abs(s0) // n if s0 >= 0 else -(abs(s0) // n),
                         abs(s1) // n if s1 >= 0 else -(abs(s1) // n),
                         abs(s2) // n if s2 >= 0 else -(abs(s2) // n)]
             else:
                 mean = [s0 / n, s1 / n, s2 / n]
-        s[0] = s[1] = s[2] = 0          # reset in place: no new list per frame
-        self._count = 0
+        s[0] = s[1] = s[2] = s[3] = 0   # reset in place: no new list per frame
         return mean

@@ -1,0 +1,158 @@
+"""The stamped frames serve the IMU bursts into the drivers' FIFO accumulators inside the kernel.
+
+A driver that registers its periodic burst with ``SimI2cBus`` adopts the burst's FIFO slots in the
+bus's block (``SimPeriodicRead.fifo``, ``fifo_axes``): its body-axis sums and count live there.  On
+a stamped frame (``FrameBurst.run``'s fast check) the burst kernel then adds the passes' word totals
+and count into those slots and clears the data-ready flags as the last pass's read would, and the
+frame counts the bus's transactions itself: no ``serve``, ``deliver``/``add_passes`` or ``spin``.
+These tests fly seeded flights on that path, on the engine with the FIFO withdrawn and on the
+per-pass reference, and compare the full state of every frame (tests/perf/test_pass_batch.py's
+``_state``: plant, clock, register files, bus counters, drivers' sums/count/health, IMU sample,
+PWM, attitude); and they check the cases that must not take the FIFO (a NACK, an unhealthy
+driver, a replaced ``deliver``, a calibration, a reboot's old handles) do not.
+"""
+from __future__ import annotations
+
+import pytest
+
+from fcsim.burst.frame import compiled
+from fcsim.scenario import Scenario, load_scenario
+from fcsim.sensors.i2c_bus import FIFO_SLOTS, SimI2cBus
+from firmware_model.drivers.itg3200 import Itg3200
+from firmware_model.params import SetResult
+from tests.perf.test_frame_burst import HOVER_STEPS
+from tests.perf.test_pass_batch import PATHS, _faults, _same, _sim, _state
+
+pytestmark = pytest.mark.skipif(not compiled(), reason="the burst runs only with compiled kernels")
+
+
+def _count_spins(sim) -> list:
+    """Spy on the IMU module's spin (an instance attribute delegating to it): the FIFO frames
+    are the stamped frames that do not call it."""
+    calls = [0]
+    imu = sim.firmware.imu
+    spin = imu.spin
+
+    def spy():
+        calls[0] += 1
+        spin()
+    imu.spin = spy
+    return calls
+
+
+def _fly(path, scenario, frames, rate=100, spins=5, seed=7, actions=None, watch=None):
+    sim = _sim(path, scenario, rate, spins, seed)
+    rows = []
+    for k in range(frames):
+        if actions and k in actions:
+            actions[k](sim)
+        sim.step_frame()
+        rows.append(_state(sim))
+        if watch is not None:
+            watch(sim, k)
+    return sim, rows
+
+
+def _no_fifo(sim):
+    """The drivers keep their FIFO slots but the engine may not add into them (deliver set again)."""
+    for h in sim.hal.i2c.periodic_reads():
+        h.deliver = h.deliver
+
+
+@pytest.mark.parametrize("rate,spins", [(100, 5), (400, 5), (100, 3), (400, 1)])
+def test_fifo_frames_equal_the_engines_deliveries_and_the_per_pass_reads(rate, spins):
+    frames = 540 * rate // 100                  # calibration, take-off, IMU fault, NACK windows
+    scenario = _faults(load_scenario(HOVER_STEPS))
+    out = {p: _fly(p, scenario, frames, rate, spins) for p in PATHS}
+    out["delivered"] = _fly("engine", scenario, frames, rate, spins,
+                            actions={0: _no_fifo, 300 * rate // 100: _no_fifo})
+    _same({p: rows for p, (_, rows) in out.items()})
+    sim = out["engine"][0]
+    assert sim.burst._frames_stamped > 0.5 * frames
+    for h in sim.hal.i2c.periodic_reads():
+        assert h.fifo_axes is not None
+    assert out["delivered"][0].hal.i2c.periodic_reads()[0].fifo_axes is None
+
+
+def test_stamped_frames_take_the_fifo_and_call_no_spin():
+    sim = _sim("engine", Scenario.empty(4.0), 100, 5, 3)
+    calls = None
+    for k in range(400):
+        if k == 300:
+            calls = _count_spins(sim)
+            s0 = sim.burst._frames_stamped
+        sim.step_frame()
+    stamped = sim.burst._frames_stamped - s0
+    assert stamped > 95                         # the calibration is long over: all stamped
+    assert 100 - stamped <= calls[0] <= 5 * (100 - stamped)   # only non-stamped frames spin
+    g = sim.firmware.imu.gyro
+    assert g._acc is g.periodic.fifo and g._sum.obj is sim.hal.i2c.fifo_block
+    # without the FIFO the stamped frames deliver and spin again
+    _no_fifo(sim)
+    calls[0] = 0
+    for _ in range(50):
+        sim.step_frame()
+    assert calls[0] >= 50                       # (a per-pass frame spins at each pass)
+
+
+def _nack(v):
+    def act(sim):
+        assert sim.params.set("SIM_I2C_NACK", v) is SetResult.OK
+    return act
+
+
+def _unhealthy(sim):
+    sim.firmware.imu.accel.healthy = False      # (a poke: the next good burst heals it)
+
+
+def _spy_deliver(seen):
+    def act(sim):
+        h = sim.hal.i2c.periodic_reads()[0]
+        f = h.deliver
+
+        def spy(data, passes, sums, _f=f):
+            seen.append(sim.frames)
+            _f(data, passes, sums)
+        h.deliver = spy                         # another receiver: the FIFO is withdrawn
+    return act
+
+
+def test_what_must_not_take_the_fifo_equals_the_reference():
+    """A NACK window, an unhealthy driver, a replaced deliver (a reader other than the driver),
+    a calibration, a hook and a reboot (the new drivers adopt fresh slots) among stamped frames."""
+    seen = []
+    actions = {260: _nack(1), 265: _nack(0), 280: _unhealthy, 300: _spy_deliver(seen),
+               330: lambda s: s.firmware.imu.start_calibration(gyro=True, accel=False),
+               450: lambda s: s.physics_hooks.append(lambda _s: None),
+               455: lambda s: s.physics_hooks.clear(), 470: lambda s: s.reboot()}
+    out = {p: _fly(p, Scenario.empty(7.0), 700, seed=5, actions=actions) for p in PATHS}
+    _same({p: rows for p, (_, rows) in out.items()})
+    sim = out["engine"][0]
+    assert sim.reboots == 1
+    # the spy saw every engine frame of the old firmware after it was set (none went to the FIFO)
+    assert len(seen) > 20 and seen == sorted(set(seen))
+    hs = sim.hal.i2c.periodic_reads()
+    assert [h.fifo_at for h in hs] == [2 * FIFO_SLOTS, 3 * FIFO_SLOTS]   # fresh slots after the reboot
+    assert sim.firmware.imu.gyro._acc is hs[0].fifo
+
+
+def test_a_driver_adopts_the_fifo_with_what_it_summed():
+    bus = SimI2cBus()
+    d = Itg3200(bus)
+    d._acc[0], d._acc[1], d._acc[2], d._acc[3] = 5, -6, 7, 2
+    h = d.register_periodic()
+    assert h.fifo_axes == d._pair and tuple(h.fifo[4:7]) == d._pair
+    assert tuple(d._sum) == (5, -6, 7) and d._count == 2 and d._acc is h.fifo
+    d._count = 0
+    assert h.fifo[3] == 0
+    with pytest.raises(ValueError, match="fifo_axes"):
+        h.fifo_axes = (0, 0, 1)
+    h.deliver = d.add_passes
+    assert h.fifo_axes is None                  # a new deliver withdraws the adoption
+    # the block is full: the next registrations get no slots and keep their own accumulator
+    for k in range(40):
+        bus.register_periodic(0x10, k, 6)
+    late = Itg3200(bus)
+    late.address = 0x11
+    hl = late.register_periodic()
+    assert hl.fifo is None and hl.fifo_axes is None and late._acc is not None
