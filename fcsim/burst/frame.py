@@ -50,7 +50,7 @@ from fcsim.clock import SimClock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
-from fcsim.sensors.i2c_bus import SimI2cBus
+from fcsim.sensors.i2c_bus import FrameTally, SimI2cBus
 from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.sim_epoch import SENSOR_EPOCH as _EPOCH
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
@@ -112,6 +112,10 @@ class FrameBurst:
         self.frames_per_pass = 0
         self._frames_burst = self._frames_engine = 0   # (without the stamped frames)
         self._frames_stamped = 0             # stamped frames: burst and engine frames both
+        #: the stamped frames served into the drivers' FIFOs (the bus reads this tally, see
+        #: _fifo_plan), and the bus that reads it
+        self._tally = FrameTally()
+        self._tally_bus = None
         self._engine_on = True
         #: the chips whose signal state the kernel's arrays hold since the last burst frame
         #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
@@ -126,12 +130,12 @@ class FrameBurst:
     @property
     def frames_burst(self) -> int:
         """Frames flown on the burst path (since construction)."""
-        return self._frames_burst + self._frames_stamped
+        return self._frames_burst + self._frames_stamped + self._tally.frames
 
     @property
     def frames_engine(self) -> int:
         """Of the burst frames, those whose passes' reads the bus engine served."""
-        return self._frames_engine + self._frames_stamped
+        return self._frames_engine + self._frames_stamped + self._tally.frames
 
     @property
     def engine(self) -> bool:
@@ -244,7 +248,7 @@ class FrameBurst:
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, sig_a, sig_g, kargs, note, note_off, counts, dg, da, d0, n0, d1, n1, d2, n2, d3,
+             ha, serve, sig_a, sig_g, kargs, note, note_off, tally, dg, da, d0, n0, d1, n1, d2, n2, d3,
              n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
@@ -261,15 +265,15 @@ class FrameBurst:
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
                 BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
-                ctl_l = ctl.tolist()
-                pl.time_us = ctl_l[_C_PLANT_US]
-                pl._delay_head = ctl_l[_C_HEAD]
-                self._noise_ok = ctl_l[_C_NOISE_OK]
+                # (four item reads through the memoryview cost less than a tolist of the row)
+                pl.time_us = ctl[_C_PLANT_US]
+                pl._delay_head = ctl[_C_HEAD]
+                self._noise_ok = ctl[_C_NOISE_OK]
                 end_us = start_us + self._frame_us
-                stop = ctl_l[_C_STOP]
+                stop = ctl[_C_STOP]
                 if stop != _STOP_NONE:
                     self._fast = None
-                    return self._pass_tail(sim, start_us, end_us, ctl_l[_C_DONE], stop, version, registry,
+                    return self._pass_tail(sim, start_us, end_us, ctl[_C_DONE], stop, version, registry,
                                            faults.plant_epoch, faults.nack_epoch)
                 clock._now_us = end_us       # SimClock.advance over the passes (forward only)
                 due = mag._due_us
@@ -278,18 +282,14 @@ class FrameBurst:
                 mag._t_us = end_us
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
-                if counts is not None:       # the kernel served both bursts into the drivers' FIFOs
-                    bus, total, passes, st0, st1 = counts
-                    bus.transactions += total
-                    st0.transactions += passes
-                    st1.transactions += passes
-                    self._frames_stamped += 1
+                if tally is not None:        # the kernel served both bursts into the drivers' FIFOs
+                    tally.frames += 1        # (the bus folds the frame's transactions in when read)
                     return True
                 held = self._held_bytes.tobytes()
                 k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
-                serve(held[k:], held[:k], ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
-                      ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None)
+                serve(held[k:], held[:k], ctl[_C_SUM_G:_C_SUM_G + 3].tolist() if hg.words == ">hhh" else None,
+                      ctl[_C_SUM_A:_C_SUM_A + 3].tolist() if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
                 self._frames_stamped += 1
                 return True
@@ -463,7 +463,7 @@ class FrameBurst:
         for keys, names in self._shadows:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
-        counts = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
+        tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
                       accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
                       self._synced[0][2], self._synced[1][2],
@@ -471,7 +471,7 @@ class FrameBurst:
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
                        self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
-                      counts, fw.imu.gyro, fw.imu.accel, *shadows)
+                      tally, fw.imu.gyro, fw.imu.accel, *shadows)
 
     def _fifo_plan(self, bus, plan, accel, gyro, fw):
         """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):
@@ -480,9 +480,10 @@ class FrameBurst:
         kernel totals them, both devices answer with the kernel's status register, and both
         drivers are healthy (a good burst changes nothing more in them; the fast check asks
         their health every frame).  Then the kernel's FIFO
-        offsets and clear masks are set, and the answer is what the frame still counts in Python
-        (the bus, its transactions per frame, the passes, the two handles' counters); else the
-        slots stay -1 and the answer is None (the bound serve and the drivers' ``add_passes``)."""
+        offsets and clear masks are set, and the answer is the tally the frames count themselves in
+        (the bus folds each one's transactions in when a counter is read:
+        :meth:`SimI2cBus.count_frames`); else the slots stay -1 and the answer is None (the bound
+        serve and the drivers' ``add_passes``)."""
         ctl = self._ctl
         ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1
         total, passes, rows = plan
@@ -502,7 +503,12 @@ class FrameBurst:
             self._fifo = np.frombuffer(bus.fifo_block, dtype=np.int64)
         ctl[_C_FIFO_A], ctl[_C_FIFO_G] = ha.fifo_at, hg.fifo_at
         ctl[_C_CLEAR_A], ctl[_C_CLEAR_G] = (ma if ca else -1), (mg if cg else -1)
-        return bus, total, passes, stg, sta
+        tally = self._tally
+        if self._tally_bus is not None and self._tally_bus is not bus:
+            self._tally_bus.count_frames(None)       # (its frames folded in: the tally moves on)
+        self._tally_bus = bus
+        bus.count_frames(tally, total, ((hg.address, passes), (ha.address, passes)))
+        return tally
 
     @staticmethod
     def _stop(stop: int) -> None:

@@ -15,7 +15,6 @@ chips build on it (docs/sensors.md, "Unknown registers").
 from __future__ import annotations
 
 from array import array
-from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol, runtime_checkable
 
 from fcsim.sensors.sim_epoch import SENSOR_EPOCH
@@ -36,12 +35,49 @@ class I2cDevice(Protocol):
         ...
 
 
-@dataclass(slots=True)
 class DeviceStats:
-    """Transaction counters of one address (mutable, owned by the bus)."""
+    """Transaction counters of one address (mutable, owned by the bus).  :attr:`transactions`
+    includes the frames a :class:`FrameTally` counted for the bus (:meth:`SimI2cBus.count_frames`)."""
 
-    transactions: int = 0
-    nacks: int = 0
+    __slots__ = ("_tx", "nacks", "_bus")
+
+    def __init__(self, transactions: int = 0, nacks: int = 0, bus: "SimI2cBus | None" = None) -> None:
+        self._tx, self.nacks, self._bus = transactions, nacks, bus
+
+    @property
+    def transactions(self) -> int:
+        bus = self._bus
+        if bus is not None and bus._lazy is not None:
+            bus._fold()
+        return self._tx
+
+    @transactions.setter
+    def transactions(self, n: int) -> None:
+        bus = self._bus
+        if bus is not None and bus._lazy is not None:
+            bus._fold()
+        self._tx = n
+
+    def __repr__(self) -> str:
+        return f"DeviceStats(transactions={self.transactions}, nacks={self.nacks})"
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, DeviceStats):
+            return NotImplemented
+        return (self.transactions, self.nacks) == (other.transactions, other.nacks)
+
+    __hash__ = None
+
+
+class FrameTally:
+    """A count of frames an engine served without counting each one's transactions
+    (:meth:`SimI2cBus.count_frames`): the bus folds ``frames`` × the per-frame counts in when a
+    counter is read or the tally is replaced."""
+
+    __slots__ = ("frames",)
+
+    def __init__(self) -> None:
+        self.frames = 0
 
 
 #: the cached bursts of a device that has none (every read goes through read_registers)
@@ -149,8 +185,11 @@ class SimI2cBus:
         #: un-NACKed devices; rebuilt on attach / detach / set_nack, so a read is one lookup
         #: instead of three and a cached burst is served without a call into the chip
         self._readers: dict[int, tuple[Callable[[int, int], bytes | None], DeviceStats]] = {}
-        self.transactions = 0
+        self._tx = 0
         self.nacks = 0
+        #: (the tally, its frames already folded in, the bus's transactions per frame, per
+        #: address (counters, transactions per frame)) of :meth:`count_frames`, or None
+        self._lazy = None
         #: (address, register, count) → the periodic burst registered for it (registration order)
         self._periodic: dict[tuple[int, int, int], SimPeriodicRead] = {}
         #: the periodic bursts' FIFO accumulators (:attr:`SimPeriodicRead.fifo`), end to end; an
@@ -164,6 +203,40 @@ class SimI2cBus:
         #: moves whenever who answers changes (attach, detach, set_nack); both versions move
         #: :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH` too
         self.readers_version = 0
+
+    @property
+    def transactions(self) -> int:
+        """Transactions addressed over the bus (every address), the tallied frames' included."""
+        if self._lazy is not None:
+            self._fold()
+        return self._tx
+
+    @transactions.setter
+    def transactions(self, n: int) -> None:
+        if self._lazy is not None:
+            self._fold()
+        self._tx = n
+
+    def count_frames(self, tally: FrameTally | None, per_frame: int = 0, per_address=()) -> None:
+        """From now on each frame ``tally`` counts is ``per_frame`` transactions on the bus and
+        ``per_address`` ((address, transactions per frame) ...) on those addresses, folded into
+        the counters when they are read (an engine serving a run of identical frames counts one
+        integer per frame); None: the frames counted so far folded in, and no tally."""
+        self._fold()
+        self._lazy = None if tally is None else (tally, tally.frames, per_frame,
+                                                 tuple((self.stats(a), n) for a, n in per_address))
+
+    def _fold(self) -> None:
+        lazy = self._lazy
+        if lazy is None:
+            return
+        tally, base, per_frame, rows = lazy
+        n = tally.frames - base
+        if n:
+            self._lazy = (tally, tally.frames, per_frame, rows)
+            self._tx += n * per_frame
+            for st, k in rows:
+                st._tx += n * k
 
     # -- wiring ------------------------------------------------------------
     def attach(self, device: I2cDevice) -> None:
@@ -209,7 +282,7 @@ class SimI2cBus:
         """Counters of the transactions addressed to ``address``."""
         st = self._stats.get(address)
         if st is None:  # not setdefault: that would build a DeviceStats on every transaction
-            st = self._stats[address] = DeviceStats()
+            st = self._stats[address] = DeviceStats(bus=self)
         return st
 
     # -- firmware_model.hal.PeriodicI2c: bursts the engine runs at each pass ----------
@@ -256,9 +329,9 @@ class SimI2cBus:
         data-ready flag as the last pass's read would, and hands the driver the passes' bytes as
         one chunk (or a NACK per pass), with ``sums`` (the totals of the handle's :attr:`words`
         over the passes, which the caller computed) to a driver that takes them."""
-        self.transactions += passes
+        self._tx += passes
         st = self.stats(handle.address)
-        st.transactions += passes
+        st._tx += passes
         deliver = handle._deliver
         if served is None:
             self.nacks += passes
@@ -311,8 +384,8 @@ class SimI2cBus:
         bus = self
 
         def serve(d0, d1, s0, s1) -> None:
-            bus.transactions += total
-            st0.transactions += passes
+            bus._tx += total
+            st0._tx += passes
             if c0:
                 r0[i0] &= m0
             f = h0._deliver
@@ -320,7 +393,7 @@ class SimI2cBus:
                 f(d0, passes, s0)
             else:
                 h0.results.append(d0)
-            st1.transactions += passes
+            st1._tx += passes
             if c1:
                 r1[i1] &= m1
             f = h1._deliver
@@ -341,19 +414,19 @@ class SimI2cBus:
 
     def read(self, address: int, register: int, count: int) -> bytes | None:
         """Burst-read ``count`` bytes from ``register``; ``None`` on NACK."""
-        self.transactions += 1
+        self._tx += 1
         hit = self._readers.get(address)
         if hit is not None:                                  # present, not NACK-forced
             read, st, fast, regs, status, mask = hit
             clears = fast.get((register, count))
             if clears is not None:      # a burst the chip serves as one slice (read before: valid)
-                st.transactions += 1
+                st._tx += 1
                 out = bytes(regs[register:register + count])
                 if clears:
                     regs[status] &= mask
                 return out
         if hit is not None and 0 <= register <= 0xFF and count > 0:
-            st.transactions += 1
+            st._tx += 1
             out = read(register, count)
             if out is None:
                 self._nack(address)
@@ -362,7 +435,7 @@ class SimI2cBus:
         st = self._stats.get(address)
         if st is None:
             st = self.stats(address)
-        st.transactions += 1
+        st._tx += 1
         dev = None if address in self._forced_nack else self._devices.get(address)
         out = None
         if dev is not None and 0 <= register <= 0xFF and count > 0:
@@ -372,8 +445,8 @@ class SimI2cBus:
         return out
 
     def _begin(self, address: int) -> I2cDevice | None:
-        self.transactions += 1
-        self.stats(address).transactions += 1
+        self._tx += 1
+        self.stats(address)._tx += 1
         if address in self._forced_nack:
             return None
         return self._devices.get(address)

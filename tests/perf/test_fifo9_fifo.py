@@ -17,7 +17,7 @@ import pytest
 
 from fcsim.burst.frame import compiled
 from fcsim.scenario import Scenario, load_scenario
-from fcsim.sensors.i2c_bus import FIFO_SLOTS, SimI2cBus
+from fcsim.sensors.i2c_bus import FIFO_SLOTS, DeviceStats, FrameTally, SimI2cBus
 from firmware_model.drivers.itg3200 import Itg3200
 from firmware_model.params import SetResult
 from tests.perf.test_frame_burst import HOVER_STEPS
@@ -68,7 +68,7 @@ def test_fifo_frames_equal_the_engines_deliveries_and_the_per_pass_reads(rate, s
                             actions={0: _no_fifo, 300 * rate // 100: _no_fifo})
     _same({p: rows for p, (_, rows) in out.items()})
     sim = out["engine"][0]
-    assert sim.burst._frames_stamped > 0.5 * frames
+    assert sim.burst._tally.frames > 0.5 * frames       # frames served into the FIFOs
     for h in sim.hal.i2c.periodic_reads():
         assert h.fifo_axes is not None
     assert out["delivered"][0].hal.i2c.periodic_reads()[0].fifo_axes is None
@@ -80,9 +80,9 @@ def test_stamped_frames_take_the_fifo_and_call_no_spin():
     for k in range(400):
         if k == 300:
             calls = _count_spins(sim)
-            s0 = sim.burst._frames_stamped
+            s0 = sim.burst._tally.frames
         sim.step_frame()
-    stamped = sim.burst._frames_stamped - s0
+    stamped = sim.burst._tally.frames - s0
     assert stamped > 95                         # the calibration is long over: all stamped
     assert 100 - stamped <= calls[0] <= 5 * (100 - stamped)   # only non-stamped frames spin
     g = sim.firmware.imu.gyro
@@ -156,3 +156,49 @@ def test_a_driver_adopts_the_fifo_with_what_it_summed():
     late.address = 0x11
     hl = late.register_periodic()
     assert hl.fifo is None and hl.fifo_axes is None and late._acc is not None
+
+
+def _counters(sim) -> tuple:
+    bus = sim.hal.i2c
+    return (bus.transactions, bus.nacks) + tuple((bus.stats(a).transactions, bus.stats(a).nacks)
+                                                 for a in (0x53, 0x68, 0x1E))
+
+
+def test_the_bus_counts_tallied_frames_when_read_and_not_before():
+    """Flown without reading a counter in between, then read: the same counters as the per-pass
+    reference; a counter set while frames are tallied keeps the frames before the set."""
+    sims = {p: _sim(p, Scenario.empty(4.0), 100, 5, 9) for p in ("engine", "reference")}
+    for k in range(400):
+        for sim in sims.values():
+            sim.step_frame()
+    e, r = sims["engine"], sims["reference"]
+    assert e.burst._tally.frames > 100
+    assert e.hal.i2c._lazy[1] < e.burst._tally.frames    # frames not folded in yet
+    assert _counters(e) == _counters(r)
+    assert e.hal.i2c._lazy[1] == e.burst._tally.frames   # folded once read
+    st = e.hal.i2c.stats(0x68)
+    for sim in sims.values():
+        sim.step_frame()
+        sim.hal.i2c.stats(0x68).transactions = 0       # (a set folds what came before it)
+        sim.hal.i2c.transactions -= 5
+        for _ in range(20):
+            sim.step_frame()
+    assert _counters(e) == _counters(r) and st == r.hal.i2c.stats(0x68)
+    assert repr(st) == repr(r.hal.i2c.stats(0x68)) and st.transactions == 20 * 5   # (a read per pass)
+
+
+def test_count_frames_folds_per_frame_counts_on_read():
+    bus = SimI2cBus()
+    t = FrameTally()
+    bus.stats(0x10).transactions = 3
+    bus.count_frames(t, 7, ((0x10, 2), (0x11, 5)))
+    t.frames += 4
+    assert bus.stats(0x11).transactions == 20 and bus.transactions == 28
+    assert bus.stats(0x10) == DeviceStats(3 + 8, 0)
+    t.frames += 1
+    bus.count_frames(None)                      # folded, detached: later frames are not the bus's
+    t.frames += 10
+    assert (bus.transactions, bus.stats(0x10).transactions, bus.stats(0x11).transactions) == (35, 13, 25)
+    bus.count_frames(t, 1)                      # a new tally starts from the tally's count now
+    t.frames += 2
+    assert bus.transactions == 37
