@@ -47,6 +47,7 @@ import numpy as np
 
 from fcsim.burst import kernel as BK
 from fcsim.clock import SimClock
+from fcsim.sensors.chip_signal import GaussianBlock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
@@ -70,6 +71,21 @@ _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
+
+
+def _extend_noise(g, draws: int) -> bool:
+    """A chip's noise block about to run out: its usable rest (the whole triples
+    ``GaussianBlock.next3`` would still hand out) followed by the next block drawn now from the
+    chip's own generator, the cursor at 0 -- the same deviates in the same order as a refill
+    when the rest runs out (the generator serves only this block: drawn earlier, it draws the
+    same numbers).  True when ``draws`` deviates now fit."""
+    if type(g) is not GaussianBlock:
+        return False
+    buf, i = g._buf, g._i
+    rest = (len(buf) - i) // 3 * 3
+    g._buf = buf[i:i + rest] + g._rng.standard_normal(g._block).tolist()
+    g._i = 0
+    return draws <= len(g._buf)
 
 
 def compiled() -> bool:
@@ -226,7 +242,8 @@ class FrameBurst:
         for keys, names in self._shadows:
             if not keys.isdisjoint(names):
                 return False
-        # a noise-block refill inside the frame falls on the per-pass path
+        # a noise block that would run out inside the frame is extended by its next block first
+        # (_extend_noise); one that still would not last falls on the per-pass path
         accel, gyro = board.accel, board.gyro
         held = self._held
         if held is not None:                 # the kernel said whether the held cursors have room
@@ -237,9 +254,14 @@ class FrameBurst:
         draws = self._draws
         g = accel._noise
         if accel.noise_m_s2 > 0.0 and g._i + draws > len(g._buf):
-            return False
+            self._synced[0] = None           # (the kernel's arrays reload the new block)
+            if not _extend_noise(g, draws):
+                return False
         g = gyro._noise
-        return gyro.noise_rad_s <= 0.0 or g._i + draws <= len(g._buf)
+        if gyro.noise_rad_s > 0.0 and g._i + draws > len(g._buf):
+            self._synced[1] = None
+            return _extend_noise(g, draws)
+        return True
 
     # -- one frame --------------------------------------------------------------------------
     def run(self, sim, start_us: int) -> bool:

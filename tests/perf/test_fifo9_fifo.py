@@ -13,6 +13,8 @@ driver, a replaced ``deliver``, a calibration, a reboot's old handles) do not.
 """
 from __future__ import annotations
 
+import copy
+
 import pytest
 
 from fcsim.burst.frame import compiled
@@ -202,3 +204,30 @@ def test_count_frames_folds_per_frame_counts_on_read():
     bus.count_frames(t, 1)                      # a new tally starts from the tally's count now
     t.frames += 2
     assert bus.transactions == 37
+
+
+@pytest.mark.parametrize("block", [3 * 7, 3 * 7 + 2, 3 * 1024])
+def test_a_noise_block_running_out_is_extended_before_the_frame(block):
+    """Small noise blocks (one refill every few frames; a size that is no multiple of three, whose
+    tail a refill drops) on the burst: the frame extends the block by the next one instead of
+    flying its passes one by one, and every frame equals the per-pass reference."""
+    def small_blocks(sim):
+        for chip in (sim.hal.board.accel, sim.hal.board.gyro):
+            chip._noise._block = block
+
+    sims = {p: _sim(p, Scenario.empty(3.0), 100, 5, 21) for p in PATHS}
+    rows = {p: [] for p in PATHS}
+    for p, sim in sims.items():
+        small_blocks(sim)
+        for k in range(300):
+            sim.step_frame()
+            rows[p].append(_state(sim))
+    _same(rows)
+    b = sims["engine"].burst
+    assert b.frames_per_pass == 0               # no refill fell on the per-pass path
+    assert b.frames_burst == 300
+    assert b._tally.frames > (10 if block < 100 else 100)
+    b._release()                                # (the held chips' cursors back in the chips)
+    for chip in ("accel", "gyro"):             # the deviates to come are the same too
+        g, r = (copy.deepcopy(getattr(sims[p].hal.board, chip)._noise) for p in ("engine", "reference"))
+        assert [g.next3() for _ in range(40)] == [r.next3() for _ in range(40)]

@@ -73,9 +73,10 @@ def test_seeded_flight_on_the_burst_equals_the_per_pass_loop_bit_for_bit(loop_ra
     assert -fast.plant.position_ned_m[2] > 0.5                  # it took off
     assert max(abs(r[7][2][0]) for r in fast_rows if r[7]) > 0.1  # and rolled (> 6 deg)
     assert fast.hal.board.mag.measurements > 50
-    # nearly every frame ran on the burst (noise-block refills fall on the per-pass loop)
+    # nearly every frame ran on the burst (a noise block about to run out is extended by its
+    # next block before the frame: FrameBurst._extend_noise; none falls on the per-pass loop)
     assert fast.burst.frames_burst > 0.97 * fast.frames
-    assert 0 < fast.burst.frames_per_pass < 0.03 * fast.frames
+    assert fast.burst.frames_per_pass == 0
 
 
 def _with_faults(base: Scenario) -> Scenario:

@@ -106,7 +106,8 @@ def test_engine_flight_with_nack_and_imu_faults_equals_the_per_pass_reads(loop_r
     # the engine served most frames after the start-up gyro calibration, the NACK windows among
     # them (served as NACKs), and stood aside for the IMU fault and the calibration
     assert b.frames_engine > 0.5 * frames
-    assert b.frames_per_pass > 0.02 * frames                # the IMU fault window, noise refills
+    # the IMU fault window (0.1 s; noise-block refills are extended before the frame instead)
+    assert b.frames_per_pass >= frames // 54
     assert b.frames_burst - b.frames_engine > 0.1 * frames  # calibration frames: burst, passes read
     assert sim.hal.i2c.stats(0x53).nacks >= 8 * spins and sim.hal.i2c.stats(0x68).nacks >= 13 * spins
     assert max(-np.frombuffer(r[0])[L.X_PD] for r in out["engine"][1]) > 0.8   # it took off
