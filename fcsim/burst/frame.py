@@ -40,6 +40,15 @@ side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH``, the same objects, the hel
 their noise, no hook, no shadowing attribute) the next frame goes straight to the kernel and
 the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
 (tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
+
+On a stamped frame whose drivers adopted their bursts' FIFO slots (``SimPeriodicRead.fifo``,
+``fifo_axes``: the drivers' sums and counts live in the bus's FIFO block, as a chip FIFO's
+accumulator mapped for the driver) the kernel itself adds the passes' word totals and count
+there and clears the data-ready flags as the frame's last read would; the frame counts itself in
+one tally the bus folds into its transaction counters when they are read
+(``SimI2cBus.count_frames``): no serve, delivery or ``spin`` in Python
+(tests/perf/test_fifo9_fifo.py).  A noise block about to run out is extended by its next block
+before the frame (:func:`_extend_noise`), so a refill does not fly the passes one by one.
 """
 from __future__ import annotations
 
@@ -102,7 +111,7 @@ class FrameBurst:
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
         self._ctl[_C_FIFO_A:_C_CLEAR_G + 1] = -1     # (no FIFO: see _stamp)
-        #: the bus whose FIFO block the kernel's ``fifo`` argument views, and the view (a
+        #: the bus's FIFO block the kernel's ``fifo`` argument views, and the view (a
         #: placeholder before the first stamp: the kernel touches it only at FIFO offsets)
         self._fifo_bus = None
         self._fifo = np.zeros(BK.C_LEN, dtype=np.int64)
@@ -520,9 +529,12 @@ class FrameBurst:
                 or not (imu.gyro.healthy and imu.accel.healthy) \
                 or imu.gyro.periodic is not hg or imu.accel.periodic is not ha:
             return None
-        if self._fifo_bus is not bus:
-            self._fifo_bus = bus
-            self._fifo = np.frombuffer(bus.fifo_block, dtype=np.int64)
+        block = hg.fifo.obj
+        if ha.fifo.obj is not block:         # (slots of two blocks: a block filled in between)
+            return None
+        if self._fifo_bus is not block:
+            self._fifo_bus = block
+            self._fifo = np.frombuffer(block, dtype=np.int64)
         ctl[_C_FIFO_A], ctl[_C_FIFO_G] = ha.fifo_at, hg.fifo_at
         ctl[_C_CLEAR_A], ctl[_C_CLEAR_G] = (ma if ca else -1), (mg if cg else -1)
         tally = self._tally

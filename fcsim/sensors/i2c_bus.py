@@ -84,7 +84,7 @@ class FrameTally:
 _NO_SLICES: Mapping[tuple[int, int], bool] = {}
 #: int64 slots of one periodic burst's FIFO accumulator: word totals x3, count, axis order x3, spare
 FIFO_SLOTS = 8
-#: periodic bursts with FIFO slots per bus (registrations beyond it get none: fifo None)
+#: periodic bursts with FIFO slots per block (a full block is followed by a new one)
 FIFO_HANDLES = 32
 
 
@@ -94,9 +94,9 @@ class SimPeriodicRead:
     its last :meth:`take`, in pass order (``None``: a NACKed pass; bytes: one or more passes'
     bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served.
 
-    :attr:`fifo` is the burst's accumulator in the bus's FIFO block (:data:`FIFO_SLOTS` int64:
-    the three word totals in the driver's axis order, the count, the driver's axis order), or
-    None when the block is full; once the driver adopted it (:attr:`fifo_axes` set) an engine
+    :attr:`fifo` is the burst's accumulator in one of the bus's FIFO blocks (:data:`FIFO_SLOTS`
+    int64 at :attr:`fifo_at` of the block ``fifo.obj``: the three word totals in the driver's
+    axis order, the count, the driver's axis order); once the driver adopted it (:attr:`fifo_axes` set) an engine
     may add a frame's totals and count there itself instead of calling :attr:`deliver`."""
 
     __slots__ = ("address", "register", "count", "_active", "results", "_deliver", "words", "fifo",
@@ -192,9 +192,10 @@ class SimI2cBus:
         self._lazy = None
         #: (address, register, count) → the periodic burst registered for it (registration order)
         self._periodic: dict[tuple[int, int, int], SimPeriodicRead] = {}
-        #: the periodic bursts' FIFO accumulators (:attr:`SimPeriodicRead.fifo`), end to end; an
-        #: engine views it once (a buffer of fixed size: never reallocated); each registration
-        #: takes fresh slots (a rebooted firmware's old driver keeps its own)
+        #: the current block of the periodic bursts' FIFO accumulators
+        #: (:attr:`SimPeriodicRead.fifo`, slots end to end; a handle names its block); an engine
+        #: views a block once (fixed size: never reallocated); each registration takes fresh
+        #: slots (a rebooted firmware's old driver keeps its own), a full block a new block
         self.fifo_block = array("q", bytes(8 * FIFO_SLOTS * FIFO_HANDLES))
         self._fifo_view = memoryview(self.fifo_block)
         self._fifo_next = 0
@@ -292,11 +293,12 @@ class SimI2cBus:
         key = (address, register, count)
         self._periodic.pop(key, None)
         at = self._fifo_next
-        if at + FIFO_SLOTS <= len(self.fifo_block):
-            self._fifo_next = at + FIFO_SLOTS
-            handle = SimPeriodicRead(address, register, count, self._fifo_view[at:at + FIFO_SLOTS], at)
-        else:
-            handle = SimPeriodicRead(address, register, count)
+        if at + FIFO_SLOTS > len(self.fifo_block):
+            self.fifo_block = array("q", bytes(8 * FIFO_SLOTS * FIFO_HANDLES))
+            self._fifo_view = memoryview(self.fifo_block)
+            at = 0
+        self._fifo_next = at + FIFO_SLOTS
+        handle = SimPeriodicRead(address, register, count, self._fifo_view[at:at + FIFO_SLOTS], at)
         self._periodic[key] = handle
         self.periodic_version += 1
         SENSOR_EPOCH.bump()

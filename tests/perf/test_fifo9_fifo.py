@@ -151,13 +151,11 @@ def test_a_driver_adopts_the_fifo_with_what_it_summed():
         h.fifo_axes = (0, 0, 1)
     h.deliver = d.add_passes
     assert h.fifo_axes is None                  # a new deliver withdraws the adoption
-    # the block is full: the next registrations get no slots and keep their own accumulator
-    for k in range(40):
-        bus.register_periodic(0x10, k, 6)
-    late = Itg3200(bus)
-    late.address = 0x11
-    hl = late.register_periodic()
-    assert hl.fifo is None and hl.fifo_axes is None and late._acc is not None
+    # a full block is followed by a new one; the earlier handles keep theirs
+    first = bus.fifo_block
+    hs = [bus.register_periodic(0x10, k, 6) for k in range(40)]
+    assert bus.fifo_block is not first and hs[30].fifo.obj is first and hs[31].fifo.obj is bus.fifo_block
+    assert hs[31].fifo_at == 0 and h.fifo.obj is first
 
 
 def _counters(sim) -> tuple:
@@ -231,3 +229,21 @@ def test_a_noise_block_running_out_is_extended_before_the_frame(block):
     for chip in ("accel", "gyro"):             # the deviates to come are the same too
         g, r = (copy.deepcopy(getattr(sims[p].hal.board, chip)._noise) for p in ("engine", "reference"))
         assert [g.next3() for _ in range(40)] == [r.next3() for _ in range(40)]
+
+
+def test_reboots_beyond_a_block_keep_the_fifo(monkeypatch):
+    """More reboots than a FIFO block has slots for: the drivers after the block filled adopt slots
+    of the next block and the stamped frames keep serving into them, equal to the reference."""
+    import fcsim.sensors.i2c_bus as bus_mod
+    monkeypatch.setattr(bus_mod, "FIFO_HANDLES", 3)   # (the next block: after one and a half boots)
+    acts = {k: (lambda s: s.reboot()) for k in (250, 260, 270)}
+    out = {p: _fly(p, Scenario.empty(5.6), 560, seed=4, actions=acts) for p in PATHS}
+    _same({p: rows for p, (_, rows) in out.items()})
+    sim = out["engine"][0]
+    hg, ha = sim.hal.i2c.periodic_reads()
+    assert sim.reboots == 3 and hg.fifo.obj is ha.fifo.obj is sim.hal.i2c.fifo_block
+    calls = _count_spins(sim)
+    t0 = sim.burst._tally.frames
+    for _ in range(30):
+        sim.step_frame()
+    assert sim.burst._tally.frames - t0 >= 28 and calls[0] <= 2 * 5
