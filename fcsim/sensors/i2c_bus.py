@@ -46,6 +46,7 @@ class DeviceStats:
 
     @property
     def transactions(self) -> int:
+        """Transactions addressed to this address, the bus's tallied frames' included."""
         bus = self._bus
         if bus is not None and bus._lazy is not None:
             bus._fold()
