@@ -121,10 +121,13 @@ def _spy_deliver(seen):
 
 def test_what_must_not_take_the_fifo_equals_the_reference():
     """A NACK window, an unhealthy driver, a replaced deliver (a reader other than the driver),
-    a calibration, a hook and a reboot (the new drivers adopt fresh slots) among stamped frames."""
+    a calibration, reads of the chips by another bus user, a hook and a reboot (the new drivers
+    adopt fresh slots) among stamped frames."""
     seen = []
     actions = {260: _nack(1), 265: _nack(0), 280: _unhealthy, 300: _spy_deliver(seen),
                330: lambda s: s.firmware.imu.start_calibration(gyro=True, accel=False),
+               420: lambda s: s.hal.i2c.read(0x68, 0x1A, 8),   # another reader: status + data
+               421: lambda s: s.hal.i2c.read(0x53, 0x30, 1),   # (clears, counts: the FIFO stays)
                450: lambda s: s.physics_hooks.append(lambda _s: None),
                455: lambda s: s.physics_hooks.clear(), 470: lambda s: s.reboot()}
     out = {p: _fly(p, Scenario.empty(7.0), 700, seed=5, actions=actions) for p in PATHS}
