@@ -40,6 +40,15 @@ side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH``, the same objects, the hel
 their noise, no hook, no shadowing attribute) the next frame goes straight to the kernel and
 the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
 (tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
+
+On a stamped frame whose drivers adopted their bursts' FIFO slots (``SimPeriodicRead.fifo``,
+``fifo_axes``: the drivers' sums and counts live in the bus's FIFO block, as a chip FIFO's
+accumulator mapped for the driver) the kernel itself adds the passes' word totals and count
+there and clears the data-ready flags as the frame's last read would; the frame counts itself in
+one tally the bus folds into its transaction counters when they are read
+(``SimI2cBus.count_frames``): no serve, delivery or ``spin`` in Python
+(tests/perf/test_fifo9_fifo.py).  A noise block about to run out is extended by its next block
+before the frame (:func:`_extend_noise`), so a refill does not fly the passes one by one.
 """
 from __future__ import annotations
 
@@ -47,10 +56,11 @@ import numpy as np
 
 from fcsim.burst import kernel as BK
 from fcsim.clock import SimClock
+from fcsim.sensors.chip_signal import GaussianBlock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
 from fcsim.sensors.hmc5883l import Hmc5883lChip
-from fcsim.sensors.i2c_bus import SimI2cBus
+from fcsim.sensors.i2c_bus import FrameTally, SimI2cBus
 from fcsim.sensors.imu_board import SparkfunImuBoard
 from fcsim.sensors.sim_epoch import SENSOR_EPOCH as _EPOCH
 from fcsim.sensors.itg3200 import (RAW_DATA_RDY_BIT, REG_GYRO_XOUT_H, REG_INT_STATUS,
@@ -63,12 +73,28 @@ _C_DONE, _C_HEAD, _C_LAY, _C_NOISE_OK, _C_PLANT_US, _C_START_US, _C_STOP, _STOP_
     BK.C_DONE, BK.C_HEAD, BK.C_LAY, BK.C_NOISE_OK, BK.C_PLANT_US, BK.C_START_US, BK.C_STOP,
     BK.STOP_NONE)
 _C_SUM_A, _C_SUM_G = BK.C_SUM_A, BK.C_SUM_G
+_C_FIFO_A, _C_FIFO_G, _C_CLEAR_A, _C_CLEAR_G = BK.C_FIFO_A, BK.C_FIFO_G, BK.C_CLEAR_A, BK.C_CLEAR_G
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
+
+
+def _extend_noise(g, draws: int) -> bool:
+    """A chip's noise block about to run out: its usable rest (the whole triples
+    ``GaussianBlock.next3`` would still hand out) followed by the next block drawn now from the
+    chip's own generator, the cursor at 0 -- the same deviates in the same order as a refill
+    when the rest runs out (the generator serves only this block: drawn earlier, it draws the
+    same numbers).  True when ``draws`` deviates now fit."""
+    if type(g) is not GaussianBlock:
+        return False
+    buf, i = g._buf, g._i
+    rest = (len(buf) - i) // 3 * 3
+    g._buf = buf[i:i + rest] + g._rng.standard_normal(g._block).tolist()
+    g._i = 0
+    return draws <= len(g._buf)
 
 
 def compiled() -> bool:
@@ -81,9 +107,14 @@ class FrameBurst:
 
     def __init__(self, spins_per_frame: int) -> None:
         self.passes = int(spins_per_frame)
-        self._ist = np.zeros((3, BK.I_LEN), dtype=np.int64)
+        self._ist = np.zeros((3, BK.IST_WIDTH), dtype=np.int64)
         self._fst = np.zeros((BK.MAG_ROW + self.passes, BK.F_LEN))
         self._ctl = self._ist[BK.CTL_ROW]
+        self._ctl[_C_FIFO_A:_C_CLEAR_G + 1] = -1     # (no FIFO: see _stamp)
+        #: the bus's FIFO block the kernel's ``fifo`` argument views, and the view (a
+        #: placeholder before the first stamp: the kernel touches it only at FIFO offsets)
+        self._fifo_bus = None
+        self._fifo = np.zeros(BK.C_LEN, dtype=np.int64)
         #: the same slots through the buffer protocol (``_ist`` is never reallocated): an item
         #: set and ``tolist`` there cost less than numpy's scalar path (the stamped frames)
         self._ctl_mv = memoryview(self._ctl)
@@ -106,6 +137,10 @@ class FrameBurst:
         self.frames_per_pass = 0
         self._frames_burst = self._frames_engine = 0   # (without the stamped frames)
         self._frames_stamped = 0             # stamped frames: burst and engine frames both
+        #: the stamped frames served into the drivers' FIFOs (the bus reads this tally, see
+        #: _fifo_plan), and the bus that reads it
+        self._tally = FrameTally()
+        self._tally_bus = None
         self._engine_on = True
         #: the chips whose signal state the kernel's arrays hold since the last burst frame
         #: (their ``held_by`` is :meth:`_release`), or None: the chip objects hold it
@@ -120,12 +155,12 @@ class FrameBurst:
     @property
     def frames_burst(self) -> int:
         """Frames flown on the burst path (since construction)."""
-        return self._frames_burst + self._frames_stamped
+        return self._frames_burst + self._frames_stamped + self._tally.frames
 
     @property
     def frames_engine(self) -> int:
         """Of the burst frames, those whose passes' reads the bus engine served."""
-        return self._frames_engine + self._frames_stamped
+        return self._frames_engine + self._frames_stamped + self._tally.frames
 
     @property
     def engine(self) -> bool:
@@ -216,7 +251,8 @@ class FrameBurst:
         for keys, names in self._shadows:
             if not keys.isdisjoint(names):
                 return False
-        # a noise-block refill inside the frame falls on the per-pass path
+        # a noise block that would run out inside the frame is extended by its next block first
+        # (_extend_noise); one that still would not last falls on the per-pass path
         accel, gyro = board.accel, board.gyro
         held = self._held
         if held is not None:                 # the kernel said whether the held cursors have room
@@ -227,9 +263,14 @@ class FrameBurst:
         draws = self._draws
         g = accel._noise
         if accel.noise_m_s2 > 0.0 and g._i + draws > len(g._buf):
-            return False
+            self._synced[0] = None           # (the kernel's arrays reload the new block)
+            if not _extend_noise(g, draws):
+                return False
         g = gyro._noise
-        return gyro.noise_rad_s <= 0.0 or g._i + draws <= len(g._buf)
+        if gyro.noise_rad_s > 0.0 and g._i + draws > len(g._buf):
+            self._synced[1] = None
+            return _extend_noise(g, draws)
+        return True
 
     # -- one frame --------------------------------------------------------------------------
     def run(self, sim, start_us: int) -> bool:
@@ -238,7 +279,8 @@ class FrameBurst:
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, sig_a, sig_g, kargs, note, note_off, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+             ha, serve, sig_a, sig_g, kargs, note, note_off, tally, dg, da, d0, n0, d1, n1, d2, n2, d3,
+             n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
@@ -249,23 +291,21 @@ class FrameBurst:
                     and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
                     and sim.hal is hal and sim.clock is clock and sim.faults is faults \
                     and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
-                    and gyro.noise_rad_s == sig_g \
+                    and gyro.noise_rad_s == sig_g and dg.healthy and da.healthy \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
                 BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
-                ctl_l = ctl.tolist()
-                pl.time_us = ctl_l[_C_PLANT_US]
-                pl._delay_head = ctl_l[_C_HEAD]
-                self._noise_ok = ctl_l[_C_NOISE_OK]
+                # (four item reads through the memoryview cost less than a tolist of the row)
+                pl.time_us = ctl[_C_PLANT_US]
+                pl._delay_head = ctl[_C_HEAD]
+                self._noise_ok = ctl[_C_NOISE_OK]
                 end_us = start_us + self._frame_us
-                stop = ctl_l[_C_STOP]
+                stop = ctl[_C_STOP]
                 if stop != _STOP_NONE:
                     self._fast = None
-                    return self._pass_tail(sim, start_us, end_us, ctl_l[_C_DONE], stop, version, registry,
+                    return self._pass_tail(sim, start_us, end_us, ctl[_C_DONE], stop, version, registry,
                                            faults.plant_epoch, faults.nack_epoch)
-                held = self._held_bytes.tobytes()
-                k = self._split
                 clock._now_us = end_us       # SimClock.advance over the passes (forward only)
                 due = mag._due_us
                 if due is not None and due <= end_us:
@@ -273,9 +313,14 @@ class FrameBurst:
                 mag._t_us = end_us
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
+                if tally is not None:        # the kernel served both bursts into the drivers' FIFOs
+                    tally.frames += 1        # (the bus folds the frame's transactions in when read)
+                    return True
+                held = self._held_bytes.tobytes()
+                k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
-                serve(held[k:], held[:k], ctl_l[_C_SUM_G:_C_SUM_G + 3] if hg.words == ">hhh" else None,
-                      ctl_l[_C_SUM_A:_C_SUM_A + 3] if ha.words == "<hhh" else None)
+                serve(held[k:], held[:k], ctl[_C_SUM_G:_C_SUM_G + 3].tolist() if hg.words == ">hhh" else None,
+                      ctl[_C_SUM_A:_C_SUM_A + 3].tolist() if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
                 self._frames_stamped += 1
                 return True
@@ -315,8 +360,9 @@ class FrameBurst:
         quiet, registry = self._quiet, faults.registry       # (applies asked for this frame)
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
+        ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1   # (only stamped frames)
         BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes)
+                       self._held_bytes, self._fifo)
         ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
@@ -448,13 +494,55 @@ class FrameBurst:
         for keys, names in self._shadows:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
+        tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
                       accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
                       self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes), note, self._pass_us[-2] if self.passes > 1 else 0, *shadows)
+                       self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
+                      tally, fw.imu.gyro, fw.imu.accel, *shadows)
+
+    def _fifo_plan(self, bus, plan, accel, gyro, fw):
+        """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):
+        both handles' drivers adopted their FIFO (``fifo_axes``, set after ``deliver``; setting
+        either moves the sensor epoch), asked for their words' totals in the byte order the
+        kernel totals them, both devices answer with the kernel's status register, and both
+        drivers are healthy (a good burst changes nothing more in them; the fast check asks
+        their health every frame).  Then the kernel's FIFO
+        offsets and clear masks are set, and the answer is the tally the frames count themselves in
+        (the bus folds each one's transactions in when a counter is read:
+        :meth:`SimI2cBus.count_frames`); else the slots stay -1 and the answer is None (the bound
+        serve and the drivers' ``add_passes``)."""
+        ctl = self._ctl
+        ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1
+        total, passes, rows = plan
+        if len(rows) != 2 or not self._spin_is_imu:
+            return None
+        (hg, stg, rg, ig, mg, cg), (ha, sta, ra, ia, ma, ca) = rows
+        imu = fw.imu
+        if rg is None or ra is None or rg is not gyro._regs or ra is not accel._regs \
+                or hg.fifo_axes is None or ha.fifo_axes is None or hg._deliver is None \
+                or ha._deliver is None or hg.words != ">hhh" or ha.words != "<hhh" \
+                or ig != self._ist[1, BK.I_REG_STATUS] or ia != self._ist[0, BK.I_REG_STATUS] \
+                or not (imu.gyro.healthy and imu.accel.healthy) \
+                or imu.gyro.periodic is not hg or imu.accel.periodic is not ha:
+            return None
+        block = hg.fifo.obj
+        if ha.fifo.obj is not block:         # (slots of two blocks: a block filled in between)
+            return None
+        if self._fifo_bus is not block:
+            self._fifo_bus = block
+            self._fifo = np.frombuffer(block, dtype=np.int64)
+        ctl[_C_FIFO_A], ctl[_C_FIFO_G] = ha.fifo_at, hg.fifo_at
+        ctl[_C_CLEAR_A], ctl[_C_CLEAR_G] = (ma if ca else -1), (mg if cg else -1)
+        tally = self._tally
+        if self._tally_bus is not None and self._tally_bus is not bus:
+            self._tally_bus.count_frames(None)       # (its frames folded in: the tally moves on)
+        self._tally_bus = bus
+        bus.count_frames(tally, total, ((hg.address, passes), (ha.address, passes)))
+        return tally
 
     @staticmethod
     def _stop(stop: int) -> None:
@@ -488,7 +576,7 @@ class FrameBurst:
         gyro_base = len(self._noise_arrays[0])
         data, status, ready = (_A0, REG_INT_SOURCE, DATA_READY_BIT) if kind == BK.KIND_ADXL345 else \
             (_G0, REG_INT_STATUS, RAW_DATA_RDY_BIT)
-        self._ist[c] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
+        self._ist[c, :BK.I_LEN] = (t0 is not None, t0 or 0, f._dt_us, nxt is not None, nxt or 0, chip._period_us,
                         g._i, 0 if c == 0 else gyro_base, bool(enabled), bool(fs_ok),
                         f.cutoff_hz is not None, shift, lo, hi, kind, data, status, ready)
         self._ist[1, BK.I_NOISE_BASE] = gyro_base      # (a new accel block moves the gyro's)

@@ -14,7 +14,7 @@ chips build on it (docs/sensors.md, "Unknown registers").
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from array import array
 from typing import Callable, Mapping, Protocol, runtime_checkable
 
 from fcsim.sensors.sim_epoch import SENSOR_EPOCH
@@ -35,34 +35,117 @@ class I2cDevice(Protocol):
         ...
 
 
-@dataclass(slots=True)
 class DeviceStats:
-    """Transaction counters of one address (mutable, owned by the bus)."""
+    """Transaction counters of one address (mutable, owned by the bus).  :attr:`transactions`
+    includes the frames a :class:`FrameTally` counted for the bus (:meth:`SimI2cBus.count_frames`)."""
 
-    transactions: int = 0
-    nacks: int = 0
+    __slots__ = ("_tx", "nacks", "_bus")
+
+    def __init__(self, transactions: int = 0, nacks: int = 0, bus: "SimI2cBus | None" = None) -> None:
+        self._tx, self.nacks, self._bus = transactions, nacks, bus
+
+    @property
+    def transactions(self) -> int:
+        """Transactions addressed to this address, the bus's tallied frames' included."""
+        bus = self._bus
+        if bus is not None and bus._lazy is not None:
+            bus._fold()
+        return self._tx
+
+    @transactions.setter
+    def transactions(self, n: int) -> None:
+        bus = self._bus
+        if bus is not None and bus._lazy is not None:
+            bus._fold()
+        self._tx = n
+
+    def __repr__(self) -> str:
+        return f"DeviceStats(transactions={self.transactions}, nacks={self.nacks})"
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, DeviceStats):
+            return NotImplemented
+        return (self.transactions, self.nacks) == (other.transactions, other.nacks)
+
+    __hash__ = None
+
+
+class FrameTally:
+    """A count of frames an engine served without counting each one's transactions
+    (:meth:`SimI2cBus.count_frames`): the bus folds ``frames`` × the per-frame counts in when a
+    counter is read or the tally is replaced."""
+
+    __slots__ = ("frames",)
+
+    def __init__(self) -> None:
+        self.frames = 0
 
 
 #: the cached bursts of a device that has none (every read goes through read_registers)
 _NO_SLICES: Mapping[tuple[int, int], bool] = {}
+#: int64 slots of one periodic burst's FIFO accumulator: word totals x3, count, axis order x3, spare
+FIFO_SLOTS = 8
+#: periodic bursts with FIFO slots per block (a full block is followed by a new one)
+FIFO_HANDLES = 32
 
 
 class SimPeriodicRead:
     """A burst registered with :meth:`SimI2cBus.register_periodic`
     (:class:`firmware_model.hal.PeriodicRead`): what the bus engine read for the driver since
     its last :meth:`take`, in pass order (``None``: a NACKed pass; bytes: one or more passes'
-    bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served."""
+    bursts end to end), or, when the driver set :attr:`deliver`, handed to it as served.
 
-    __slots__ = ("address", "register", "count", "_active", "results", "deliver", "words")
+    :attr:`fifo` is the burst's accumulator in one of the bus's FIFO blocks (:data:`FIFO_SLOTS`
+    int64 at :attr:`fifo_at` of the block ``fifo.obj``: the three word totals in the driver's
+    axis order, the count, the driver's axis order); once the driver adopted it (:attr:`fifo_axes` set) an engine
+    may add a frame's totals and count there itself instead of calling :attr:`deliver`."""
 
-    def __init__(self, address: int, register: int, count: int) -> None:
+    __slots__ = ("address", "register", "count", "_active", "results", "_deliver", "words", "fifo",
+                 "fifo_at", "_fifo_axes")
+
+    def __init__(self, address: int, register: int, count: int, fifo=None, fifo_at: int = -1) -> None:
         self.address, self.register, self.count = address, register, count
         self._active = True
         self.results: list = []
         #: the driver's ``deliver(data, passes, sums)`` and its burst's word format
         #: (:class:`firmware_model.hal.PeriodicRead`), or None
-        self.deliver = None
+        self._deliver = None
         self.words = None
+        self.fifo, self.fifo_at = fifo, fifo_at    # (the slots' offset in the bus's block)
+        self._fifo_axes = None
+
+    @property
+    def deliver(self):
+        """The driver's function the engine hands each result to, or None; setting it moves
+        :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH` and withdraws :attr:`fifo_axes` (a new
+        receiver of the results has not adopted the FIFO)."""
+        return self._deliver
+
+    @deliver.setter
+    def deliver(self, fn) -> None:
+        self._deliver = fn
+        self._fifo_axes = None
+        SENSOR_EPOCH.bump()
+
+    @property
+    def fifo_axes(self):
+        """None, or the driver's axis order (slot i of :attr:`fifo` totals the burst's word
+        ``fifo_axes[i]``), set when the driver reads its sums and count from :attr:`fifo` and
+        takes the engine's totals added there as :attr:`deliver`'s would be; a change moves
+        :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH`."""
+        return self._fifo_axes
+
+    @fifo_axes.setter
+    def fifo_axes(self, axes) -> None:
+        if axes is not None:
+            if self.fifo is None:
+                raise ValueError("SimPeriodicRead.fifo_axes: this burst has no FIFO slots")
+            axes = tuple(int(i) for i in axes)
+            if sorted(axes) != [0, 1, 2]:
+                raise ValueError(f"SimPeriodicRead.fifo_axes: {axes!r} is not an order of the three words")
+            self.fifo[4], self.fifo[5], self.fifo[6] = axes
+        self._fifo_axes = axes
+        SENSOR_EPOCH.bump()
 
     @property
     def active(self) -> bool:
@@ -103,15 +186,59 @@ class SimI2cBus:
         #: un-NACKed devices; rebuilt on attach / detach / set_nack, so a read is one lookup
         #: instead of three and a cached burst is served without a call into the chip
         self._readers: dict[int, tuple[Callable[[int, int], bytes | None], DeviceStats]] = {}
-        self.transactions = 0
+        self._tx = 0
         self.nacks = 0
+        #: (the tally, its frames already folded in, the bus's transactions per frame, per
+        #: address (counters, transactions per frame)) of :meth:`count_frames`, or None
+        self._lazy = None
         #: (address, register, count) → the periodic burst registered for it (registration order)
         self._periodic: dict[tuple[int, int, int], SimPeriodicRead] = {}
+        #: the current block of the periodic bursts' FIFO accumulators
+        #: (:attr:`SimPeriodicRead.fifo`, slots end to end; a handle names its block); an engine
+        #: views a block once (fixed size: never reallocated); each registration takes fresh
+        #: slots (a rebooted firmware's old driver keeps its own), a full block a new block
+        self.fifo_block = array("q", bytes(8 * FIFO_SLOTS * FIFO_HANDLES))
+        self._fifo_view = memoryview(self.fifo_block)
+        self._fifo_next = 0
         #: moves on every registration (an engine re-reads :meth:`periodic_reads` then)
         self.periodic_version = 0
         #: moves whenever who answers changes (attach, detach, set_nack); both versions move
         #: :data:`~fcsim.sensors.sim_epoch.SENSOR_EPOCH` too
         self.readers_version = 0
+
+    @property
+    def transactions(self) -> int:
+        """Transactions addressed over the bus (every address), the tallied frames' included."""
+        if self._lazy is not None:
+            self._fold()
+        return self._tx
+
+    @transactions.setter
+    def transactions(self, n: int) -> None:
+        if self._lazy is not None:
+            self._fold()
+        self._tx = n
+
+    def count_frames(self, tally: FrameTally | None, per_frame: int = 0, per_address=()) -> None:
+        """From now on each frame ``tally`` counts is ``per_frame`` transactions on the bus and
+        ``per_address`` ((address, transactions per frame) ...) on those addresses, folded into
+        the counters when they are read (an engine serving a run of identical frames counts one
+        integer per frame); None: the frames counted so far folded in, and no tally."""
+        self._fold()
+        self._lazy = None if tally is None else (tally, tally.frames, per_frame,
+                                                 tuple((self.stats(a), n) for a, n in per_address))
+
+    def _fold(self) -> None:
+        lazy = self._lazy
+        if lazy is None:
+            return
+        tally, base, per_frame, rows = lazy
+        n = tally.frames - base
+        if n:
+            self._lazy = (tally, tally.frames, per_frame, rows)
+            self._tx += n * per_frame
+            for st, k in rows:
+                st._tx += n * k
 
     # -- wiring ------------------------------------------------------------
     def attach(self, device: I2cDevice) -> None:
@@ -157,7 +284,7 @@ class SimI2cBus:
         """Counters of the transactions addressed to ``address``."""
         st = self._stats.get(address)
         if st is None:  # not setdefault: that would build a DeviceStats on every transaction
-            st = self._stats[address] = DeviceStats()
+            st = self._stats[address] = DeviceStats(bus=self)
         return st
 
     # -- firmware_model.hal.PeriodicI2c: bursts the engine runs at each pass ----------
@@ -166,7 +293,14 @@ class SimI2cBus:
         same burst again (a rebooted firmware's driver) replaces the earlier handle."""
         key = (address, register, count)
         self._periodic.pop(key, None)
-        handle = self._periodic[key] = SimPeriodicRead(address, register, count)
+        at = self._fifo_next
+        if at + FIFO_SLOTS > len(self.fifo_block):
+            self.fifo_block = array("q", bytes(8 * FIFO_SLOTS * FIFO_HANDLES))
+            self._fifo_view = memoryview(self.fifo_block)
+            at = 0
+        self._fifo_next = at + FIFO_SLOTS
+        handle = SimPeriodicRead(address, register, count, self._fifo_view[at:at + FIFO_SLOTS], at)
+        self._periodic[key] = handle
         self.periodic_version += 1
         SENSOR_EPOCH.bump()
         return handle
@@ -198,10 +332,10 @@ class SimI2cBus:
         data-ready flag as the last pass's read would, and hands the driver the passes' bytes as
         one chunk (or a NACK per pass), with ``sums`` (the totals of the handle's :attr:`words`
         over the passes, which the caller computed) to a driver that takes them."""
-        self.transactions += passes
+        self._tx += passes
         st = self.stats(handle.address)
-        st.transactions += passes
-        deliver = handle.deliver
+        st._tx += passes
+        deliver = handle._deliver
         if served is None:
             self.nacks += passes
             st.nacks += passes
@@ -253,19 +387,19 @@ class SimI2cBus:
         bus = self
 
         def serve(d0, d1, s0, s1) -> None:
-            bus.transactions += total
-            st0.transactions += passes
+            bus._tx += total
+            st0._tx += passes
             if c0:
                 r0[i0] &= m0
-            f = h0.deliver
+            f = h0._deliver
             if f is not None:
                 f(d0, passes, s0)
             else:
                 h0.results.append(d0)
-            st1.transactions += passes
+            st1._tx += passes
             if c1:
                 r1[i1] &= m1
-            f = h1.deliver
+            f = h1._deliver
             if f is not None:
                 f(d1, passes, s1)
             else:
@@ -283,19 +417,19 @@ class SimI2cBus:
 
     def read(self, address: int, register: int, count: int) -> bytes | None:
         """Burst-read ``count`` bytes from ``register``; ``None`` on NACK."""
-        self.transactions += 1
+        self._tx += 1
         hit = self._readers.get(address)
         if hit is not None:                                  # present, not NACK-forced
             read, st, fast, regs, status, mask = hit
             clears = fast.get((register, count))
             if clears is not None:      # a burst the chip serves as one slice (read before: valid)
-                st.transactions += 1
+                st._tx += 1
                 out = bytes(regs[register:register + count])
                 if clears:
                     regs[status] &= mask
                 return out
         if hit is not None and 0 <= register <= 0xFF and count > 0:
-            st.transactions += 1
+            st._tx += 1
             out = read(register, count)
             if out is None:
                 self._nack(address)
@@ -304,7 +438,7 @@ class SimI2cBus:
         st = self._stats.get(address)
         if st is None:
             st = self.stats(address)
-        st.transactions += 1
+        st._tx += 1
         dev = None if address in self._forced_nack else self._devices.get(address)
         out = None
         if dev is not None and 0 <= register <= 0xFF and count > 0:
@@ -314,8 +448,8 @@ class SimI2cBus:
         return out
 
     def _begin(self, address: int) -> I2cDevice | None:
-        self.transactions += 1
-        self.stats(address).transactions += 1
+        self._tx += 1
+        self.stats(address)._tx += 1
         if address in self._forced_nack:
             return None
         return self._devices.get(address)
