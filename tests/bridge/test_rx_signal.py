@@ -17,22 +17,12 @@ from fake_vehicle import FakeClock, FakeVehicle
 from firmware_model.scheduler import Scheduler
 from gcs_bridge import rx_signal
 from gcs_bridge.bridge import _SIGNALLED, MavlinkBridge
-from gcs_bridge.transport import UdpInTransport
+from test_rx_idle import CountingUdpIn   # a udpin endpoint that counts its epoll asks
 
 pytestmark = [pytest.mark.udp,
               pytest.mark.skipif(not rx_signal.supported(), reason="no signal-driven I/O here")]
 
 
-class CountingUdpIn(UdpInTransport):
-    __slots__ = ("polls",)
-
-    def __init__(self) -> None:
-        super().__init__("127.0.0.1", 0)
-        self.polls = 0
-
-    def poll(self):
-        self.polls += 1
-        return super().poll()
 
 
 def _rig(transports, **kw):

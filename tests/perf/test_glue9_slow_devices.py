@@ -25,6 +25,7 @@ from fcsim.runner import Simulation
 from fcsim.scenario import Scenario, Step
 from firmware_model.param_defs import FIRMWARE_PARAMS
 from firmware_model.params import ParamRegistry
+from tests.perf.test_glue7_slow_devices import _full_form   # the reference: every device, every frame
 
 
 def test_gps_epoch_moves_exactly_when_gps_dead_changes():
@@ -58,14 +59,6 @@ def _scenario() -> Scenario:
         Step(3_050_000, fault=(("SIM_GPS_FAIL", 0),)),
         Step(3_300_000, command="disarm"),
     ))
-
-
-def _full_form(hal):
-    def update_slow():
-        hal.rc.update()
-        hal.analog.update()
-        hal.gps.update()
-    return update_slow
 
 
 @pytest.mark.parametrize("rate", [100, 400])
