@@ -30,7 +30,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from fcsim.burst.frame import FrameBurst
+from fcsim.burst.frame import SURE_FINITE, FrameBurst
 from fcsim.burst.frame import compiled as frame_burst_compiled
 from fcsim.clock import SimClock
 from fcsim.config import VehicleConfig
@@ -38,6 +38,7 @@ from fcsim.fault_params import SIM_PARAM_NAMES, SIM_PARAMS
 from fcsim.faults import SimFaults
 from fcsim.firmware_jit import firmware_compiler
 from fcsim.hal_sim import SimHal
+from fcsim.plant.layout import Y_CRASHED as _Y_CRASHED
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
 from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
@@ -184,7 +185,8 @@ class Simulation:
             faults.update(start)
             self._faults_quiet_version = faults.quiet_version()
         burst = self.burst
-        if burst is None or not burst.run(self, start):   # the same passes, the sim side in one call
+        ran = False if burst is None else burst.run(self, start)   # the sim side in one call
+        if not ran:                              # the same passes one by one
             self._passes(start)
             if burst is not None:
                 burst.frames_per_pass += 1
@@ -200,7 +202,8 @@ class Simulation:
                 pulses = f(list(pulses))
         pl.set_pwm_channels(pulses)
         # (asked before the recorder, which reads the plant and changes nothing it depends on)
-        bad = pl.crashed_or_not_finite()
+        # (a stamped burst frame that vouched for the state: only the crash flag, see SURE_FINITE)
+        bad = pl.y_mv[_Y_CRASHED] != 0.0 if ran == SURE_FINITE else pl.crashed_or_not_finite()
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)

@@ -82,6 +82,18 @@ _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
 
 
+#: :meth:`FrameBurst.run`'s answer for an engine frame (stamped or stamping) whose kernel vouched for the plant's state
+#: (``frame_burst`` answered 1: every element below ``STATE_SURE_BELOW`` in magnitude after the last
+#: pass) and whose firmware tick is ``Firmware.tick`` (no instance or subclass shadow): the state
+#: then stays what the kernel left until the runner's question, since between the two only the
+#: firmware's tick and the sim's slow devices run and neither writes the plant's state (the
+#: firmware sees only the HAL; the bridge's tasks speak to the firmware's API; a reboot, which
+#: resets the state, skips the question) -- so ``Plant.state_finite()`` is True and the runner
+#: asks only the crash flag.  Code that writes the state mid-frame is a physics hook, which keeps
+#: the frame off the burst (tests/perf/test_tail10_finite.py)
+SURE_FINITE = 2
+
+
 def _extend_noise(g, draws: int) -> bool:
     """A chip's noise block about to run out: its usable rest (the whole triples
     ``GaussianBlock.next3`` would still hand out) followed by the next block drawn now from the
@@ -273,14 +285,16 @@ class FrameBurst:
         return True
 
     # -- one frame --------------------------------------------------------------------------
-    def run(self, sim, start_us: int) -> bool:
+    def run(self, sim, start_us: int) -> bool | int:
         """The frame's passes from ``start_us`` (its first fault update done) when the burst
-        :meth:`applies`; False (nothing done) when it does not."""
+        :meth:`applies`; False (nothing done) when it does not; :data:`SURE_FINITE` when an
+        engine frame's kernel found the plant's state surely finite after its last pass and
+        the firmware's tick is Firmware's own, else True."""
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, sig_a, sig_g, kargs, note, note_off, tally, dg, da, d0, n0, d1, n1, d2, n2, d3,
-             n3, d4, n4) = fast
+             ha, serve, sig_a, sig_g, kargs, note, note_off, tally, tick_keys, dg, da, d0, n0, d1, n1,
+             d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
@@ -295,7 +309,7 @@ class FrameBurst:
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
-                BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
+                sure = BK.frame_burst(*kargs)    # (C_LAY is still set from the stamping frame)
                 # (four item reads through the memoryview cost less than a tolist of the row)
                 pl.time_us = ctl[_C_PLANT_US]
                 pl._delay_head = ctl[_C_HEAD]
@@ -315,7 +329,7 @@ class FrameBurst:
                     note(start_us + note_off)
                 if tally is not None:        # the kernel served both bursts into the drivers' FIFOs
                     tally.frames += 1        # (the bus folds the frame's transactions in when read)
-                    return True
+                    return SURE_FINITE if sure and "tick" not in tick_keys else True
                 held = self._held_bytes.tobytes()
                 k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
@@ -323,7 +337,7 @@ class FrameBurst:
                       ctl[_C_SUM_A:_C_SUM_A + 3].tolist() if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
                 self._frames_stamped += 1
-                return True
+                return SURE_FINITE if sure and "tick" not in tick_keys else True
             self._fast = None
         if not self.applies(sim):
             return False
@@ -361,8 +375,8 @@ class FrameBurst:
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
         ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1   # (only stamped frames)
-        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes, self._fifo)
+        sure = BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2],
+                              regs[3], self._held_bytes, self._fifo)
         ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
@@ -377,7 +391,8 @@ class FrameBurst:
             self._frames_burst += 1
             self._frames_engine += 1
             self._stamp(sim, engine, quiet, plant_epoch, nack_epoch)
-            return True
+            return SURE_FINITE if sure and type(fw).tick is Firmware.tick and "tick" not in vars(fw) \
+                else True
         return self._pass_tail(sim, start_us, end_us, done, stop, quiet, registry, plant_epoch, nack_epoch)
 
     def _pass_tail(self, sim, start_us: int, end_us: int, done: int, stop: int, quiet, registry,
@@ -494,6 +509,10 @@ class FrameBurst:
         for keys, names in self._shadows:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
+        # the firmware's live attribute names while its class's tick is Firmware's (a tick
+        # shadowed on the instance, or a subclass's, may run code between the kernel and the
+        # runner's question: then the frame does not vouch for the state, see SURE_FINITE)
+        tick_keys = vars(fw).keys() if type(fw).tick is Firmware.tick else ("tick",)
         tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
                       accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
@@ -502,7 +521,7 @@ class FrameBurst:
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
                        self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
-                      tally, fw.imu.gyro, fw.imu.accel, *shadows)
+                      tally, tick_keys, fw.imu.gyro, fw.imu.accel, *shadows)
 
     def _fifo_plan(self, bus, plan, accel, gyro, fw):
         """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):

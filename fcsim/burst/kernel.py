@@ -57,7 +57,8 @@ import numpy as np
 from fcsim.plant import jit_kernel
 from fcsim.plant import vehicle as _vehicle
 from fcsim.plant.jit_kernel import kernel_jit
-from fcsim.plant.vehicle import _B_VIEW
+from fcsim.plant import layout as _L
+from fcsim.plant.vehicle import _B_VIEW, _B_X
 
 
 def _inlined(fn):
@@ -97,6 +98,10 @@ F_LEN = 18                    # 10 used by a chip, 18 by the mount row
 KIND_ADXL345, KIND_ITG3200 = 0, 1
 OUT_COLS = 14
 TWO_PI = 2.0 * math.pi
+#: a state element at or above this magnitude (or a NaN) makes :func:`frame_burst` answer 0
+#: ("possibly not finite"): below it, the sum of the state's elements (``Plant.state_finite``'s
+#: dot with ones) cannot overflow for any state length below 1e8
+STATE_SURE_BELOW = 1e300
 
 
 @kernel_jit
@@ -228,9 +233,23 @@ def _fifo_add(ist, fifo, regs, c, passes):
         regs[st] = regs[st] & m
 
 
+@kernel_jit
+def state_sure(b):
+    """1 when every element of the plant's state (``b``'s state slots) is below
+    :data:`STATE_SURE_BELOW` in magnitude, else 0 (a NaN, an infinity or a huge value: ask
+    ``Plant.state_finite``)."""
+    for i in range(_B_X, _B_X + _L.X_LEN):
+        if not abs(b[i]) < STATE_SURE_BELOW:       # (a NaN compares False)
+            return 0
+    return 1
+
+
 @kernel_jit(inline=False)
 def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held, fifo):
-    """Every pass of one frame on the simulated side (see the module's docstring)."""
+    """Every pass of one frame on the simulated side (see the module's docstring).  Returns 1
+    when every pass completed and every element of the plant's state after the last pass is
+    below :data:`STATE_SURE_BELOW` in magnitude (so finite, and their sum too: what
+    ``Plant.state_finite`` would answer), else 0 (stopped, or possibly not finite: ask)."""
     ctl, mounts = ist[CTL_ROW], fst[MOUNT_ROW]
     plant_us, dt_us, start, frame_us, passes = ctl[C_PLANT_US], ctl[C_DT_US], ctl[C_START_US], \
         ctl[C_FRAME_US], ctl[C_PASSES]
@@ -266,7 +285,7 @@ def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held, fifo):
             if stop != STOP_NONE:
                 ctl[C_STOP], ctl[C_STOP_CHIP] = stop, c
                 ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, k
-                return
+                return 0
     ctl[C_PLANT_US], ctl[C_HEAD], ctl[C_DONE] = plant_us, head, passes
     if ctl[C_LAY] != 0:
         _lay_registers(ist, out, aregs, 0, passes, held)
@@ -281,3 +300,4 @@ def frame_burst(b, delay, ist, fst, noise, out, aregs, gregs, held, fifo):
     if fst[1, F_SIGMA] > 0.0 and ist[1, I_NOISE_I] + 3 * passes > len(noise) - gyro_base:
         ok = 0
     ctl[C_NOISE_OK] = ok
+    return state_sure(b)
