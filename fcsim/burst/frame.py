@@ -36,9 +36,9 @@ format, else the bytes); the firmware's one ``spin`` then has nothing left to re
 
 An engine frame stamps what it found true (:meth:`FrameBurst._stamp`); while the stamp holds
 (one expression: the registry still at the version the fault state was quiet at, the sensor
-side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH``, the same objects, the held chips and
-their noise, no hook, no shadowing attribute) the next frame goes straight to the kernel and
-the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
+side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH`` (which a chip's new noise sigma also
+moves), the same objects, the held chips, no hook, no shadowing attribute) the next frame goes
+straight to the kernel and the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
 (tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
 
 On a stamped frame whose drivers adopted their bursts' FIFO slots (``SimPeriodicRead.fifo``,
@@ -293,19 +293,18 @@ class FrameBurst:
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, sig_a, sig_g, kargs, note, note_off, tally, tick_keys, dg, da, d0, n0, d1, n1,
+             ha, serve, kargs, note, note_off, tally, tick_keys, dg, da, d0, n0, d1, n1,
              d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
             # bus's registrations and answers, the bursts' activity, the board's reference mode),
-            # the held chips (a chip's own code releases them, which drops the stamp) and their
-            # noise, the same objects, no hook and no shadowing attribute
+            # the held chips (a chip's own code releases them, which drops the stamp; a new noise
+            # sigma moves the epoch), the same objects, no hook and no shadowing attribute
             if registry.version == version and self._noise_ok and _EPOCH.value == e0 \
                     and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
                     and sim.hal is hal and sim.clock is clock and sim.faults is faults \
-                    and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
-                    and gyro.noise_rad_s == sig_g and dg.healthy and da.healthy \
+                    and pl._fault_epoch == fault_epoch and dg.healthy and da.healthy \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
@@ -516,7 +515,6 @@ class FrameBurst:
         tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
                       accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
-                      self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
