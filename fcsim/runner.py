@@ -202,8 +202,10 @@ class Simulation:
                 pulses = f(list(pulses))
         pl.set_pwm_channels(pulses)
         # (asked before the recorder, which reads the plant and changes nothing it depends on)
-        # (a stamped burst frame that vouched for the state: only the crash flag, see SURE_FINITE)
-        bad = pl.y_mv[_Y_CRASHED] != 0.0 if ran == SURE_FINITE else pl.crashed_or_not_finite()
+        # (an engine burst frame that vouched for the state, no PWM filter run since: only the
+        # crash flag, see SURE_FINITE)
+        bad = pl.y_mv[_Y_CRASHED] != 0.0 if ran == SURE_FINITE and not filters \
+            else pl.crashed_or_not_finite()
         self.frames += 1
         if self.recorder is not None:
             self.recorder.record(self)

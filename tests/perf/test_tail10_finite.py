@@ -127,3 +127,18 @@ def test_a_shadowed_tick_keeps_the_full_question():
     seen = _counting(sim)
     assert sim.step_frame() is SimOutcome.NAN
     assert seen == [True]                            # stamped, but not vouched for
+
+
+def test_a_pwm_filter_keeps_the_full_question():
+    """A PWM filter runs between the kernel and the question: the frame's state is asked."""
+    sim = Simulation(load_vehicle(), seed=1)
+    for _ in range(150):
+        sim.step_frame()
+
+    def nan_filter(pulses):
+        sim.plant.x[L.X_PN] = math.nan
+        return pulses
+    sim.pwm_filters.append(nan_filter)
+    seen = _counting(sim)
+    assert sim.step_frame() is SimOutcome.NAN
+    assert seen == [SURE_FINITE]                     # vouched for before the filter ran
