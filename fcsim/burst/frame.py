@@ -36,9 +36,9 @@ format, else the bytes); the firmware's one ``spin`` then has nothing left to re
 
 An engine frame stamps what it found true (:meth:`FrameBurst._stamp`); while the stamp holds
 (one expression: the registry still at the version the fault state was quiet at, the sensor
-side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH``, the same objects, the held chips and
-their noise, no hook, no shadowing attribute) the next frame goes straight to the kernel and
-the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
+side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH`` (which a chip's new noise sigma also
+moves), the same objects, the held chips, no hook, no shadowing attribute) the next frame goes
+straight to the kernel and the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
 (tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
 
 On a stamped frame whose drivers adopted their bursts' FIFO slots (``SimPeriodicRead.fifo``,
@@ -80,6 +80,18 @@ _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
 #: methods a test or a benchmark may shadow on an instance; the burst then stands aside
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
+
+
+#: :meth:`FrameBurst.run`'s answer for an engine frame (stamped or stamping) whose kernel vouched for the plant's state
+#: (``frame_burst`` answered 1: every element below ``STATE_SURE_BELOW`` in magnitude after the last
+#: pass) and whose firmware tick is ``Firmware.tick`` (no instance or subclass shadow): the state
+#: then stays what the kernel left until the runner's question, since between the two only the
+#: firmware's tick and the sim's slow devices run and neither writes the plant's state (the
+#: firmware sees only the HAL; the bridge's tasks speak to the firmware's API; a reboot, which
+#: resets the state, skips the question) -- so ``Plant.state_finite()`` is True and the runner
+#: asks only the crash flag.  Code that writes the state mid-frame is a physics hook, which keeps
+#: the frame off the burst (tests/perf/test_tail10_finite.py)
+SURE_FINITE = 2
 
 
 def _extend_noise(g, draws: int) -> bool:
@@ -273,29 +285,30 @@ class FrameBurst:
         return True
 
     # -- one frame --------------------------------------------------------------------------
-    def run(self, sim, start_us: int) -> bool:
+    def run(self, sim, start_us: int) -> bool | int:
         """The frame's passes from ``start_us`` (its first fault update done) when the burst
-        :meth:`applies`; False (nothing done) when it does not."""
+        :meth:`applies`; False (nothing done) when it does not; :data:`SURE_FINITE` when an
+        engine frame's kernel found the plant's state surely finite after its last pass and
+        the firmware's tick is Firmware's own, else True."""
         fast = self._fast
         if fast is not None:
             (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, sig_a, sig_g, kargs, note, note_off, tally, dg, da, d0, n0, d1, n1, d2, n2, d3,
-             n3, d4, n4) = fast
+             ha, serve, kargs, note, note_off, tally, tick_keys, dg, da, d0, n0, d1, n1,
+             d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
             # bus's registrations and answers, the bursts' activity, the board's reference mode),
-            # the held chips (a chip's own code releases them, which drops the stamp) and their
-            # noise, the same objects, no hook and no shadowing attribute
+            # the held chips (a chip's own code releases them, which drops the stamp; a new noise
+            # sigma moves the epoch), the same objects, no hook and no shadowing attribute
             if registry.version == version and self._noise_ok and _EPOCH.value == e0 \
                     and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
                     and sim.hal is hal and sim.clock is clock and sim.faults is faults \
-                    and pl._fault_epoch == fault_epoch and accel.noise_m_s2 == sig_a \
-                    and gyro.noise_rad_s == sig_g and dg.healthy and da.healthy \
+                    and pl._fault_epoch == fault_epoch and dg.healthy and da.healthy \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
-                BK.frame_burst(*kargs)       # (C_LAY is still set from the stamping frame)
+                sure = BK.frame_burst(*kargs)    # (C_LAY is still set from the stamping frame)
                 # (four item reads through the memoryview cost less than a tolist of the row)
                 pl.time_us = ctl[_C_PLANT_US]
                 pl._delay_head = ctl[_C_HEAD]
@@ -315,7 +328,7 @@ class FrameBurst:
                     note(start_us + note_off)
                 if tally is not None:        # the kernel served both bursts into the drivers' FIFOs
                     tally.frames += 1        # (the bus folds the frame's transactions in when read)
-                    return True
+                    return SURE_FINITE if sure and "tick" not in tick_keys else True
                 held = self._held_bytes.tobytes()
                 k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
@@ -323,7 +336,7 @@ class FrameBurst:
                       ctl[_C_SUM_A:_C_SUM_A + 3].tolist() if ha.words == "<hhh" else None)
                 fw.imu.spin()                # (the firmware's spin is its IMU's: _spin_is_imu)
                 self._frames_stamped += 1
-                return True
+                return SURE_FINITE if sure and "tick" not in tick_keys else True
             self._fast = None
         if not self.applies(sim):
             return False
@@ -361,8 +374,8 @@ class FrameBurst:
         lay = engine is not None and quiet is not None and registry.version == quiet
         ctl[_C_LAY] = lay
         ctl[_C_FIFO_A] = ctl[_C_FIFO_G] = ctl[_C_CLEAR_A] = ctl[_C_CLEAR_G] = -1   # (only stamped frames)
-        BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes, self._fifo)
+        sure = BK.frame_burst(pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2],
+                              regs[3], self._held_bytes, self._fifo)
         ctl_l = ctl.tolist()
         pl.time_us = ctl_l[_C_PLANT_US]
         pl._delay_head = ctl_l[_C_HEAD]
@@ -377,7 +390,8 @@ class FrameBurst:
             self._frames_burst += 1
             self._frames_engine += 1
             self._stamp(sim, engine, quiet, plant_epoch, nack_epoch)
-            return True
+            return SURE_FINITE if sure and type(fw).tick is Firmware.tick and "tick" not in vars(fw) \
+                else True
         return self._pass_tail(sim, start_us, end_us, done, stop, quiet, registry, plant_epoch, nack_epoch)
 
     def _pass_tail(self, sim, start_us: int, end_us: int, done: int, stop: int, quiet, registry,
@@ -494,15 +508,18 @@ class FrameBurst:
         for keys, names in self._shadows:
             shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
+        # the firmware's live attribute names while its class's tick is Firmware's (a tick
+        # shadowed on the instance, or a subclass's, may run code between the kernel and the
+        # runner's question: then the frame does not vouch for the state, see SURE_FINITE)
+        tick_keys = vars(fw).keys() if type(fw).tick is Firmware.tick else ("tick",)
         tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
         self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
                       accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
-                      self._synced[0][2], self._synced[1][2],
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
                        self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
-                      tally, fw.imu.gyro, fw.imu.accel, *shadows)
+                      tally, tick_keys, fw.imu.gyro, fw.imu.accel, *shadows)
 
     def _fifo_plan(self, bus, plan, accel, gyro, fw):
         """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):
