@@ -29,6 +29,7 @@ change using the previous gain, and averaging reducing the noise.
 """
 from __future__ import annotations
 
+import math
 import struct
 
 import numpy as np
@@ -53,6 +54,8 @@ _READABLE = frozenset(range(0x00, 0x0D))
 _WRITABLE = frozenset((REG_CONFIG_A, REG_CONFIG_B, REG_MODE))
 _DATA = frozenset(range(REG_DATA_X_MSB, REG_DATA_X_MSB + 6))
 _BE3 = struct.Struct(">hhh")
+_ST_X, _ST_Y, _ST_Z = SELF_TEST_GAUSS
+_NONE_UNREAD: frozenset[int] = frozenset()
 
 
 def _next_address(register: int) -> int:
@@ -81,10 +84,31 @@ class Hmc5883lChip:
         self._locked = False
         self._unread: set[int] = set()
         self.measurements = 0
+        #: True (default): the single shot's register traffic -- the driver's 6-byte data read
+        #: and its one-byte MODE write -- and :meth:`sample`'s conversion written out (the same
+        #: bytes and state as the readable paths, tests/perf/test_dev10_mag.py); False: every
+        #: transaction through :class:`RegisterFile` and the address sets
+        self.fast_registers = True
+        self._regs = self._file.regs     # the register space (reset in place: never rebound)
 
     # -- I2cDevice ----------------------------------------------------------
     def write_registers(self, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register`` on; CONFIG_A / MODE writes unlock the data and (re)start conversions; ``False`` = NACK."""
+        if register == REG_MODE and len(data) == 1 and self.fast_registers:
+            # the driver's re-trigger, as the general path below runs it for addresses [MODE]
+            regs = self._regs
+            v = data[0]
+            regs[REG_MODE] = v
+            self._locked = False
+            mode = v & 0x03
+            if mode == MODE_SINGLE:
+                self._due_us = self._t_us + SINGLE_SHOT_CONVERSION_US
+                regs[REG_STATUS] &= ~(LOCK_BIT | RDY_BIT) & 0xFF
+            else:
+                regs[REG_STATUS] &= ~LOCK_BIT & 0xFF
+                self._due_us = (self._t_us + self._continuous_period_us() if mode == MODE_CONTINUOUS
+                                else None)
+            return True
         addrs = self._file.write(register, data)
         if addrs is None:
             return False
@@ -105,6 +129,14 @@ class Hmc5883lChip:
 
     def read_registers(self, register: int, count: int) -> bytes | None:
         """Burst read (the pointer wraps after 0x0C); reading MODE or part of the data locks it until all six are read; ``None`` = NACK."""
+        if register == REG_DATA_X_MSB and count == 6 and self.fast_registers:
+            # all six data bytes and nothing else: every one read, so the data unlocks
+            regs = self._regs
+            out = bytes(regs[REG_DATA_X_MSB:REG_DATA_X_MSB + 6])
+            self._unread = _NONE_UNREAD
+            self._locked = False
+            regs[REG_STATUS] &= ~LOCK_BIT & 0xFF
+            return out
         out = self._file.read(register, count)
         if out is None:
             return None
@@ -142,12 +174,44 @@ class Hmc5883lChip:
         self._measure(value_si)
 
     def sample(self, u0: float, u1: float, u2: float, t_us: int) -> None:
-        """:meth:`set_input` taking the three axes apart: no tuple unless a conversion completes."""
+        """:meth:`set_input` taking the three axes apart: no tuple, and with
+        :attr:`fast_registers` the conversion written out (the same arithmetic in the same
+        order as :meth:`_measure`)."""
         self._t_us = t_us
         due = self._due_us
         if due is None or t_us < due or self._locked:
             return
-        self.set_input((u0, u1, u2), t_us)
+        if not self.fast_registers:
+            self.set_input((u0, u1, u2), t_us)
+            return
+        regs = self._regs
+        mode = regs[REG_MODE]
+        if mode & 0x03 == MODE_SINGLE:
+            self._due_us = None
+            regs[REG_MODE] = (mode & 0xFC) | MODE_IDLE
+        else:
+            period = self._continuous_period_us()
+            self._due_us = due + period if due + period > t_us else t_us + period
+        k = GAIN_LSB_PER_GAUSS[regs[REG_CONFIG_B] >> 5]
+        sigma = self.noise_gauss
+        if sigma > 0.0:
+            n0, n1, n2 = self._noise.next3()
+        else:
+            n0 = n1 = n2 = 0.0
+        bias = regs[REG_CONFIG_A] & 0x03
+        sign = 1.0 if bias == 1 else -1.0 if bias == 2 else 0.0
+        floor = math.floor
+        # _counts written out: saturating to one beyond the range then flagging is flagging
+        cx = floor((u0 + sigma * n0 + sign * _ST_X) * k + 0.5)
+        cy = floor((u1 + sigma * n1 + sign * _ST_Y) * k + 0.5)
+        cz = floor((u2 + sigma * n2 + sign * _ST_Z) * k + 0.5)
+        _BE3.pack_into(regs, REG_DATA_X_MSB,
+                       OVERFLOW_COUNTS if cx < COUNT_MIN or cx > COUNT_MAX else cx,
+                       OVERFLOW_COUNTS if cz < COUNT_MIN or cz > COUNT_MAX else cz,
+                       OVERFLOW_COUNTS if cy < COUNT_MIN or cy > COUNT_MAX else cy)
+        regs[REG_STATUS] |= RDY_BIT
+        self._unread = _DATA              # a frozenset: ``-=`` rebinds, never mutates it
+        self.measurements += 1
 
     def _measure(self, b: tuple[float, float, float]) -> None:
         regs = self._file.regs

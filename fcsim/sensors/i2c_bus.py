@@ -186,6 +186,9 @@ class SimI2cBus:
         #: un-NACKed devices; rebuilt on attach / detach / set_nack, so a read is one lookup
         #: instead of three and a cached burst is served without a call into the chip
         self._readers: dict[int, tuple[Callable[[int, int], bytes | None], DeviceStats]] = {}
+        #: address → (the device's write_registers, its stats) for present, un-NACKed devices
+        #: (rebuilt with :attr:`_readers`): a write is one lookup, not ``_begin``'s three
+        self._writers: dict[int, tuple[Callable[[int, bytes], bool], DeviceStats]] = {}
         self._tx = 0
         self.nacks = 0
         #: (the tally, its frames already folded in, the bus's transactions per frame, per
@@ -257,14 +260,16 @@ class SimI2cBus:
         self._rebuild_readers()
 
     def _rebuild_readers(self) -> None:
-        readers = {}
+        readers, writers = {}, {}
         for a, d in self._devices.items():
             if a not in self._forced_nack:
+                writers[a] = (d.write_registers, self.stats(a))
                 probe = getattr(d, "burst_slices", None)
                 sl = probe() if probe is not None else None
                 fast, regs, status, mask = sl if sl is not None else (_NO_SLICES, None, 0, 0xFF)
                 readers[a] = (d.read_registers, self.stats(a), fast, regs, status, mask)
         self._readers = readers
+        self._writers = writers
         self.readers_version += 1
         SENSOR_EPOCH.bump()
 
@@ -409,6 +414,15 @@ class SimI2cBus:
     # -- firmware_model.hal.I2cBus ------------------------------------------
     def write(self, address: int, register: int, data: bytes) -> bool:
         """Write ``data`` from ``register``; ``False`` on NACK (absent, forced, refused)."""
+        hit = self._writers.get(address)
+        if hit is not None and 0 <= register <= 0xFF:     # present, not NACK-forced: _begin inlined
+            self._tx += 1
+            write, st = hit
+            st._tx += 1
+            if write(register, bytes(data)):
+                return True
+            self._nack(address)
+            return False
         dev = self._begin(address)
         ok = dev is not None and 0 <= register <= 0xFF and dev.write_registers(register, bytes(data))
         if not ok:

@@ -31,6 +31,7 @@ SIGN = (-1, 1, -1)
 _BE3 = struct.Struct(">hhh")
 _S0, _S1, _S2 = SIGN          # unpacked for measure()
 _I0, _I1, _I2 = REG_INDEX
+_TRIGGER = bytes((MODE_SINGLE,))   # the re-trigger's one data byte (immutable: built once)
 
 
 class Hmc5883l(I2cDeviceDriver):
@@ -66,16 +67,17 @@ class Hmc5883l(I2cDeviceDriver):
         The re-trigger is attempted even when the read failed, so a device that
         comes back starts converting again.
         """
-        data = self.bus.read(self.address, REG_DATA, 6)
+        bus, address = self.bus, self.address
+        data = bus.read(address, REG_DATA, 6)
         ok = data is not None and len(data) == 6
         if ok:
             r = _BE3.unpack(data)
             self.overflow = -4096 in r
-            raw = (_S0 * r[_I0], _S1 * r[_I1], _S2 * r[_I2])
-            self.raw_body = raw
-            b = self.bias_counts
-            self.mag_counts = (raw[0] + b[0], raw[1] + b[1], raw[2] + b[2])
-        trig = self.bus.write(self.address, REG_MODE, bytes((MODE_SINGLE,)))
+            x, y, z = _S0 * r[_I0], _S1 * r[_I1], _S2 * r[_I2]
+            self.raw_body = (x, y, z)
+            b0, b1, b2 = self.bias_counts
+            self.mag_counts = (x + b0, y + b1, z + b2)
+        trig = bus.write(address, REG_MODE, _TRIGGER)
         return self._record(ok and trig)
 
     @property
