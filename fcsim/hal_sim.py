@@ -162,7 +162,9 @@ class SimAnalog:
     while the fault state passes the range finder's voltage through unchanged it is taken
     when first read (the plant does not move between a frame's :meth:`update` and the
     firmware's task table); a frame nobody read skips its deviate, so every sample is the
-    one the per-frame sampling gives.  With a range-finder bias, noise or stuck value
+    one the per-frame sampling gives.  The range finder and the battery pins are taken at
+    their own first reads (:attr:`split_pins`): the altitude row reads the range finder at
+    50 Hz, the battery row its pins at 10 Hz.  With a range-finder bias, noise or stuck value
     configured every frame is sampled at once (the fault state's draws and held value
     stay in their order).
     """
@@ -187,6 +189,14 @@ class SimAnalog:
         #: the fault state's range-finder answers, re-asked when its rangefinder_epoch moves
         self._rf_epoch = -1
         self._rf_filtered = self._rf_dead = False
+        #: True (default): each pin group sampled at its own first read -- the range finder at
+        #: the altitude row's 50 Hz read, the battery's volts and amps at the battery row's
+        #: 10 Hz reads -- instead of every pin at the first read of any; the values and the
+        #: deviates are the same (a frame is a pure function of the plant, which does not move
+        #: between update and the reads; tests/perf/test_dev10_analog.py)
+        self.split_pins = True
+        #: plant time of the frame whose battery pins are still to be sampled (None: taken)
+        self._pending_batt_us: int | None = None
 
     def _standard_normal(self) -> float:
         i = self._next_deviate
@@ -219,10 +229,10 @@ class SimAnalog:
             self._rf_filtered = faults.rangefinder_filtered()
             self._rf_dead = faults.rangefinder_dead()
         if self._rf_filtered:
-            self._pending_us = None
+            self._pending_us = self._pending_batt_us = None
             self._sample()
             return
-        self._pending_us = self._plant.time_us
+        self._pending_us = self._pending_batt_us = self._plant.time_us
         self._pending_draws = not self._rf_dead
 
     def _sample(self, filtered: bool = True) -> None:
@@ -231,13 +241,24 @@ class SimAnalog:
         update, before a plant advance, and moves ``rangefinder_epoch`` when they change).
         ``filtered=False`` (a sample taken at its first read): the filter passes the voltage
         through, so its call is left out."""
-        pl, faults, volts = self._plant, self._faults, self._volts
-        # the plant's battery_v / battery_a / height_m / thesis read as Python floats at once
-        # (through the plant's memoryviews: the values ``item`` gives)
-        y, x = pl.y_mv, pl.x_mv
+        self._sample_battery()
+        self._sample_rangefinder(filtered)
+
+    def _sample_battery(self) -> None:
+        """The battery pins' values from the plant now (part of :meth:`_sample`)."""
+        pl, volts = self._plant, self._volts
+        # the plant's battery_v / battery_a read as Python floats (through the plant's
+        # memoryviews: the values ``item`` gives)
+        y = pl.y_mv
         v = y[_Y_VBAT]
-        volts[PIN_BATTERY_V] = faults.battery_v(v if v > 0 else pl.battery_v)
+        volts[PIN_BATTERY_V] = self._faults.battery_v(v if v > 0 else pl.battery_v)
         volts[PIN_BATTERY_A] = y[_Y_CURRENT]
+
+    def _sample_rangefinder(self, filtered: bool = True) -> None:
+        """The range finder's pin from the plant now, drawing this frame's deviate (part of
+        :meth:`_sample`)."""
+        pl, faults, volts = self._plant, self._faults, self._volts
+        x = pl.x_mv
         # this sample's range-finder deviate: the one after those of the unread frames
         i = self._next_deviate + self._skipped
         if self._rf_dead:
@@ -277,25 +298,44 @@ class SimAnalog:
                                   if filtered else volts_rf)
 
     def _take_pending(self) -> None:
-        if self._plant.time_us != self._pending_us:
+        """Every pin group still pending sampled (the plant still at the frame they are due in)."""
+        rf, batt = self._pending_us, self._pending_batt_us
+        now = self._plant.time_us
+        if (rf is not None and rf != now) or (batt is not None and batt != now):
             raise RuntimeError(_MOVED_PAST)
-        self._pending_us = None
-        self._sample(False)
+        self._pending_us = self._pending_batt_us = None
+        if batt is not None:
+            self._sample_battery()
+        if rf is not None:
+            self._sample_rangefinder(False)
 
     def read_volts(self, pin: int) -> float:
         """The last sample of ``pin`` (0 V for an unknown pin)."""
-        pending = self._pending_us
-        if pending is not None:               # _take_pending, inline (one call fewer a read)
-            if self._plant.time_us != pending:
-                raise RuntimeError(_MOVED_PAST)
-            self._pending_us = None
-            self._sample(False)
+        if self.split_pins:
+            if pin == PIN_RANGEFINDER:
+                pending = self._pending_us
+                if pending is not None:
+                    if self._plant.time_us != pending:
+                        raise RuntimeError(_MOVED_PAST)
+                    self._pending_us = None
+                    self._sample_rangefinder(False)
+                return self._volts[PIN_RANGEFINDER]
+            if pin == PIN_BATTERY_V or pin == PIN_BATTERY_A:
+                pending = self._pending_batt_us
+                if pending is not None:
+                    if self._plant.time_us != pending:
+                        raise RuntimeError(_MOVED_PAST)
+                    self._pending_batt_us = None
+                    self._sample_battery()
+                return self._volts[pin]
+        if self._pending_us is not None or self._pending_batt_us is not None:
+            self._take_pending()              # the readable form: every pin at the first read
         return self._volts.get(pin, 0.0)
 
     @property
     def volts(self) -> dict[int, float]:
         """Every pin's last sample (a copy), volts by pin."""
-        if self._pending_us is not None:
+        if self._pending_us is not None or self._pending_batt_us is not None:
             self._take_pending()
         return dict(self._volts)
 
