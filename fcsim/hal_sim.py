@@ -228,12 +228,14 @@ class SimAnalog:
             self._rf_epoch = faults.rangefinder_epoch
             self._rf_filtered = faults.rangefinder_filtered()
             self._rf_dead = faults.rangefinder_dead()
+            # a pending sample draws a deviate unless the range finder is dead: fixed until
+            # the epoch moves (the check above used the last frame's answer, as it must)
+            self._pending_draws = not self._rf_dead
         if self._rf_filtered:
             self._pending_us = self._pending_batt_us = None
             self._sample()
             return
         self._pending_us = self._pending_batt_us = self._plant.time_us
-        self._pending_draws = not self._rf_dead
 
     def _sample(self, filtered: bool = True) -> None:
         """The pins' values from the plant now, with the fault state's range-finder answers
