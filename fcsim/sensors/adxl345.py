@@ -40,7 +40,7 @@ import numpy as np
 from fcsim.sensors.chip_signal import TWO_PI, FirstOrderLowPass3, GaussianBlock, quantise
 from fcsim.sensors.burst_read import BurstReadChip
 from fcsim.sensors.i2c_bus import RegisterFile
-from fcsim.sensors.sim_epoch import SENSOR_EPOCH
+from fcsim.sensors.sim_epoch import epoch_moving
 
 ADDRESS = 0x53
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -91,16 +91,8 @@ class Adxl345Chip(BurstReadChip):
     STATUS_REG = REG_INT_SOURCE
     STATUS_CLEAR_MASK = ~DATA_READY_BIT & 0xFF
 
-    @property
-    def noise_m_s2(self) -> float:
-        """1-sigma noise per output sample, m/s².  Setting it moves the sensor epoch
-        (``fcsim.sensors.sim_epoch``): the frame burst's stamped check then asks again."""
-        return self._noise_m_s2
-
-    @noise_m_s2.setter
-    def noise_m_s2(self, value: float) -> None:
-        self._noise_m_s2 = value
-        SENSOR_EPOCH.bump()
+    noise_m_s2 = epoch_moving("_noise_m_s2", "1-sigma noise per output sample, m/s²; setting it moves the sensor "
+                              "epoch, so the frame burst's stamped check asks again")
 
     def __init__(self, rng: np.random.Generator, noise_m_s2: float = 0.0, address: int = ADDRESS) -> None:
         self.address = address

@@ -39,7 +39,7 @@ import numpy as np
 from fcsim.sensors.chip_signal import TWO_PI, FirstOrderLowPass3, GaussianBlock, quantise
 from fcsim.sensors.burst_read import BurstReadChip
 from fcsim.sensors.i2c_bus import RegisterFile
-from fcsim.sensors.sim_epoch import SENSOR_EPOCH
+from fcsim.sensors.sim_epoch import epoch_moving
 
 ADDRESS = 0x68
 REG_WHO_AM_I, REG_SMPLRT_DIV, REG_DLPF_FS, REG_INT_STATUS = 0x00, 0x15, 0x16, 0x1A
@@ -78,16 +78,8 @@ class Itg3200Chip(BurstReadChip):
     STATUS_REG = REG_INT_STATUS
     STATUS_CLEAR_MASK = ~RAW_DATA_RDY_BIT & 0xFF
 
-    @property
-    def noise_rad_s(self) -> float:
-        """1-sigma noise per output sample, rad/s.  Setting it moves the sensor epoch
-        (``fcsim.sensors.sim_epoch``): the frame burst's stamped check then asks again."""
-        return self._noise_rad_s
-
-    @noise_rad_s.setter
-    def noise_rad_s(self, value: float) -> None:
-        self._noise_rad_s = value
-        SENSOR_EPOCH.bump()
+    noise_rad_s = epoch_moving("_noise_rad_s", "1-sigma noise per output sample, rad/s; setting it moves the sensor "
+                              "epoch, so the frame burst's stamped check asks again")
 
     def __init__(self, rng: np.random.Generator, noise_rad_s: float = 0.0,
                  temperature_c: float = 25.0, address: int = ADDRESS) -> None:

@@ -11,6 +11,8 @@ cost a fresh verdict.
 """
 from __future__ import annotations
 
+from operator import attrgetter
+
 
 class SensorEpoch:
     """A counter that only moves forward (:meth:`bump`)."""
@@ -27,3 +29,12 @@ class SensorEpoch:
 
 #: the process's counter
 SENSOR_EPOCH = SensorEpoch()
+
+
+def epoch_moving(slot: str, doc: str) -> property:
+    """A property over the instance attribute ``slot`` whose setter moves :data:`SENSOR_EPOCH`
+    (for a chip setting a holder's verdict rests on, such as its noise sigma)."""
+    def set_value(self, value) -> None:
+        setattr(self, slot, value)
+        SENSOR_EPOCH.bump()
+    return property(attrgetter(slot), set_value, doc=doc)
