@@ -23,7 +23,7 @@ from fcsim.sensors.i2c_bus import FIFO_SLOTS, DeviceStats, FrameTally, SimI2cBus
 from firmware_model.drivers.itg3200 import Itg3200
 from firmware_model.params import SetResult
 from tests.perf.test_frame_burst import HOVER_STEPS
-from tests.perf.test_pass_batch import PATHS, _faults, _same, _sim, _state
+from tests.perf.test_pass_batch import PATHS, _faults, _fly, _same, _sim, _state
 
 pytestmark = pytest.mark.skipif(not compiled(), reason="the burst runs only with compiled kernels")
 
@@ -40,19 +40,6 @@ def _count_spins(sim) -> list:
         spin()
     imu.spin = spy
     return calls
-
-
-def _fly(path, scenario, frames, rate=100, spins=5, seed=7, actions=None, watch=None):
-    sim = _sim(path, scenario, rate, spins, seed)
-    rows = []
-    for k in range(frames):
-        if actions and k in actions:
-            actions[k](sim)
-        sim.step_frame()
-        rows.append(_state(sim))
-        if watch is not None:
-            watch(sim, k)
-    return sim, rows
 
 
 def _no_fifo(sim):

@@ -62,7 +62,9 @@ def _sim(path: str, scenario: Scenario, loop_rate_hz: int, spins: int, seed: int
     return sim
 
 
-def _fly(path, scenario, frames, loop_rate_hz=100, spins=5, seed=7, actions=None):
+def _fly(path, scenario, frames, loop_rate_hz=100, spins=5, seed=7, actions=None, watch=None):
+    """``frames`` frames on ``path``: ``actions[k](sim)`` before frame k, ``watch(sim, k)`` after it;
+    returns the simulation and every frame's :func:`_state`."""
     sim = _sim(path, scenario, loop_rate_hz, spins, seed)
     rows = []
     for k in range(frames):
@@ -70,6 +72,8 @@ def _fly(path, scenario, frames, loop_rate_hz=100, spins=5, seed=7, actions=None
             actions[k](sim)
         sim.step_frame()
         rows.append(_state(sim))
+        if watch is not None:
+            watch(sim, k)
     return sim, rows
 
 
