@@ -8,7 +8,7 @@ at the first read of any (the readable form).
   read and the same deviates drawn.
 * A flight through the same faults with a split and an unsplit HAL: the same battery status,
   altitude estimate and plant on every frame.
-* A read after the plant moved past the pending frame is refused for either group.
+* (tests/perf/test_glue_analog.py refuses a read after the plant moved on, for either group.)
 """
 from __future__ import annotations
 
@@ -16,14 +16,10 @@ import numpy as np
 import pytest
 
 from fcsim.config import load_vehicle
-from fcsim.fault_params import SIM_PARAMS
-from fcsim.faults import SimFaults
-from fcsim.hal_sim import SimAnalog
 from fcsim.runner import Simulation
-from fcsim.scenario import Scenario, Step, load_scenario
+from fcsim.scenario import Scenario, Step
 from firmware_model.hal import PIN_BATTERY_A, PIN_BATTERY_V, PIN_RANGEFINDER
-from firmware_model.param_defs import FIRMWARE_PARAMS
-from firmware_model.params import ParamRegistry
+from tests.perf.test_glue_analog import paired_pins
 
 PATTERNS = ((), (PIN_RANGEFINDER,), (PIN_BATTERY_V, PIN_BATTERY_A), (PIN_BATTERY_A,),
             (PIN_RANGEFINDER, PIN_BATTERY_V), (PIN_BATTERY_V, PIN_RANGEFINDER, PIN_BATTERY_A),
@@ -35,32 +31,14 @@ SETS = {150: {"SIM_RNGF_FAIL": 2}, 230: {"SIM_RNGF_FAIL": 0, "SIM_RNGF_RND": 0.0
         700: {"SIM_RNGF_FAIL": 2, "SIM_BATT_VOLTAGE": 9.5}, 760: {"SIM_RNGF_FAIL": 0}}
 
 
-def _faults():
-    params = ParamRegistry(tuple(FIRMWARE_PARAMS) + SIM_PARAMS)
-    return params, SimFaults(params, np.random.default_rng(77))
-
-
 def test_split_pins_equal_every_pin_at_the_first_read():
-    vehicle = load_vehicle()
-    sim = Simulation(vehicle, seed=2, scenario=load_scenario("configs/scenarios/takeoff-hover.toml"))
-    rf = vehicle.sensors.rangefinder
-    (pa, fa), (pb, fb) = _faults(), _faults()
-    split = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, fa)
-    whole = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, fb)
-    whole.split_pins = False
-    assert split.split_pins
     rng = np.random.default_rng(13)
     seen = {p: 0 for p in range(len(PATTERNS))}
     battery_only = 0
-    for k in range(2200):
-        sim.step_frame()
-        for name, value in SETS.get(k, {}).items():
-            assert pa.set(name, value).name == "OK" and pb.set(name, value).name == "OK"
-        now = sim.clock.now_us()
-        fa.update(now)
-        fb.update(now)
-        split.update()
-        whole.update()
+    def prepare(split, whole):
+        assert split.split_pins
+        whole.split_pins = False
+    for k, sim, split, whole, fa in paired_pins(2200, SETS, prepare=prepare):
         quiet = 900 <= k < 2000                          # a block of unread frames passed over
         j = 0 if quiet else int(rng.integers(0, len(PATTERNS)))
         seen[j] += 1
@@ -112,13 +90,3 @@ def test_flight_with_split_pins_equals_the_whole_sample(rate):
     assert a.hal.analog._next_deviate == b.hal.analog._next_deviate
     assert a.plant.x.tobytes() == b.plant.x.tobytes()
     assert len(heights) > 50
-
-
-@pytest.mark.parametrize("pin", [PIN_RANGEFINDER, PIN_BATTERY_V])
-def test_a_read_after_the_plant_moved_on_is_refused_per_group(pin):
-    sim = Simulation(load_vehicle(), seed=2)
-    sim.step_frame()
-    sim.hal.analog.update()
-    sim.plant.advance(1)
-    with pytest.raises(RuntimeError, match="SimAnalog: pins read after the plant moved"):
-        sim.hal.analog.read_volts(pin)

@@ -48,24 +48,35 @@ SETS = {150: {"SIM_RNGF_FAIL": 2}, 230: {"SIM_RNGF_FAIL": 0, "SIM_RNGF_RND": 0.0
         500: {"SIM_RNGF_BIAS": 0.0, "SIM_BATT_VOLTAGE": 11.1}, 560: {"SIM_BATT_VOLTAGE": 0.0}}
 
 
-def test_pins_read_lazily_equal_the_per_frame_samples():
+def paired_pins(frames: int, sets: dict, wrap_b=lambda faults: faults, prepare=None):
+    """Two pin sets on one take-off and hover, each with its own fault state (``wrap_b`` wraps
+    the second's) and a generator of the same seed; ``prepare(a, b)`` before the first frame.
+    Yields ``(k, sim, a, b, fault_a)`` after frame k's ``sets`` were applied to both fault
+    states and both pin sets updated."""
     vehicle = load_vehicle()
     sim = Simulation(vehicle, seed=2, scenario=load_scenario("configs/scenarios/takeoff-hover.toml"))
     rf = vehicle.sensors.rangefinder
     (pa, fa), (pb, fb) = _faults(), _faults()
-    lazy = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, fa)
-    every = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, _EveryFrame(fb))
-    rng = np.random.default_rng(12)
-    reads = 0
-    for k in range(2400):
+    a = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, fa)
+    b = SimAnalog(sim.plant, np.random.default_rng(5), rf.noise_m, rf.max_range_m, wrap_b(fb))
+    if prepare is not None:
+        prepare(a, b)
+    for k in range(frames):
         sim.step_frame()
-        for name, value in SETS.get(k, {}).items():
+        for name, value in sets.get(k, {}).items():
             assert pa.set(name, value).name == "OK" and pb.set(name, value).name == "OK"
         now = sim.clock.now_us()
         fa.update(now)
         fb.update(now)
-        lazy.update()
-        every.update()
+        a.update()
+        b.update()
+        yield k, sim, a, b, fa
+
+
+def test_pins_read_lazily_equal_the_per_frame_samples():
+    rng = np.random.default_rng(12)
+    reads = 0
+    for k, sim, lazy, every, _ in paired_pins(2400, SETS, _EveryFrame):
         quiet = 1000 <= k < 2200                           # 1200 unread frames: a block passed over
         for _ in range(0 if quiet else int(rng.choice([0, 0, 0, 1, 2]))):
             pin = PINS[int(rng.integers(0, len(PINS)))]
@@ -79,10 +90,12 @@ def test_pins_read_lazily_equal_the_per_frame_samples():
     assert sim.plant.position_ned_m[2] < -0.5              # it flew: the sonar saw heights
 
 
-def test_a_read_after_the_plant_moved_on_is_refused():
+@pytest.mark.parametrize("pin", [PIN_RANGEFINDER, PIN_BATTERY_V])
+def test_a_read_after_the_plant_moved_on_is_refused(pin):
+    """For either pin group (the range finder's, the battery's)."""
     sim = Simulation(load_vehicle(), seed=2)
     sim.step_frame()                    # the frame's sample is taken by the firmware's reads
     sim.hal.analog.update()             # a new one is due ...
     sim.plant.advance(1)                # ... and the plant moves past it unread
     with pytest.raises(RuntimeError, match="SimAnalog: pins read after the plant moved"):
-        sim.hal.analog.read_volts(PIN_RANGEFINDER)
+        sim.hal.analog.read_volts(pin)
