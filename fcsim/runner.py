@@ -42,6 +42,7 @@ from fcsim.plant.layout import Y_CRASHED as _Y_CRASHED
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
 from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
+from fcsim.sensors.sim_epoch import EpochList, epoch_moving, epoch_moving_list
 from firmware_model.firmware import Firmware
 from firmware_model.messages import FlightMode
 from firmware_model.param_defs import FIRMWARE_PARAMS
@@ -92,11 +93,8 @@ class Simulation:
                  extra_params: Iterable[ParamDef] = (),
                  recorder: Recorder | None = None, scenario: Scenario | None = None,
                  stopwatch=None, profile: str = "fcsim") -> None:
-        #: callables ``hook(sim)`` run before every plant advance (each loop pass), after
-        #: the fault state's update: truth models outside the effect library, sweep faults
-        self.physics_hooks: list[Callable[["Simulation"], None]] = []
-        #: callables ``f(pulses_us) -> pulses_us`` between the PWM outputs and the ESCs
-        self.pwm_filters: list[Callable[[list[int]], list[int]]] = []
+        self._physics_hooks: list[Callable[["Simulation"], None]] = EpochList()
+        self._pwm_filters: list[Callable[[list[int]], list[int]]] = EpochList()
         self.vehicle = vehicle
         self.seed = seed
         self.clock = SimClock()
@@ -153,6 +151,26 @@ class Simulation:
         if recorder is not None:
             recorder.meta.update({"vehicle": vehicle.name, "seed": seed, "loop_rate_hz": loop_rate_hz})
 
+    # The parts the frame burst's stamp rests on: setting one (or changing the hooks' or the
+    # filters' lists in place, EpochList) moves the sensor epoch, so a stamped frame compares
+    # one integer instead of each object (fcsim/sensors/sim_epoch.py).  The frame's own code
+    # reads the underlying attributes.
+    #: (the frame burst stamps a frame only for a simulation that says so)
+    parts_move_epoch = True
+    plant = epoch_moving("_plant", "The vehicle's plant (fcsim.plant.vehicle.Plant).")
+    firmware = epoch_moving("_firmware", "The firmware flown (a new one after a reboot).")
+    hal = epoch_moving("_hal", "The simulated HAL the firmware sees (fcsim.hal_sim.SimHal).")
+    clock = epoch_moving("_clock", "The simulated clock (integer µs).")
+    faults = epoch_moving("_faults", "The SIM_* fault and environment state (fcsim.faults.SimFaults).")
+    recorder = epoch_moving("_recorder", "The flight recorder, or None.")
+    physics_hooks = epoch_moving_list(
+        "_physics_hooks", "Callables ``hook(sim)`` run before every plant advance (each loop pass), "
+        "after the fault state's update: truth models outside the effect library, sweep faults "
+        "(a list: appended to in place, or set).")
+    pwm_filters = epoch_moving_list(
+        "_pwm_filters", "Callables ``f(pulses_us) -> pulses_us`` between the PWM outputs and the "
+        "ESCs (a list: appended to in place, or set).")
+
     def add_tasks(self, tasks: Iterable[Task]) -> None:
         """Append rows to the firmware's task table (ArduCopter's GCS tasks are rows of
         the same table).  They run from the next frame on and survive a reboot.
@@ -166,7 +184,7 @@ class Simulation:
     # -- stepping ------------------------------------------------------------------------
     def step_frame(self) -> SimOutcome:
         """Advance one firmware frame."""
-        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        pl, clock, fw, hal = self._plant, self._clock, self._firmware, self._hal
         start = clock.now_us()
         if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
             self._apply_scenario()
@@ -177,9 +195,9 @@ class Simulation:
         # instants (the burst notes its last pass, the per-pass loop updates at each), and a
         # quiet version has no turbulence (only a registry change, between frames or by a hook,
         # could start it; a hook keeps the note)
-        faults = self.faults
+        faults = self._faults
         if self.params.version == self._faults_quiet_version:
-            if self.spins_per_frame == 1 or self.physics_hooks:
+            if self.spins_per_frame == 1 or self._physics_hooks:
                 faults.note_update(start)
         else:
             faults.update(start)
@@ -196,7 +214,7 @@ class Simulation:
             self.reboot()
             return self.outcome
         pulses = hal.pwm.pulses_us
-        filters = self.pwm_filters
+        filters = self._pwm_filters
         if filters:                              # (no loop set up for the usual empty list)
             for f in filters:
                 pulses = f(list(pulses))
@@ -207,8 +225,8 @@ class Simulation:
         bad = pl.y_mv[_Y_CRASHED] != 0.0 if ran == SURE_FINITE and not filters \
             else pl.crashed_or_not_finite()
         self.frames += 1
-        if self.recorder is not None:
-            self.recorder.record(self)
+        if self._recorder is not None:
+            self._recorder.record(self)
         if not bad:
             return self.outcome
         if pl.crashed:
@@ -226,13 +244,13 @@ class Simulation:
         """The frame's main-loop passes one by one (the reference path; the first pass's fault
         update is done): advance the plant to the pass's instant, show the chips its truth,
         let the firmware oversample."""
-        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        pl, clock, fw, hal = self._plant, self._clock, self._firmware, self._hal
         for k in range(1, self.spins_per_frame + 1):
             target = start + self.frame_us * k // self.spins_per_frame
             n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
             if k > 1:
-                self.faults.update(clock.now_us())
-            for hook in self.physics_hooks:
+                self._faults.update(clock.now_us())
+            for hook in self._physics_hooks:
                 hook(self)
             if n > 0:
                 pl.advance(n)
@@ -265,7 +283,7 @@ class Simulation:
         dur = self.scenario.duration_s if duration_s is None else duration_s
         end_us = self.clock.now_us() + int(round(dur * 1e6)) if math.isfinite(dur) else None
         self.outcome = SimOutcome.RUNNING
-        clock, step = self.clock, self.step_frame
+        clock, step = self._clock, self.step_frame
         while end_us is None or clock.now_us() < end_us:
             out = step()
             if out is _RUNNING:

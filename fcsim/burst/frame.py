@@ -292,18 +292,16 @@ class FrameBurst:
         the firmware's tick is Firmware's own, else True."""
         fast = self._fast
         if fast is not None:
-            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, kargs, note, note_off, tally, tick_keys, dg, da, d0, n0, d1, n1,
-             d2, n2, d3, n3, d4, n4) = fast
+            (owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
+             tally, tick_keys, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
-            # bus's registrations and answers, the bursts' activity, the board's reference mode),
-            # the held chips (a chip's own code releases them, which drops the stamp; a new noise
-            # sigma moves the epoch), the same objects, no hook and no shadowing attribute
-            if registry.version == version and self._noise_ok and _EPOCH.value == e0 \
-                    and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
-                    and sim.hal is hal and sim.clock is clock and sim.faults is faults \
+            # bus's registrations and answers, the bursts' activity, the board's reference mode,
+            # the simulation's parts and its hooks: Simulation's properties), the held chips (a
+            # chip's own code releases them, which drops the stamp; a new noise sigma moves the
+            # epoch), the same simulation, healthy drivers and no shadowing attribute
+            if registry.version == version and self._noise_ok and _EPOCH.value == e0 and sim is owner \
                     and pl._fault_epoch == fault_epoch and dg.healthy and da.healthy \
                     and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
                 ctl = self._ctl_mv
@@ -317,6 +315,7 @@ class FrameBurst:
                 stop = ctl[_C_STOP]
                 if stop != _STOP_NONE:
                     self._fast = None
+                    faults = sim.faults
                     return self._pass_tail(sim, start_us, end_us, ctl[_C_DONE], stop, version, registry,
                                            faults.plant_epoch, faults.nack_epoch)
                 clock._now_us = end_us       # SimClock.advance over the passes (forward only)
@@ -326,9 +325,10 @@ class FrameBurst:
                 mag._t_us = end_us
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
-                if tally is not None:        # the kernel served both bursts into the drivers' FIFOs
-                    tally.frames += 1        # (the bus folds the frame's transactions in when read)
+                if tally.__class__ is FrameTally:    # the kernel served both bursts into the drivers'
+                    tally.frames += 1        # FIFOs (the bus folds the frame's transactions in when read)
                     return SURE_FINITE if sure and "tick" not in tick_keys else True
+                serve, hg, ha, fw = tally    # (no FIFO: the bus's bound serve and the drivers' add)
                 held = self._held_bytes.tobytes()
                 k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
@@ -498,7 +498,8 @@ class FrameBurst:
         board, bus, registry = hal.board, hal.i2c, faults.registry
         hg, ha = engine[0], engine[1]
         plan = bus.periodic_frame_plan((hg, ha), self.passes)
-        if plan is None or quiet != registry.version or faults.plant_epoch != plant_epoch \
+        # (only a simulation whose parts move the epoch when set: Simulation's properties)
+        if plan is None or not getattr(type(sim), "parts_move_epoch", False) or quiet != registry.version or faults.plant_epoch != plant_epoch \
                 or faults.nack_epoch != nack_epoch or self._held is None:
             self._fast = None
             return
@@ -513,13 +514,16 @@ class FrameBurst:
         # runner's question: then the frame does not vouch for the state, see SURE_FINITE)
         tick_keys = vars(fw).keys() if type(fw).tick is Firmware.tick else ("tick",)
         tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
-        self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
-                      accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
+        if tally is None:                    # the bus's bound serve and the drivers' add_passes
+            tally = (bus.periodic_frame_server(plan), hg, ha, fw)
+        # (the simulation's parts, hooks and filters are set through properties that move the
+        # sensor epoch, so the stamp holds the epoch and the simulation instead of each part)
+        self._fast = (sim, registry, quiet, _EPOCH.value, pl, plant_epoch, fw.imu.gyro, fw.imu.accel,
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
-                      tally, tick_keys, fw.imu.gyro, fw.imu.accel, *shadows)
+                       self._held_bytes, self._fifo), sim.clock, board.mag, note,
+                      self._pass_us[-2] if self.passes > 1 else 0, tally, tick_keys, *shadows)
 
     def _fifo_plan(self, bus, plan, accel, gyro, fw):
         """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):
