@@ -77,9 +77,12 @@ _C_FIFO_A, _C_FIFO_G, _C_CLEAR_A, _C_CLEAR_G = BK.C_FIFO_A, BK.C_FIFO_G, BK.C_CL
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
-#: methods a test or a benchmark may shadow on an instance; the burst then stands aside
+#: methods a test or a benchmark may shadow on an instance; the burst then stands aside:
+#: per object of (plant, HAL, board, accel, gyro), the names (the stamped check in
+#: :meth:`FrameBurst.run` spells them out; tests/perf/test_guard11_stamp.py shadows each)
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
+_SHADOWABLE = (_PLANT_METHODS, ("update_sensors",), ("update",), _CHIP_METHODS, _CHIP_METHODS)
 
 
 #: :meth:`FrameBurst.run`'s answer for an engine frame (stamped or stamping) whose kernel vouched for the plant's state
@@ -200,9 +203,9 @@ class FrameBurst:
             type(board.mag) is Hmc5883lChip and type(sim.clock) is SimClock
         # instance attributes that would shadow a method (a reference view, a truth hook)
         # (per object: its live attribute names and the method names they must not hold)
-        self._shadows = tuple((vars(obj).keys(), frozenset(names)) for obj, names in (
-            (pl, _PLANT_METHODS), (hal, ("update_sensors",)), (board, ("update",)),
-            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)))
+        self._shadow_dicts = tuple(vars(obj) for obj in (pl, hal, board, board.accel, board.gyro))
+        self._shadows = tuple((d.keys(), frozenset(names)) for d, names in zip(self._shadow_dicts,
+                                                                               _SHADOWABLE))
         frame_us, passes = sim.frame_us, self.passes
         offsets = [frame_us * k // passes for k in range(passes + 1)]
         self._offsets = offsets[1:]
@@ -293,17 +296,22 @@ class FrameBurst:
         fast = self._fast
         if fast is not None:
             (owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
-             tally, tick_keys, d0, n0, d1, n1, d2, n2, d3, n3, d4, n4) = fast
+             tally, tick_keys, pd, hd, bd, ad, gd) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
             # bus's registrations and answers, the bursts' activity, the board's reference mode,
             # the simulation's parts and its hooks: Simulation's properties), the held chips (a
             # chip's own code releases them, which drops the stamp; a new noise sigma moves the
-            # epoch), the same simulation, healthy drivers and no shadowing attribute
+            # epoch), the same simulation, healthy drivers and no shadowing attribute (the names
+            # of _PLANT_METHODS, the HAL's and the board's, _CHIP_METHODS, written out: a
+            # membership test in each instance dict costs a third of a keys view's isdisjoint call)
             if registry.version == version and self._noise_ok and _EPOCH.value == e0 and sim is owner \
                     and pl._fault_epoch == fault_epoch and dg.healthy and da.healthy \
-                    and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
+                    and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
+                    and "update" not in bd and "sample" not in ad and "set_input" not in ad \
+                    and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
+                    and "read_registers" not in gd:
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
                 sure = BK.frame_burst(*kargs)    # (C_LAY is still set from the stamping frame)
@@ -505,9 +513,6 @@ class FrameBurst:
             return
         accel, gyro = board.accel, board.gyro
         regs = self._regs
-        shadows = []
-        for keys, names in self._shadows:
-            shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
         # the firmware's live attribute names while its class's tick is Firmware's (a tick
         # shadowed on the instance, or a subclass's, may run code between the kernel and the
@@ -523,7 +528,8 @@ class FrameBurst:
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
                        self._held_bytes, self._fifo), sim.clock, board.mag, note,
-                      self._pass_us[-2] if self.passes > 1 else 0, tally, tick_keys, *shadows)
+                      self._pass_us[-2] if self.passes > 1 else 0, tally, tick_keys,
+                      *self._shadow_dicts)     # (the live instance dicts run tests the names in)
 
     def _fifo_plan(self, bus, plan, accel, gyro, fw):
         """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):

@@ -17,7 +17,8 @@ from fcsim.burst.frame import compiled
 from fcsim.recorder import Recorder
 from fcsim.scenario import Scenario
 from fcsim.sensors.sim_epoch import SENSOR_EPOCH, EpochList
-from tests.perf.test_pass_batch import PATHS, _same, _sim, _state
+from fcsim.burst.frame import _SHADOWABLE
+from tests.perf.test_pass_batch import PATHS, _same, _shadow, _sim, _state, _unshadow
 
 pytestmark = pytest.mark.skipif(not compiled(), reason="the burst runs only with compiled kernels")
 
@@ -63,9 +64,9 @@ _BREAKERS = {
 }
 
 
-@pytest.mark.parametrize("loop_rate_hz", [100, 400])
-def test_each_part_set_or_list_changed_drops_the_stamp_and_equals_the_reference(loop_rate_hz):
-    lead = 0 if loop_rate_hz == 100 else 600      # (the boot calibration's frames first)
+def _fly_breakers(breakers, loop_rate_hz, frames, lead):
+    """Each path flown with ``breakers`` (frame after ``lead`` -> action); every frame equal to
+    the per-pass reference; the frames the engine path asked ``applies`` at."""
     rows, asked = {}, {}
     for path in PATHS:
         sim = _sim(path, Scenario.empty(4.0), loop_rate_hz, 5, 17)
@@ -78,21 +79,46 @@ def test_each_part_set_or_list_changed_drops_the_stamp_and_equals_the_reference(
                 return _applies(s)
             sim.burst.applies = spy
         out = []
-        for k in range(380 + lead):
-            if k - lead in _BREAKERS:
-                _BREAKERS[k - lead](sim)
+        for k in range(frames + lead):
+            if k - lead in breakers:
+                breakers[k - lead](sim)
             sim.step_frame()
             out.append(_state(sim))
         rows[path], asked[path] = out, seen
         if path == "engine":
             assert sim.burst.frames_engine > 150
     _same(rows)
-    seen = asked["engine"]
+    return asked["engine"]
+
+
+@pytest.mark.parametrize("loop_rate_hz", [100, 400])
+def test_each_part_set_or_list_changed_drops_the_stamp_and_equals_the_reference(loop_rate_hz):
+    lead = 0 if loop_rate_hz == 100 else 600      # (the boot calibration's frames first)
+    seen = _fly_breakers(_BREAKERS, loop_rate_hz, 380, lead)
     missed = [k for k in _BREAKERS if k + lead not in seen]
     assert missed == [], f"frames {missed} kept the stamp after a part or a list moved"
     # between the breakers the engine frames follow each other on the stamp alone
     assert len([k for k in range(200 + lead, 260 + lead) if k not in seen]) > 50
     assert len([k for k in range(310 + lead, 380 + lead) if k not in seen]) > 60
+
+
+_OBJECTS = (lambda s: s.plant, lambda s: s.hal, lambda s: s.hal.board, lambda s: s.hal.board.accel,
+            lambda s: s.hal.board.gyro)
+
+
+def test_each_shadowable_method_shadowed_and_deleted_drops_the_stamp():
+    """Every name the stamped check spells out, on its object: an instance attribute set (calling
+    the method it shadows, so the flight is unchanged) and deleted two frames later."""
+    breakers, k = {}, 250
+    for obj_of, names in zip(_OBJECTS, _SHADOWABLE):
+        for name in names:
+            breakers[k], breakers[k + 2] = _shadow(obj_of, name), _unshadow(obj_of, name)
+            k += 5
+    assert len(breakers) == 20
+    seen = _fly_breakers(breakers, 100, k + 20, 0)
+    missed = [k for k in breakers if k not in seen]
+    assert missed == [], f"frames {missed} kept the stamp after a shadow was set or deleted"
+    assert len([k for k in range(200, 250) if k not in seen]) > 40
 
 
 def test_epoch_list_moves_the_epoch_on_every_change_in_place():
