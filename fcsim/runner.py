@@ -30,6 +30,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from fcsim.burst import kernel as _BK
 from fcsim.burst.frame import SURE_FINITE, FrameBurst
 from fcsim.burst.frame import compiled as frame_burst_compiled
 from fcsim.clock import SimClock
@@ -42,6 +43,7 @@ from fcsim.plant.layout import Y_CRASHED as _Y_CRASHED
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
 from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
+from fcsim.sensors.sim_epoch import SENSOR_EPOCH as _EPOCH
 from fcsim.sensors.sim_epoch import EpochList, epoch_moving, epoch_moving_list
 from firmware_model.firmware import Firmware
 from firmware_model.messages import FlightMode
@@ -62,6 +64,9 @@ class SimOutcome(enum.Enum):
 
 
 _RUNNING, _NAN, _CRASHED = SimOutcome.RUNNING, SimOutcome.NAN, SimOutcome.CRASHED
+#: the burst kernel's control slots the stamped frame reads and writes (module constants)
+_C_PLANT_US, _C_START_US, _C_HEAD, _C_NOISE_OK, _C_STOP, _C_DONE, _STOP_NONE = (
+    _BK.C_PLANT_US, _BK.C_START_US, _BK.C_HEAD, _BK.C_NOISE_OK, _BK.C_STOP, _BK.C_DONE, _BK.STOP_NONE)
 
 
 class Simulation:
@@ -102,7 +107,7 @@ class Simulation:
         if scenario is not None and any(s.fault for s in scenario.steps) and \
                 not any(d.name in SIM_PARAM_NAMES for d in extra):
             extra += SIM_PARAMS              # a scenario's fault steps need the SIM_ set
-        self.params = ParamRegistry(tuple(FIRMWARE_PARAMS) + extra)
+        self._params = ParamRegistry(tuple(FIRMWARE_PARAMS) + extra)
         #: SIM_* fault and environment injection (fcsim/faults.py): the plant and every
         #: HAL device ask it; inert when the registry holds no SIM_ parameters
         self.faults = SimFaults(self.params, np.random.default_rng((seed, 0xFA17)))
@@ -157,6 +162,7 @@ class Simulation:
     # reads the underlying attributes.
     #: (the frame burst stamps a frame only for a simulation that says so)
     parts_move_epoch = True
+    params = epoch_moving("_params", "The parameter registry (firmware and SIM_* parameters).")
     plant = epoch_moving("_plant", "The vehicle's plant (fcsim.plant.vehicle.Plant).")
     firmware = epoch_moving("_firmware", "The firmware flown (a new one after a reboot).")
     hal = epoch_moving("_hal", "The simulated HAL the firmware sees (fcsim.hal_sim.SimHal).")
@@ -184,6 +190,61 @@ class Simulation:
     # -- stepping ------------------------------------------------------------------------
     def step_frame(self) -> SimOutcome:
         """Advance one firmware frame."""
+        burst = self.burst
+        fast = None if burst is None else burst._fast
+        if fast is not None and fast[0] is not None:
+            # The stamped frame written out (FrameBurst._stamp said "straight": FIFO frames, more
+            # than one pass, no PWM filter, no recorder, the registry the fault state reads): the
+            # burst's stamped check and kernel call (FrameBurst.run, where the same lines stand
+            # with their reasons), then the frame's tail -- no run call, no second look at the
+            # fault state's version (the stamp's quiet version is the one this frame's first
+            # update would skip at), no first-pass note (more than one pass, no hook: see below),
+            # the clock read directly (a SimClock: the burst's structural condition)
+            (own, owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
+             tally, tick_keys, pd, hd, bd, ad, gd) = fast
+            start = clock._now_us
+            # (``own``: the burst's instance dict -- a run shadowed there, a test's spy, is called)
+            if start < self._scenario_due_us and registry.version == version and burst._noise_ok \
+                    and "run" not in own \
+                    and _EPOCH.value == e0 and self is owner and pl._fault_epoch == fault_epoch \
+                    and dg.healthy and da.healthy \
+                    and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
+                    and "update" not in bd and "sample" not in ad and "set_input" not in ad \
+                    and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
+                    and "read_registers" not in gd:
+                ctl = burst._ctl_mv
+                ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start, pl._delay_head
+                sure = _BK.frame_burst(*kargs)
+                pl.time_us = ctl[_C_PLANT_US]
+                pl._delay_head = ctl[_C_HEAD]
+                burst._noise_ok = ctl[_C_NOISE_OK]
+                stop = ctl[_C_STOP]
+                end_us = start + self.frame_us
+                if stop != _STOP_NONE:           # (a sample not quantised: the passes' tail)
+                    burst._fast = None
+                    faults = self._faults
+                    burst._pass_tail(self, start, end_us, ctl[_C_DONE], stop, version, registry,
+                                     faults.plant_epoch, faults.nack_epoch)
+                    return self._frame_tail(pl, self._firmware, self._hal, True)
+                clock._now_us = end_us
+                due = mag._due_us
+                if due is not None and due <= end_us:
+                    burst._mag_passes(mag, start)
+                mag._t_us = end_us
+                note(start + note_off)
+                tally.frames += 1
+                fw, hal = self._firmware, self._hal
+                hal.update_slow()
+                fw.tick()
+                if fw.reboot_requested:
+                    self.reboot()
+                    return self.outcome
+                pl.set_pwm_channels(hal.pwm.pulses_us)
+                self.frames += 1
+                if (pl.y_mv[_Y_CRASHED] != 0.0) if sure and "tick" not in tick_keys \
+                        else pl.crashed_or_not_finite():
+                    return self._bad_frame(pl, fw)
+                return self.outcome
         pl, clock, fw, hal = self._plant, self._clock, self._firmware, self._hal
         start = clock.now_us()
         if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
@@ -196,18 +257,22 @@ class Simulation:
         # quiet version has no turbulence (only a registry change, between frames or by a hook,
         # could start it; a hook keeps the note)
         faults = self._faults
-        if self.params.version == self._faults_quiet_version:
+        if self._params.version == self._faults_quiet_version:
             if self.spins_per_frame == 1 or self._physics_hooks:
                 faults.note_update(start)
         else:
             faults.update(start)
             self._faults_quiet_version = faults.quiet_version()
-        burst = self.burst
         ran = False if burst is None else burst.run(self, start)   # the sim side in one call
         if not ran:                              # the same passes one by one
             self._passes(start)
             if burst is not None:
                 burst.frames_per_pass += 1
+        return self._frame_tail(pl, fw, hal, ran)
+
+    def _frame_tail(self, pl, fw, hal, ran) -> SimOutcome:
+        """After the frame's passes: the slow devices, the firmware's tick, a reboot, the PWM
+        hand-off, the crash and NaN question and the recorder."""
         hal.update_slow()
         fw.tick()
         if fw.reboot_requested:
@@ -229,6 +294,11 @@ class Simulation:
             self._recorder.record(self)
         if not bad:
             return self.outcome
+        return self._bad_frame(pl, fw)
+
+    def _bad_frame(self, pl, fw) -> SimOutcome:
+        """A frame that ended crashed or with a state not finite: the outcome (and the
+        firmware told of a first crash)."""
         if pl.crashed:
             if self.crash is None:
                 # the simulation's crash detector: tell the firmware (STATUSTEXT, EMERGENCY,

@@ -295,7 +295,7 @@ class FrameBurst:
         the firmware's tick is Firmware's own, else True."""
         fast = self._fast
         if fast is not None:
-            (owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
+            (_, owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
              tally, tick_keys, pd, hd, bd, ad, gd) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
@@ -523,7 +523,15 @@ class FrameBurst:
             tally = (bus.periodic_frame_server(plan), hg, ha, fw)
         # (the simulation's parts, hooks and filters are set through properties that move the
         # sensor epoch, so the stamp holds the epoch and the simulation instead of each part)
-        self._fast = (sim, registry, quiet, _EPOCH.value, pl, plant_epoch, fw.imu.gyro, fw.imu.accel,
+        # the first value says whether the runner may fly the next frames straight (Simulation.
+        # step_frame's stamped frame: this check and the kernel written into the frame, no run
+        # call): FIFO frames, more than one pass (the frame's first fault note is left out, see
+        # step_frame), no PWM filter and no recorder (set later, they move the epoch), the
+        # registry the runner asks the fault state's
+        straight = type(tally) is FrameTally and self.passes > 1 and not sim.pwm_filters \
+            and sim.recorder is None and sim.params is registry
+        # (the first value is then the burst's instance dict: the runner calls a run shadowed there)
+        self._fast = (vars(self) if straight else None, sim, registry, quiet, _EPOCH.value, pl, plant_epoch, fw.imu.gyro, fw.imu.accel,
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
