@@ -10,7 +10,9 @@ simulated side of all the frame's passes in one compiled call; the bus then serv
 the firmware's registered periodic reads of every pass (``PeriodicI2c`` in
 :mod:`firmware_model.hal`) and the firmware takes them in one ``spin``, bit for bit
 what the per-pass loop's reads return.  The per-pass loop is the reference and runs
-on every other frame.
+on every other frame.  While a burst frame's stamp holds and its drivers' FIFOs take the
+passes' sums, :meth:`Simulation.step_frame` checks the stamp and calls the burst kernel
+itself (the straight frame: no fault-version question, no ``FrameBurst.run`` call).
 Nothing here reads the wall clock: real-time pacing is an optional
 ``WallPacer``, and the same seed gives an identical recording.
 

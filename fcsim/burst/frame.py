@@ -37,9 +37,13 @@ format, else the bytes); the firmware's one ``spin`` then has nothing left to re
 An engine frame stamps what it found true (:meth:`FrameBurst._stamp`); while the stamp holds
 (one expression: the registry still at the version the fault state was quiet at, the sensor
 side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH`` (which a chip's new noise sigma also
-moves), the same objects, the held chips, no hook, no shadowing attribute) the next frame goes
-straight to the kernel and the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
-(tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
+moves, and ``Simulation`` when one of its parts is set or its hooks or PWM filters change), the
+same simulation, the held chips, no shadowing attribute) the next frame goes straight to the
+kernel and the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
+(tests/perf/test_pass_batch.py and test_guard11_stamp.py move each input once and check the
+frame asks again).  On FIFO frames with more than one pass, no PWM filter and no recorder the
+runner itself checks the stamp and calls the kernel (``Simulation.step_frame``'s straight frame,
+tests/perf/test_guard11_straight.py).
 
 On a stamped frame whose drivers adopted their bursts' FIFO slots (``SimPeriodicRead.fifo``,
 ``fifo_axes``: the drivers' sums and counts live in the bus's FIFO block, as a chip FIFO's
@@ -507,7 +511,8 @@ class FrameBurst:
         hg, ha = engine[0], engine[1]
         plan = bus.periodic_frame_plan((hg, ha), self.passes)
         # (only a simulation whose parts move the epoch when set: Simulation's properties)
-        if plan is None or not getattr(type(sim), "parts_move_epoch", False) or quiet != registry.version or faults.plant_epoch != plant_epoch \
+        if plan is None or not getattr(type(sim), "parts_move_epoch", False) \
+                or quiet != registry.version or faults.plant_epoch != plant_epoch \
                 or faults.nack_epoch != nack_epoch or self._held is None:
             self._fast = None
             return
@@ -531,7 +536,8 @@ class FrameBurst:
         straight = type(tally) is FrameTally and self.passes > 1 and not sim.pwm_filters \
             and sim.recorder is None and sim.params is registry
         # (the first value is then the burst's instance dict: the runner calls a run shadowed there)
-        self._fast = (vars(self) if straight else None, sim, registry, quiet, _EPOCH.value, pl, plant_epoch, fw.imu.gyro, fw.imu.accel,
+        self._fast = (vars(self) if straight else None, sim, registry, quiet, _EPOCH.value, pl,
+                      plant_epoch, fw.imu.gyro, fw.imu.accel,
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
