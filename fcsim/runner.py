@@ -10,7 +10,9 @@ simulated side of all the frame's passes in one compiled call; the bus then serv
 the firmware's registered periodic reads of every pass (``PeriodicI2c`` in
 :mod:`firmware_model.hal`) and the firmware takes them in one ``spin``, bit for bit
 what the per-pass loop's reads return.  The per-pass loop is the reference and runs
-on every other frame.
+on every other frame.  While a burst frame's stamp holds and its drivers' FIFOs take the
+passes' sums, :meth:`Simulation.step_frame` checks the stamp and calls the burst kernel
+itself (the straight frame: no fault-version question, no ``FrameBurst.run`` call).
 Nothing here reads the wall clock: real-time pacing is an optional
 ``WallPacer``, and the same seed gives an identical recording.
 
@@ -30,6 +32,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from fcsim.burst import kernel as _BK
 from fcsim.burst.frame import SURE_FINITE, FrameBurst
 from fcsim.burst.frame import compiled as frame_burst_compiled
 from fcsim.clock import SimClock
@@ -42,6 +45,8 @@ from fcsim.plant.layout import Y_CRASHED as _Y_CRASHED
 from fcsim.plant.vehicle import Plant
 from fcsim.recorder import Recorder
 from fcsim.scenario import GESTURE_HOLD_US, Scenario, Step
+from fcsim.sensors.sim_epoch import SENSOR_EPOCH as _EPOCH
+from fcsim.sensors.sim_epoch import EpochList, epoch_moving, epoch_moving_list
 from firmware_model.firmware import Firmware
 from firmware_model.messages import FlightMode
 from firmware_model.param_defs import FIRMWARE_PARAMS
@@ -61,6 +66,9 @@ class SimOutcome(enum.Enum):
 
 
 _RUNNING, _NAN, _CRASHED = SimOutcome.RUNNING, SimOutcome.NAN, SimOutcome.CRASHED
+#: the burst kernel's control slots the stamped frame reads and writes (module constants)
+_C_PLANT_US, _C_START_US, _C_HEAD, _C_NOISE_OK, _C_STOP, _C_DONE, _STOP_NONE = (
+    _BK.C_PLANT_US, _BK.C_START_US, _BK.C_HEAD, _BK.C_NOISE_OK, _BK.C_STOP, _BK.C_DONE, _BK.STOP_NONE)
 
 
 class Simulation:
@@ -92,11 +100,8 @@ class Simulation:
                  extra_params: Iterable[ParamDef] = (),
                  recorder: Recorder | None = None, scenario: Scenario | None = None,
                  stopwatch=None, profile: str = "fcsim") -> None:
-        #: callables ``hook(sim)`` run before every plant advance (each loop pass), after
-        #: the fault state's update: truth models outside the effect library, sweep faults
-        self.physics_hooks: list[Callable[["Simulation"], None]] = []
-        #: callables ``f(pulses_us) -> pulses_us`` between the PWM outputs and the ESCs
-        self.pwm_filters: list[Callable[[list[int]], list[int]]] = []
+        self._physics_hooks: list[Callable[["Simulation"], None]] = EpochList()
+        self._pwm_filters: list[Callable[[list[int]], list[int]]] = EpochList()
         self.vehicle = vehicle
         self.seed = seed
         self.clock = SimClock()
@@ -104,7 +109,7 @@ class Simulation:
         if scenario is not None and any(s.fault for s in scenario.steps) and \
                 not any(d.name in SIM_PARAM_NAMES for d in extra):
             extra += SIM_PARAMS              # a scenario's fault steps need the SIM_ set
-        self.params = ParamRegistry(tuple(FIRMWARE_PARAMS) + extra)
+        self._params = ParamRegistry(tuple(FIRMWARE_PARAMS) + extra)
         #: SIM_* fault and environment injection (fcsim/faults.py): the plant and every
         #: HAL device ask it; inert when the registry holds no SIM_ parameters
         self.faults = SimFaults(self.params, np.random.default_rng((seed, 0xFA17)))
@@ -153,6 +158,27 @@ class Simulation:
         if recorder is not None:
             recorder.meta.update({"vehicle": vehicle.name, "seed": seed, "loop_rate_hz": loop_rate_hz})
 
+    # The parts the frame burst's stamp rests on: setting one (or changing the hooks' or the
+    # filters' lists in place, EpochList) moves the sensor epoch, so a stamped frame compares
+    # one integer instead of each object (fcsim/sensors/sim_epoch.py).  The frame's own code
+    # reads the underlying attributes.
+    #: (the frame burst stamps a frame only for a simulation that says so)
+    parts_move_epoch = True
+    params = epoch_moving("_params", "The parameter registry (firmware and SIM_* parameters).")
+    plant = epoch_moving("_plant", "The vehicle's plant (fcsim.plant.vehicle.Plant).")
+    firmware = epoch_moving("_firmware", "The firmware flown (a new one after a reboot).")
+    hal = epoch_moving("_hal", "The simulated HAL the firmware sees (fcsim.hal_sim.SimHal).")
+    clock = epoch_moving("_clock", "The simulated clock (integer µs).")
+    faults = epoch_moving("_faults", "The SIM_* fault and environment state (fcsim.faults.SimFaults).")
+    recorder = epoch_moving("_recorder", "The flight recorder, or None.")
+    physics_hooks = epoch_moving_list(
+        "_physics_hooks", "Callables ``hook(sim)`` run before every plant advance (each loop pass), "
+        "after the fault state's update: truth models outside the effect library, sweep faults "
+        "(a list: appended to in place, or set).")
+    pwm_filters = epoch_moving_list(
+        "_pwm_filters", "Callables ``f(pulses_us) -> pulses_us`` between the PWM outputs and the "
+        "ESCs (a list: appended to in place, or set).")
+
     def add_tasks(self, tasks: Iterable[Task]) -> None:
         """Append rows to the firmware's task table (ArduCopter's GCS tasks are rows of
         the same table).  They run from the next frame on and survive a reboot.
@@ -166,7 +192,62 @@ class Simulation:
     # -- stepping ------------------------------------------------------------------------
     def step_frame(self) -> SimOutcome:
         """Advance one firmware frame."""
-        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        burst = self.burst
+        fast = None if burst is None else burst._fast
+        if fast is not None and fast[0] is not None:
+            # The stamped frame written out (FrameBurst._stamp said "straight": FIFO frames, more
+            # than one pass, no PWM filter, no recorder, the registry the fault state reads): the
+            # burst's stamped check and kernel call (FrameBurst.run, where the same lines stand
+            # with their reasons), then the frame's tail -- no run call, no second look at the
+            # fault state's version (the stamp's quiet version is the one this frame's first
+            # update would skip at), no first-pass note (more than one pass, no hook: see below),
+            # the clock read directly (a SimClock: the burst's structural condition)
+            (own, owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
+             tally, tick_keys, pd, hd, bd, ad, gd) = fast
+            start = clock._now_us
+            # (``own``: the burst's instance dict -- a run shadowed there, a test's spy, is called)
+            if start < self._scenario_due_us and registry.version == version and burst._noise_ok \
+                    and "run" not in own \
+                    and _EPOCH.value == e0 and self is owner and pl._fault_epoch == fault_epoch \
+                    and dg.healthy and da.healthy \
+                    and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
+                    and "update" not in bd and "sample" not in ad and "set_input" not in ad \
+                    and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
+                    and "read_registers" not in gd:
+                ctl = burst._ctl_mv
+                ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start, pl._delay_head
+                sure = _BK.frame_burst(*kargs)
+                pl.time_us = ctl[_C_PLANT_US]
+                pl._delay_head = ctl[_C_HEAD]
+                burst._noise_ok = ctl[_C_NOISE_OK]
+                stop = ctl[_C_STOP]
+                end_us = start + self.frame_us
+                if stop != _STOP_NONE:           # (a sample not quantised: the passes' tail)
+                    burst._fast = None
+                    faults = self._faults
+                    burst._pass_tail(self, start, end_us, ctl[_C_DONE], stop, version, registry,
+                                     faults.plant_epoch, faults.nack_epoch)
+                    return self._frame_tail(pl, self._firmware, self._hal, True)
+                clock._now_us = end_us
+                due = mag._due_us
+                if due is not None and due <= end_us:
+                    burst._mag_passes(mag, start)
+                mag._t_us = end_us
+                note(start + note_off)
+                tally.frames += 1
+                fw, hal = self._firmware, self._hal
+                hal.update_slow()
+                fw.tick()
+                if fw.reboot_requested:
+                    self.reboot()
+                    return self.outcome
+                pl.set_pwm_channels(hal.pwm.pulses_us)
+                self.frames += 1
+                if (pl.y_mv[_Y_CRASHED] != 0.0) if sure and "tick" not in tick_keys \
+                        else pl.crashed_or_not_finite():
+                    return self._bad_frame(pl, fw)
+                return self.outcome
+        pl, clock, fw, hal = self._plant, self._clock, self._firmware, self._hal
         start = clock.now_us()
         if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
             self._apply_scenario()
@@ -177,26 +258,30 @@ class Simulation:
         # instants (the burst notes its last pass, the per-pass loop updates at each), and a
         # quiet version has no turbulence (only a registry change, between frames or by a hook,
         # could start it; a hook keeps the note)
-        faults = self.faults
-        if self.params.version == self._faults_quiet_version:
-            if self.spins_per_frame == 1 or self.physics_hooks:
+        faults = self._faults
+        if self._params.version == self._faults_quiet_version:
+            if self.spins_per_frame == 1 or self._physics_hooks:
                 faults.note_update(start)
         else:
             faults.update(start)
             self._faults_quiet_version = faults.quiet_version()
-        burst = self.burst
         ran = False if burst is None else burst.run(self, start)   # the sim side in one call
         if not ran:                              # the same passes one by one
             self._passes(start)
             if burst is not None:
                 burst.frames_per_pass += 1
+        return self._frame_tail(pl, fw, hal, ran)
+
+    def _frame_tail(self, pl, fw, hal, ran) -> SimOutcome:
+        """After the frame's passes: the slow devices, the firmware's tick, a reboot, the PWM
+        hand-off, the crash and NaN question and the recorder."""
         hal.update_slow()
         fw.tick()
         if fw.reboot_requested:
             self.reboot()
             return self.outcome
         pulses = hal.pwm.pulses_us
-        filters = self.pwm_filters
+        filters = self._pwm_filters
         if filters:                              # (no loop set up for the usual empty list)
             for f in filters:
                 pulses = f(list(pulses))
@@ -207,10 +292,15 @@ class Simulation:
         bad = pl.y_mv[_Y_CRASHED] != 0.0 if ran == SURE_FINITE and not filters \
             else pl.crashed_or_not_finite()
         self.frames += 1
-        if self.recorder is not None:
-            self.recorder.record(self)
+        if self._recorder is not None:
+            self._recorder.record(self)
         if not bad:
             return self.outcome
+        return self._bad_frame(pl, fw)
+
+    def _bad_frame(self, pl, fw) -> SimOutcome:
+        """A frame that ended crashed or with a state not finite: the outcome (and the
+        firmware told of a first crash)."""
         if pl.crashed:
             if self.crash is None:
                 # the simulation's crash detector: tell the firmware (STATUSTEXT, EMERGENCY,
@@ -226,13 +316,13 @@ class Simulation:
         """The frame's main-loop passes one by one (the reference path; the first pass's fault
         update is done): advance the plant to the pass's instant, show the chips its truth,
         let the firmware oversample."""
-        pl, clock, fw, hal = self.plant, self.clock, self.firmware, self.hal
+        pl, clock, fw, hal = self._plant, self._clock, self._firmware, self._hal
         for k in range(1, self.spins_per_frame + 1):
             target = start + self.frame_us * k // self.spins_per_frame
             n = (target - pl.time_us + pl.dt_us - 1) // pl.dt_us
             if k > 1:
-                self.faults.update(clock.now_us())
-            for hook in self.physics_hooks:
+                self._faults.update(clock.now_us())
+            for hook in self._physics_hooks:
                 hook(self)
             if n > 0:
                 pl.advance(n)
@@ -265,7 +355,7 @@ class Simulation:
         dur = self.scenario.duration_s if duration_s is None else duration_s
         end_us = self.clock.now_us() + int(round(dur * 1e6)) if math.isfinite(dur) else None
         self.outcome = SimOutcome.RUNNING
-        clock, step = self.clock, self.step_frame
+        clock, step = self._clock, self.step_frame
         while end_us is None or clock.now_us() < end_us:
             out = step()
             if out is _RUNNING:

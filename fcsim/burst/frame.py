@@ -37,9 +37,13 @@ format, else the bytes); the firmware's one ``spin`` then has nothing left to re
 An engine frame stamps what it found true (:meth:`FrameBurst._stamp`); while the stamp holds
 (one expression: the registry still at the version the fault state was quiet at, the sensor
 side's epoch ``fcsim.sensors.sim_epoch.SENSOR_EPOCH`` (which a chip's new noise sigma also
-moves), the same objects, the held chips, no hook, no shadowing attribute) the next frame goes
-straight to the kernel and the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
-(tests/perf/test_pass_batch.py moves each input once and checks the frame asks again).
+moves, and ``Simulation`` when one of its parts is set or its hooks or PWM filters change), the
+same simulation, the held chips, no shadowing attribute) the next frame goes straight to the
+kernel and the bus's serve, without :meth:`FrameBurst.applies` and the engine plan
+(tests/perf/test_pass_batch.py and test_guard11_stamp.py move each input once and check the
+frame asks again).  On FIFO frames with more than one pass, no PWM filter and no recorder the
+runner itself checks the stamp and calls the kernel (``Simulation.step_frame``'s straight frame,
+tests/perf/test_guard11_straight.py).
 
 On a stamped frame whose drivers adopted their bursts' FIFO slots (``SimPeriodicRead.fifo``,
 ``fifo_axes``: the drivers' sums and counts live in the bus's FIFO block, as a chip FIFO's
@@ -77,9 +81,12 @@ _C_FIFO_A, _C_FIFO_G, _C_CLEAR_A, _C_CLEAR_G = BK.C_FIFO_A, BK.C_FIFO_G, BK.C_CL
 _F_ALPHA, _F_SIGMA, _F_Y0, _F_Y1, _F_Y2 = BK.F_ALPHA, BK.F_SIGMA, BK.F_Y0, BK.F_Y1, BK.F_Y2
 _I_LPF_DT_US, _I_LPF_T_SET, _I_LPF_T_US, _I_NEXT_SET, _I_NEXT_US, _I_NOISE_I = (
     BK.I_LPF_DT_US, BK.I_LPF_T_SET, BK.I_LPF_T_US, BK.I_NEXT_SET, BK.I_NEXT_US, BK.I_NOISE_I)
-#: methods a test or a benchmark may shadow on an instance; the burst then stands aside
+#: methods a test or a benchmark may shadow on an instance; the burst then stands aside:
+#: per object of (plant, HAL, board, accel, gyro), the names (the stamped check in
+#: :meth:`FrameBurst.run` spells them out; tests/perf/test_guard11_stamp.py shadows each)
 _PLANT_METHODS = ("advance", "imu_view")
 _CHIP_METHODS = ("sample", "set_input", "read_registers")
+_SHADOWABLE = (_PLANT_METHODS, ("update_sensors",), ("update",), _CHIP_METHODS, _CHIP_METHODS)
 
 
 #: :meth:`FrameBurst.run`'s answer for an engine frame (stamped or stamping) whose kernel vouched for the plant's state
@@ -200,9 +207,9 @@ class FrameBurst:
             type(board.mag) is Hmc5883lChip and type(sim.clock) is SimClock
         # instance attributes that would shadow a method (a reference view, a truth hook)
         # (per object: its live attribute names and the method names they must not hold)
-        self._shadows = tuple((vars(obj).keys(), frozenset(names)) for obj, names in (
-            (pl, _PLANT_METHODS), (hal, ("update_sensors",)), (board, ("update",)),
-            (board.accel, _CHIP_METHODS), (board.gyro, _CHIP_METHODS)))
+        self._shadow_dicts = tuple(vars(obj) for obj in (pl, hal, board, board.accel, board.gyro))
+        self._shadows = tuple((d.keys(), frozenset(names)) for d, names in zip(self._shadow_dicts,
+                                                                               _SHADOWABLE))
         frame_us, passes = sim.frame_us, self.passes
         offsets = [frame_us * k // passes for k in range(passes + 1)]
         self._offsets = offsets[1:]
@@ -292,20 +299,23 @@ class FrameBurst:
         the firmware's tick is Firmware's own, else True."""
         fast = self._fast
         if fast is not None:
-            (pl, fw, hal, clock, faults, registry, version, e0, fault_epoch, accel, gyro, mag, hg,
-             ha, serve, kargs, note, note_off, tally, tick_keys, dg, da, d0, n0, d1, n1,
-             d2, n2, d3, n3, d4, n4) = fast
+            (_, owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
+             tally, tick_keys, pd, hd, bd, ad, gd) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
-            # bus's registrations and answers, the bursts' activity, the board's reference mode),
-            # the held chips (a chip's own code releases them, which drops the stamp; a new noise
-            # sigma moves the epoch), the same objects, no hook and no shadowing attribute
-            if registry.version == version and self._noise_ok and _EPOCH.value == e0 \
-                    and not sim.physics_hooks and sim.plant is pl and sim.firmware is fw \
-                    and sim.hal is hal and sim.clock is clock and sim.faults is faults \
+            # bus's registrations and answers, the bursts' activity, the board's reference mode,
+            # the simulation's parts and its hooks: Simulation's properties), the held chips (a
+            # chip's own code releases them, which drops the stamp; a new noise sigma moves the
+            # epoch), the same simulation, healthy drivers and no shadowing attribute (the names
+            # of _PLANT_METHODS, the HAL's and the board's, _CHIP_METHODS, written out: a
+            # membership test in each instance dict costs a third of a keys view's isdisjoint call)
+            if registry.version == version and self._noise_ok and _EPOCH.value == e0 and sim is owner \
                     and pl._fault_epoch == fault_epoch and dg.healthy and da.healthy \
-                    and d0(n0) and d1(n1) and d2(n2) and d3(n3) and d4(n4):
+                    and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
+                    and "update" not in bd and "sample" not in ad and "set_input" not in ad \
+                    and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
+                    and "read_registers" not in gd:
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
                 sure = BK.frame_burst(*kargs)    # (C_LAY is still set from the stamping frame)
@@ -317,6 +327,7 @@ class FrameBurst:
                 stop = ctl[_C_STOP]
                 if stop != _STOP_NONE:
                     self._fast = None
+                    faults = sim.faults
                     return self._pass_tail(sim, start_us, end_us, ctl[_C_DONE], stop, version, registry,
                                            faults.plant_epoch, faults.nack_epoch)
                 clock._now_us = end_us       # SimClock.advance over the passes (forward only)
@@ -326,9 +337,10 @@ class FrameBurst:
                 mag._t_us = end_us
                 if note is not None:         # the last pass's fault update, which would only note it
                     note(start_us + note_off)
-                if tally is not None:        # the kernel served both bursts into the drivers' FIFOs
-                    tally.frames += 1        # (the bus folds the frame's transactions in when read)
+                if tally.__class__ is FrameTally:    # the kernel served both bursts into the drivers'
+                    tally.frames += 1        # FIFOs (the bus folds the frame's transactions in when read)
                     return SURE_FINITE if sure and "tick" not in tick_keys else True
+                serve, hg, ha, fw = tally    # (no FIFO: the bus's bound serve and the drivers' add)
                 held = self._held_bytes.tobytes()
                 k = self._split
                 # (the kernel totalled each chip's words in its byte order: the drivers' formats)
@@ -498,28 +510,40 @@ class FrameBurst:
         board, bus, registry = hal.board, hal.i2c, faults.registry
         hg, ha = engine[0], engine[1]
         plan = bus.periodic_frame_plan((hg, ha), self.passes)
-        if plan is None or quiet != registry.version or faults.plant_epoch != plant_epoch \
+        # (only a simulation whose parts move the epoch when set: Simulation's properties)
+        if plan is None or not getattr(type(sim), "parts_move_epoch", False) \
+                or quiet != registry.version or faults.plant_epoch != plant_epoch \
                 or faults.nack_epoch != nack_epoch or self._held is None:
             self._fast = None
             return
         accel, gyro = board.accel, board.gyro
         regs = self._regs
-        shadows = []
-        for keys, names in self._shadows:
-            shadows += [keys.isdisjoint, names]
         note = faults.note_update if self.passes > 1 else None
         # the firmware's live attribute names while its class's tick is Firmware's (a tick
         # shadowed on the instance, or a subclass's, may run code between the kernel and the
         # runner's question: then the frame does not vouch for the state, see SURE_FINITE)
         tick_keys = vars(fw).keys() if type(fw).tick is Firmware.tick else ("tick",)
         tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
-        self._fast = (pl, fw, hal, sim.clock, faults, registry, quiet, _EPOCH.value, plant_epoch,
-                      accel, gyro, board.mag, hg, ha, bus.periodic_frame_server(plan),
+        if tally is None:                    # the bus's bound serve and the drivers' add_passes
+            tally = (bus.periodic_frame_server(plan), hg, ha, fw)
+        # (the simulation's parts, hooks and filters are set through properties that move the
+        # sensor epoch, so the stamp holds the epoch and the simulation instead of each part)
+        # the first value says whether the runner may fly the next frames straight (Simulation.
+        # step_frame's stamped frame: this check and the kernel written into the frame, no run
+        # call): FIFO frames, more than one pass (the frame's first fault note is left out, see
+        # step_frame), no PWM filter and no recorder (set later, they move the epoch), the
+        # registry the runner asks the fault state's
+        straight = type(tally) is FrameTally and self.passes > 1 and not sim.pwm_filters \
+            and sim.recorder is None and sim.params is registry
+        # (the first value is then the burst's instance dict: the runner calls a run shadowed there)
+        self._fast = (vars(self) if straight else None, sim, registry, quiet, _EPOCH.value, pl,
+                      plant_epoch, fw.imu.gyro, fw.imu.accel,
                       # the kernel's arguments: the plant's buffers are its constructor's for
                       # life; the noise array changes only in _load_chip, which drops the stamp
                       (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes, self._fifo), note, self._pass_us[-2] if self.passes > 1 else 0,
-                      tally, tick_keys, fw.imu.gyro, fw.imu.accel, *shadows)
+                       self._held_bytes, self._fifo), sim.clock, board.mag, note,
+                      self._pass_us[-2] if self.passes > 1 else 0, tally, tick_keys,
+                      *self._shadow_dicts)     # (the live instance dicts run tests the names in)
 
     def _fifo_plan(self, bus, plan, accel, gyro, fw):
         """Whether the stamped frames may serve both bursts in the kernel (the drivers' FIFOs):
