@@ -18,18 +18,43 @@ _IDENTITY = (1.0, 0.0, 0.0, 0.0)
 MAX_MISSION_ITEMS = 512
 
 
+def _quiet_probe(fw: FirmwareParts):
+    """``(outbox_quiet, rebind)``: :meth:`FirmwareApi.outbox_quiet` as a closure over the parts it
+    reads (the clock's reader, the commander's text queue, the navigator: fixed for a firmware's
+    life, as the modules that bind ``hal.clock.now_us`` once rely on), so that the telemetry
+    tick's quiet test (most ticks) loads no attribute chain; ``rebind(fw)`` points the same
+    function at a new firmware (a reboot), so a holder of it (the MAVLink bridge) never keeps a
+    dead one. The same answer as the method, which stays the readable reference
+    (tests/perf/test_link11_quiet.py)."""
+    now_us, texts, nav = fw.hal.clock.now_us, fw.commander.texts, fw.navigator
+
+    def outbox_quiet(before_us: int, home: GpsFix | None, current: int) -> bool:
+        return (now_us() < before_us and fw.home is home and not texts
+                and not nav._reached_out and nav.current == current)
+
+    def rebind(new: FirmwareParts) -> None:
+        nonlocal fw, now_us, texts, nav
+        fw, now_us, texts, nav = new, new.hal.clock.now_us, new.commander.texts, new.navigator
+
+    return outbox_quiet, rebind
+
+
 class FirmwareApi:
     """The firmware's :class:`~firmware_model.vehicle_api.VehicleApi`."""
 
     def __init__(self, fw: FirmwareParts) -> None:
         self._fw = fw
         self.params = fw.params
+        # the instance's outbox_quiet: the method below with the firmware's parts bound once
+        # (see _quiet_probe); bind() points it at the new firmware
+        self.outbox_quiet, self._rebind_quiet = _quiet_probe(fw)
 
     def bind(self, fw: FirmwareParts) -> None:
         """Speak for ``fw`` from now on: a reboot builds a new firmware under the same
         API, so the MAVLink bridge holding it keeps its link."""
         self._fw = fw
         self.params = fw.params
+        self._rebind_quiet(fw)
 
     def now_us(self) -> int:
         return self._fw.hal.clock.now_us()
