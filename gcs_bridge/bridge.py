@@ -431,8 +431,16 @@ class MavlinkBridge:
             self.send(self._mav.statustext_encode(severity, c, self._text_id, seq))
 
     # -- tasks --------------------------------------------------------------------------
-    def tasks(self, priorities: Mapping[str, int] | None = None) -> tuple[Task, ...]:
-        """Task rows for the firmware scheduler (rates divide ``loop_rate_hz``)."""
+    def tasks(self, priorities: Mapping[str, int] | None = None, *,
+              shortcuts: bool = True) -> tuple[Task, ...]:
+        """Task rows for the firmware scheduler (rates divide ``loop_rate_hz``).
+
+        With ``shortcuts`` (the default) the receive and telemetry rows are the closures of
+        :meth:`_rx_row` and :meth:`_telemetry_row`: their idle tick (most frames) made with the
+        bridge's parts bound once, anything else handed to :meth:`rx_task` /
+        :meth:`telemetry_task`; False: those methods themselves (the same bytes,
+        tests/perf/test_link11_rows.py)."""
+        fast = {"rx_task": self._rx_row, "telemetry_task": self._telemetry_row} if shortcuts else {}
         rows = []
         for name, method, rate, budget, prio in TASKS:
             r = self.loop_rate_hz if rate == LOOP else rate
@@ -440,8 +448,60 @@ class MavlinkBridge:
                 r = self.loop_rate_hz  # e.g. a 40 Hz loop: stream params every tick
             if priorities and name in priorities:
                 prio = priorities[name]
-            rows.append(Task(name, getattr(self, method), r, budget, prio))
+            fn = fast[method]() if method in fast else getattr(self, method)
+            rows.append(Task(name, fn, r, budget, prio))
         return tuple(rows)
+
+    def _telemetry_row(self) -> Callable[[], None]:
+        """The telemetry row: :meth:`telemetry_task`'s quiet tick with the streams table, the
+        mission and log protocols and the tlog bound once (none is ever replaced), the rest of
+        the tick through :meth:`telemetry_task` (a heartbeat check's tick, the readable paths, a
+        vehicle without ``outbox_quiet``) or, when the vehicle said it is not quiet, through
+        the rest of it (:meth:`_telemetry_outbox`): ``outbox_quiet`` is asked once a tick, as
+        the method asks it."""
+        bridge, streams, mission, logs, tlog = self, self.streams, self.mission, self.logs, \
+            self._tlog
+        tick_task, after_quiet = self.telemetry_task, self._telemetry_outbox
+        check_every = STATUS_CHECK_EVERY
+
+        def gcs_telemetry() -> None:
+            quiet = bridge._quiet
+            if quiet is not None:
+                tick = bridge._status_tick + 1
+                if tick and tick != check_every and logs.transfer is None:
+                    try:
+                        q = quiet(streams.next_due_us, bridge._home_seen, mission.reported_current)
+                    except Exception:
+                        q = False                # the outbox path meets (and counts) it
+                    if q:
+                        bridge._status_tick = tick      # the quiet tick
+                        if tlog is not None and tlog.pending:
+                            tlog.flush()         # what rx logged this frame, as every tick
+                        return
+                    after_quiet()                # asked once: the rest of telemetry_task
+                    return
+            tick_task()
+
+        return gcs_telemetry
+
+    def _rx_row(self) -> Callable[[], None]:
+        """The receive row: :meth:`rx_task`'s signalled idle tick (no ``SIGIO`` since the last
+        real wait, in the main thread, an unsigned link) with the signing state and the mission
+        protocol bound once, anything else through :meth:`rx_task` (which looks again: the same
+        compares, then its own path)."""
+        bridge, sign_state, mission = self, self._sign_state, self.mission
+        rx_task, signalled, mission_poll = self.rx_task, _SIGNALLED, self._mission_poll
+
+        def gcs_rx() -> None:
+            if (bridge._rx_idle_poll is signalled and sign_state.secret_key is None
+                    and rx_signal.count == bridge._rx_seen
+                    and _thread_ident() == rx_signal.MAIN_THREAD):
+                if mission.upload is not None:
+                    mission_poll()
+                return
+            rx_task()
+
+        return gcs_rx
 
     def rx_task(self) -> None:
         """Drain every endpoint, decode within the budget and dispatch; then drop reports
@@ -634,6 +694,10 @@ class MavlinkBridge:
                     if tlog is not None and tlog.pending:
                         tlog.flush()             # what rx logged this frame, as every tick
                     return
+        self._telemetry_outbox()
+
+    def _telemetry_outbox(self) -> None:
+        """:meth:`telemetry_task` after its ``outbox_quiet`` question (not asked, or not quiet)."""
         outbox = self._outbox
         if outbox is None:
             self._telemetry_reference()
