@@ -117,17 +117,48 @@ class TelemetryContext:
 _UNREAD = object()      # a memo slot not read yet this tick (None is a value: no fix)
 
 
-def _clamp(v: float, lo: int, hi: int) -> int:
+#: 1.5 * 2**52. For a double ``v`` with ``|v| < 2**51``, ``v + ROUNDER - ROUNDER`` is ``v`` rounded
+#: to the nearest integer, ties to even: the sum lies where doubles are one apart, so IEEE 754
+#: round-to-nearest-even (the only mode Python runs in) rounds it, and the subtraction is exact.
+#: That is what ``round(v)`` returns, without its call.
+ROUNDER = 6755399441055744.0
+#: what :data:`ROUNDER` is exact for (the clamps below keep every value within it)
+ROUNDER_EXACT_BELOW = 2.0 ** 51
+
+
+def clamp_reference(v: float, lo: int, hi: int) -> int:
+    """The readable clamp: NaN → 0, else ``v`` clamped to ``lo .. hi`` and rounded (ties to even)."""
     if v != v:  # NaN
         return 0
     return lo if v < lo else hi if v > hi else int(round(v))
 
 
+def _clamp(v: float, lo: int, hi: int) -> int:
+    """:func:`clamp_reference`, for a Python float rounded by :data:`ROUNDER` (every caller's bounds
+    are below 2**51 in magnitude) and for a Python int only clamped (its rounding is itself);
+    anything else (a numpy scalar: float32 arithmetic would not round so) through the reference
+    (tests/perf/test_link11_clamp.py)."""
+    t = type(v)
+    if t is float:
+        if v != v:  # NaN
+            return 0
+        return lo if v < lo else hi if v > hi else int(v + 6755399441055744.0 - 6755399441055744.0)
+    if t is int:
+        return lo if v < lo else hi if v > hi else v
+    return clamp_reference(v, lo, hi)
+
+
 def _i16(v: float) -> int:
     """``_clamp(v, INT16_MIN, INT16_MAX)`` in one call (the IMU and velocity fields)."""
-    if v != v:  # NaN
-        return 0
-    return INT16_MIN if v < INT16_MIN else INT16_MAX if v > INT16_MAX else int(round(v))
+    t = type(v)
+    if t is float:
+        if v != v:  # NaN
+            return 0
+        return (INT16_MIN if v < INT16_MIN else INT16_MAX if v > INT16_MAX
+                else int(v + 6755399441055744.0 - 6755399441055744.0))
+    if t is int:
+        return INT16_MIN if v < INT16_MIN else INT16_MAX if v > INT16_MAX else v
+    return clamp_reference(v, INT16_MIN, INT16_MAX)
 
 
 def heartbeat(ctx: TelemetryContext):
