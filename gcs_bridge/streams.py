@@ -75,7 +75,7 @@ class StreamScheduler:
     whose clock is before it knows that :meth:`due` would return nothing."""
 
     __slots__ = ("_defs", "_index", "_default", "_interval", "_next", "next_due_us", "_fixed",
-                 "_active")
+                 "_active", "_groups", "_merged", "grouped")
 
     def __init__(self, streams: tuple[StreamDef, ...] = STREAMS, start_us: int = 0,
                  fixed: frozenset[int] = frozenset({0})) -> None:
@@ -90,12 +90,33 @@ class StreamScheduler:
         self._fixed = fixed       # ids whose rate is owned elsewhere (HEARTBEAT task)
         self.next_due_us = start_us
         self._active: tuple[int, ...] = ()
+        #: True (the default): :meth:`due_rows` walks the phase groups; False: every streaming
+        #: row (:meth:`_due_rows_walk`, the readable reference; the same rows and times)
+        self.grouped = True
+        self._groups: list[list] = []
+        self._merged: dict[tuple[int, ...], tuple[int, ...]] = {}
         self._find_active()
 
     def _find_active(self) -> None:
-        """The table rows :meth:`due` looks at: streaming (interval > 0), not fixed."""
+        """The table rows :meth:`due` looks at: streaming (interval > 0), not fixed; and their
+        phase groups (:meth:`_regroup`)."""
         self._active = tuple(i for i, s in enumerate(self._defs)
                              if self._interval[i] > 0 and s.msg_id not in self._fixed)
+        self._regroup()
+
+    def _regroup(self) -> None:
+        """The streaming rows grouped by (next due time, interval): the rows of a group fall due
+        together and stay together (each moves by the same interval from the same time, and
+        restarts its phase at the same tick), so :meth:`due_rows` looks at one time per group.
+        Each group is ``[next due µs, interval µs, its rows in table order, its number]``; the
+        rows of several groups due at once are merged in table order once per combination
+        (``_merged``). Built again whenever a rate or a due time is set from outside."""
+        by_key: dict[tuple[int, int], list[int]] = {}
+        nxt, ivl = self._next, self._interval
+        for i in self._active:
+            by_key.setdefault((nxt[i], ivl[i]), []).append(i)
+        self._groups = [[t, iv, tuple(rows), g] for g, ((t, iv), rows) in enumerate(by_key.items())]
+        self._merged = {}
 
     def builder(self, msg_id: int) -> Builder | None:
         """The builder of message ``msg_id`` (``None`` if no stream sends it)."""
@@ -168,9 +189,55 @@ class StreamScheduler:
 
     def due_rows(self, now_us: int) -> Sequence[int]:
         """What :meth:`due` returns, as row numbers of :attr:`table` (in table order): for a
-        caller that keeps its own per-row data (the bridge's telemetry tick)."""
+        caller that keeps its own per-row data (the bridge's telemetry tick); read it, never
+        change it (a group's rows are shared).
+
+        One compare per phase group (:meth:`_regroup`) instead of one per streaming row; each
+        due row's next time is kept in ``_next`` as the row walk (:meth:`_due_rows_walk`,
+        ``grouped = False``) keeps it."""
         if now_us < self.next_due_us:
             return _NOTHING_DUE
+        if not self.grouped:
+            out = self._due_rows_walk(now_us)
+            self._regroup()              # the groups follow the walk's times
+            return out
+        nxt = self._next
+        soonest = now_us + 3_600_000_000
+        first = None
+        more: list[int] | None = None
+        for g in self._groups:
+            t = g[0]
+            if now_us >= t:
+                iv = g[1]
+                t += iv
+                if t <= now_us:          # fell behind (a long tick): restart the phase
+                    t = now_us + iv
+                g[0] = t
+                rows = g[2]
+                for i in rows:
+                    nxt[i] = t
+                if first is None:
+                    first = g
+                elif more is None:
+                    more = [first[3], g[3]]
+                else:
+                    more.append(g[3])
+            if t < soonest:
+                soonest = t
+        self.next_due_us = soonest
+        if first is None:
+            return []
+        if more is None:
+            return first[2]
+        key = tuple(more)
+        rows = self._merged.get(key)
+        if rows is None:
+            groups = self._groups
+            rows = self._merged[key] = tuple(sorted(i for g in key for i in groups[g][2]))
+        return rows
+
+    def _due_rows_walk(self, now_us: int) -> list[int]:
+        """:meth:`due_rows` as a walk over every streaming row (the readable reference)."""
         out: list[int] = []
         nxt, ivl = self._next, self._interval
         soonest = now_us + 3_600_000_000
