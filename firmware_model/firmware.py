@@ -15,6 +15,7 @@ from typing import Callable
 
 from firmware_model.api import FirmwareApi
 from firmware_model.bus import Topic
+from firmware_model.fast_loop import FastLoop
 from firmware_model.hal import Hal
 from firmware_model.lib.control_law import PROG_ALT_HOLD
 from firmware_model.messages import (
@@ -42,6 +43,11 @@ from firmware_model.scheduler import Scheduler, Task
 
 class Firmware:
     """AeroQuad-style flight software on a hardware-shaped HAL."""
+
+    #: run the imu, estimator and control rows as fused runs where they are due together
+    #: (firmware_model/fast_loop.py; compiled laws only).  False: the rows one by one (the
+    #: reference the fused runs are proven equal to)
+    fuse_fast_loop = True
 
     def __init__(self, hal: Hal, params: ParamRegistry, loop_rate_hz: int = 100,
                  stopwatch: Callable[[], int] | None = None,
@@ -111,6 +117,11 @@ class Firmware:
         #: the mode's program for the control law's call (see the end of _control_task), None: its run
         self._ctl_prog: tuple | None = None
         self.scheduler = Scheduler(fast, tasks, stopwatch=stopwatch)
+        #: the fused imu/estimator/control runs (None: the rows one by one)
+        self.fast_loop = FastLoop(self) if self.fuse_fast_loop and FastLoop.applies(self) else None
+        if self.fast_loop is not None:
+            self.scheduler.fuse(("imu", "estimator", "control"), self.fast_loop.imu_estimator_control)
+            self.scheduler.fuse(("imu", "estimator"), self.fast_loop.imu_estimator)
         if api is None:
             api = FirmwareApi(self)
         else:                                # a reboot: the old API now speaks for this firmware

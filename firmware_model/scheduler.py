@@ -12,6 +12,11 @@ staggering of its three 10 Hz tasks into consecutive frames: phases 0, 1, 2
 land on frames 10, 11, 12, ... (``%10 == 0``, then the next two frames); the
 board's tasks 2 and 3 also fire on frames 1 and 2, as phases 1 and 2 do.
 
+Fused runs (:meth:`Scheduler.fuse`): rows that are due consecutively in a frame may run as
+one call of a function that does exactly what the rows do in that order (ArduCopter runs
+``ins.update``, ``read_AHRS`` and the rate controller back to back in its fast loop), counted as
+a run of each row; the table, the order and the counters are the rows'.
+
 Budgets are statistics only: when a ``stopwatch`` (a callable returning µs,
 e.g. from ``fcsim/pacing.py``) is injected, each run is timed into
 ``max_us``/``overruns``; without one nothing is measured.  Budgets never
@@ -73,6 +78,25 @@ class TaskStats:
                 f"total_us={self.total_us}, overruns={self.overruns})")
 
 
+class _RunsOfRows:
+    """The counter of a fused entry: ``runs += 1`` adds a run to each of its rows' stats."""
+
+    __slots__ = ("_rows",)
+
+    def __init__(self, rows: tuple[TaskStats, ...]) -> None:
+        self._rows = rows
+
+    @property
+    def runs(self) -> int:
+        return self._rows[0].runs
+
+    @runs.setter
+    def runs(self, v: int) -> None:
+        d = v - self._rows[0].runs
+        for st in self._rows:
+            st.runs += d
+
+
 class Scheduler:
     """Runs a validated task table one frame per :meth:`tick`.
 
@@ -95,7 +119,7 @@ class Scheduler:
     """
 
     __slots__ = ("loop_rate_hz", "frame", "_tasks", "_divisors", "_stats", "_slots",
-                 "_period", "_stopwatch")
+                 "_period", "_sw", "_fusions")
 
     def __init__(self, loop_rate_hz: int, tasks: Iterable[Task],
                  stopwatch: Callable[[], int] | None = None) -> None:
@@ -103,9 +127,38 @@ class Scheduler:
             raise ValueError(f"Scheduler: loop_rate_hz must be a positive int, got {loop_rate_hz!r}")
         self.loop_rate_hz = loop_rate_hz
         self.frame = 0
-        self._stopwatch = stopwatch
+        self._sw = stopwatch
         self._stats: dict[str, TaskStats] = {}
+        #: (row names, fn) of every fused run, longest first (see fuse)
+        self._fusions: tuple[tuple[tuple[str, ...], Callable[[], object]], ...] = ()
         self._build(tuple(tasks))
+
+    def fuse(self, names: tuple[str, ...], fn: Callable[[], object]) -> None:
+        """Run the rows ``names`` as one call of ``fn`` in every frame where they are due
+        consecutively, in that order (no other row between them); each counts a run.
+
+        ``fn`` must do exactly what calling the rows' own fns in that order does (it may take
+        a shortcut only where it is proven the same, and call the rows' fns otherwise).
+        Longer fusions take a frame's rows first; a frame where the rows are not all due, or
+        not adjacent, runs them one by one (or a shorter fusion).  With a stopwatch nothing is
+        fused (each row is timed on its own).  Kept over :meth:`add_tasks`.
+
+        Raises ``ValueError`` for fewer than two names, a name not in the table, a repeated
+        name or a non-callable ``fn``.
+        """
+        names = tuple(names)
+        known = {t.name for t in self._tasks}
+        if len(names) < 2 or len(set(names)) != len(names):
+            raise ValueError(f"Scheduler.fuse: {names!r} must name two or more distinct rows")
+        for n in names:
+            if n not in known:
+                raise ValueError(f"Scheduler.fuse: no task named {n!r}")
+        if not callable(fn):
+            raise ValueError(f"Scheduler.fuse {names!r}: fn is not callable")
+        fusions = [f for f in self._fusions if f[0] != names] + [(names, fn)]
+        fusions.sort(key=lambda f: -len(f[0]))
+        self._fusions = tuple(fusions)
+        self._build(self._tasks)
 
     def add_tasks(self, tasks: Iterable[Task]) -> None:
         """Append rows to the table after construction (ArduCopter's GCS tasks are rows
@@ -156,11 +209,40 @@ class Scheduler:
         # Precomputed due-lists over one hyper-period (lcm of divisors, which
         # divides loop_rate_hz), so a tick is one modulo and one list walk.
         period = math.lcm(*divisors) if divisors else 1
+        fusions = () if self._sw is not None else tuple(
+            f for f in self._fusions if all(n in seen_name for n in f[0]))
         self._slots: tuple[tuple[tuple[Callable[[], object], TaskStats, int], ...], ...] = tuple(
-            tuple((t.fn, self._stats[t.name], t.budget_us)
-                  for t, d in zip(ordered, divisors) if k % d == t.phase)
+            self._fused([t for t, d in zip(ordered, divisors) if k % d == t.phase], fusions)
             for k in range(period))
         self._period = period
+
+    def _fused(self, due: list[Task], fusions) -> tuple:
+        """One slot's entries: the due rows, runs of fused rows replaced by their fn."""
+        out = []
+        names = [t.name for t in due]
+        i = 0
+        while i < len(due):
+            for rows, fn in fusions:
+                n = len(rows)
+                if tuple(names[i:i + n]) == rows:
+                    out.append((fn, _RunsOfRows(tuple(self._stats[r] for r in rows)), 0))
+                    i += n
+                    break
+            else:
+                t = due[i]
+                out.append((t.fn, self._stats[t.name], t.budget_us))
+                i += 1
+        return tuple(out)
+
+    @property
+    def _stopwatch(self) -> Callable[[], int] | None:
+        """The stopwatch (None: no timing); setting one (a profiler's) unfuses the rows."""
+        return self._sw
+
+    @_stopwatch.setter
+    def _stopwatch(self, sw: Callable[[], int] | None) -> None:
+        self._sw = sw
+        self._build(self._tasks)
 
     @property
     def tasks(self) -> tuple[Task, ...]:
@@ -176,7 +258,7 @@ class Scheduler:
         frame = self.frame + 1
         self.frame = frame
         due = self._slots[frame % self._period]
-        sw = self._stopwatch
+        sw = self._sw
         if sw is None:
             for fn, st, _ in due:
                 fn()
