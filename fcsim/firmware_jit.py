@@ -24,11 +24,26 @@ LAW_DIRS = (jit.FIRMWARE_LAW_DIR,)
 #: (module, function) of every firmware law: one call per frame each, over one float64 buffer
 LAWS = (("firmware_model.lib.imu_law", "imu_step"), ("firmware_model.lib.dcm_law", "dcm_step"),
         ("firmware_model.lib.control_law", "control_step"),
-        ("firmware_model.lib.altitude_law", "height_step"))
+        ("firmware_model.lib.altitude_law", "height_step"),
+        ("firmware_model.lib.chain_law", "chain_step"))
 
 _stamped = False
 #: law function -> its numba dispatcher (one per process)
 _dispatchers: dict[Callable, Callable] = {}
+#: the plain law functions registered as callable from compiled code (a chain's callees)
+_jitable: set[Callable] = set()
+
+
+def _register_callees(fn: Callable) -> None:
+    """A law that calls other laws names them in its module's ``CALLEES`` (e.g.
+    ``firmware_model.lib.chain_law``): each is registered with
+    ``numba.extending.register_jitable`` so that the compiled law compiles them inline (the
+    stale-cache stamp hashes their directory, so a changed callee recompiles the caller)."""
+    from numba.extending import register_jitable
+    for callee in getattr(import_module(fn.__module__), "CALLEES", ()):
+        if callee not in _jitable:
+            register_jitable(callee)
+            _jitable.add(callee)
 
 
 def law_signature():
@@ -47,6 +62,7 @@ def _dispatcher(fn: Callable):
             for d in LAW_DIRS:
                 jit.clear_stale_cache(d)
             _stamped = True
+        _register_callees(fn)
         d = _dispatchers[fn] = numba.njit(cache=True)(fn)
     return d
 

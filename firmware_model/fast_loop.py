@@ -20,21 +20,36 @@ so the rows stay the reference (proven equal bit for bit in tests/perf/test_chai
 """
 from __future__ import annotations
 
+import struct
+
+from firmware_model.lib import chain_law as CH
+from firmware_model.lib import control_law as CL
+from firmware_model.lib import dcm_law as DL
 from firmware_model.lib.control_law import PROG_ALT_HOLD
-from firmware_model.lib.dcm_law import HDG_FROM_MAG, NO_HDG, _IN_AT as _DCM_IN_AT
-from firmware_model.lib.dcm_law import _INF, _pack_inputs as _dcm_pack
+from firmware_model.lib.dcm_law import HDG_FROM_MAG, NO_HDG, _INF
+from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import new_attitude_estimate, new_imu_sample
 from firmware_model.modules.estimator import DT_MAX_S, DT_MIN_S, MAG_FRESH_US
 from firmware_model.modules.flight_control import (
-    _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _PROG_AT, _pack_program, _unpack_program,
+    _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _unpack_program,
 )
 from firmware_model.modules.sensors import _IL_CONSTS_AT, _IL_IN_AT, _IL_PACK_CONSTS, _IL_PACK_INPUTS
+
+#: the DCM's per-frame inputs DT..MAG (dt, HDG 0.0 0.0, HAS_HDG, STEP 1.0, MAG) in the chain buffer
+_DCM_PACK = struct.Struct("@8d").pack_into
+_DCM_AT = 8 * (CH.DCM + DL.DT)
+#: the program's inputs but roll, pitch and the gyro (PROG, P_NOW, then P_HDG .. P_BASE), then
+#: CTL_RUN and CTL_HDG, in the chain buffer
+assert CL.P_ROLL == CL.P_NOW + 1 and CL.P_HDG == CL.P_GYRO + 3 and CH.CTL_RUN == CH.CTL + CL.P_BASE + 1
+_PROG_PACK = struct.Struct(f"@2d{8 * (CL.P_HDG - CL.P_ROLL)}x10d").pack_into
+_PROG_AT = 8 * (CH.CTL + CL.PROG)
 
 
 class FastLoop:
     """The fused runs of one :class:`~firmware_model.firmware.Firmware` (compiled laws only)."""
 
-    __slots__ = ("_fw", "_ok_version", "_imu", "_est", "_params", "_imu_topic", "_att_topic")
+    __slots__ = ("_fw", "_ok_version", "_imu", "_est", "_params", "_imu_topic", "_att_topic",
+                 "_chain", "_cb")
 
     def __init__(self, fw) -> None:
         self._fw = fw
@@ -45,12 +60,15 @@ class FastLoop:
         self._att_topic = fw.attitude_topic
         #: the parameter version at which the rows last left the fast case (-1: not yet)
         self._ok_version = -1
+        #: the chain law (firmware_model/lib/chain_law.py) over the firmware's chain buffer
+        self._chain = compiled(CH.chain_step, fw.compile)
+        self._cb = fw._chain_b
 
     @staticmethod
     def applies(fw) -> bool:
         """Whether the fused runs can take shortcuts for this firmware: the IMU and DCM laws are
         compiled (the other estimators, and the readable classes, always run the rows)."""
-        return fw.imu._law is not None and fw.estimator._law
+        return fw.imu._law is not None and fw.estimator._law and fw._chain_b is not None
 
     def _rows_ie(self) -> None:
         """The rows' own fns, then whether the next frame may take the shortcut."""
@@ -69,7 +87,7 @@ class FastLoop:
                 or imu._accel_cal is not None):
             self._rows_ie()
             return
-        self._ie(imu)
+        self._publish(imu, self._inputs(imu), self._chain(self._cb))
 
     def imu_estimator_control(self) -> None:
         """The imu, estimator and control rows (``Firmware._control_task`` last)."""
@@ -79,46 +97,50 @@ class FastLoop:
             self._rows_ie()
             self._fw._control_task()
             return
-        now, euler, gyro = self._ie(imu)
         fw = self._fw
         c = fw.commander
         prog = fw._ctl_prog
-        # _control_task's program case for ALT_HOLD (the attitude estimate was just published)
-        if prog is not None and prog[0] == PROG_ALT_HOLD and c.mode is fw._ctl_mode \
-                and v == fw._ctl_version and c.armed:
-            alt = fw.altitude_topic.latest
-            if alt is not None:
-                control = fw.control
-                roll, pitch, yaw = euler
-                if fw._ctl_hdg_fusion:
-                    control.heading_override_rad = yaw = fw.heading_fusion.heading_rad
-                    if yaw is None:
-                        yaw = euler[2]
-                # FlightControl.fly_alt_hold and _fly, inlined
-                b = control._b
-                if prog is not control._prog:
-                    control._load(prog, fw._frame_dt_s)
-                hover = fw.hover
-                base = control.hover_us = hover.value_us
-                cmds = fw.receiver.commands_us
-                sp = fw.setpoint
-                sp.throttle_us = stick = cmds[_CH_THROTTLE]
-                _pack_program(b, _PROG_AT, PROG_ALT_HOLD, fw.hal.clock.now_us(), roll, pitch,
-                              gyro[0], gyro[1], gyro[2], yaw, alt.height_m, alt.climb_m_s,
-                              cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base)
-                control._law(b)
-                (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
-                 o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
-                control.motors_us = motors = [o0, o1, o2, o3]
-                fw.hal.pwm.write_us(motors)
-                if control._prog_learn:
-                    hover.value_us = value_us
-                return
-        fw._control_task()
+        # _control_task's program case for ALT_HOLD (the attitude estimate is this frame's)
+        alt = fw.altitude_topic.latest
+        if prog is None or prog[0] != PROG_ALT_HOLD or c.mode is not fw._ctl_mode \
+                or v != fw._ctl_version or not c.armed or alt is None:
+            self._publish(imu, self._inputs(imu), self._chain(self._cb))
+            fw._control_task()
+            return
+        now = self._inputs(imu)
+        control = fw.control
+        if fw._ctl_hdg_fusion:
+            control.heading_override_rad = heading = fw.heading_fusion.heading_rad
+        else:
+            heading = None
+        # FlightControl.fly_alt_hold and _fly: the program's inputs (roll, pitch and the gyro
+        # the chain hands over from the DCM), the chain's call, the outputs
+        if prog is not control._prog:
+            control._load(prog, fw._frame_dt_s)
+        hover = fw.hover
+        base = control.hover_us = hover.value_us
+        cmds = fw.receiver.commands_us
+        sp = fw.setpoint
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        cb = self._cb
+        # (the HAL's clock holds still within a frame: the runner advances it between frames)
+        if heading is None:
+            _PROG_PACK(cb, _PROG_AT, PROG_ALT_HOLD, now, 0.0, alt.height_m, alt.climb_m_s, cmds[_CH_ROLL],
+                       cmds[_CH_PITCH], cmds[_CH_YAW], stick, base, 1.0, 0.0)
+        else:
+            _PROG_PACK(cb, _PROG_AT, PROG_ALT_HOLD, now, heading, alt.height_m, alt.climb_m_s,
+                       cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base, 1.0, 1.0)
+        self._publish(imu, now, self._chain(cb))
+        (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
+         o0, o1, o2, o3) = _unpack_program(control._b, _OUT_AT)
+        control.motors_us = motors = [o0, o1, o2, o3]
+        fw.hal.pwm.write_us(motors)
+        if control._prog_learn:
+            hover.value_us = value_us
 
-    def _ie(self, imu):
-        """The two rows' common case; returns the frame's ``(now, euler, gyro)``."""
-        # ImuModule.run_frame with the law (the bias is this version's, no calibration)
+    def _inputs(self, imu) -> int:
+        """The IMU's sums and the DCM's dt and magnetometer into the chain buffer (as
+        ``run_frame`` and ``DcmLaw.step_field`` pack them); returns the frame's time (µs)."""
         g, a, b = imu.gyro, imu.accel, imu._b
         zero, scale, bias = g.zero, a.scale_m_s2_per_lsb, a.bias_m_s2
         if zero is not imu._c_zero or scale is not imu._c_scale or bias is not imu._c_bias:
@@ -131,17 +153,9 @@ class FastLoop:
                         g.integer_mean, a.integer_mean)
         ga[0] = ga[1] = ga[2] = ga[3] = 0
         aa[0] = aa[1] = aa[2] = aa[3] = 0
-        gyro, accel, filtered, gyro_raw, accel_raw = imu._law(b)
-        g.rate_rad_s = gyro
-        a.accel_m_s2 = accel
         now = imu._now_us()
-        topic = self._imu_topic              # Topic.publish, inlined
-        topic._latest = new_imu_sample(now, gyro, accel, filtered, gyro_raw, accel_raw)
-        topic.timestamp_us = now
-        topic.seq = seq = topic.seq + 1
         # EstimatorModule.run with the DCM law (this version's settings, initialised, a new sample)
         est = self._est
-        est._last_imu_seq = seq
         mag = est._mag.latest if est._use_mag else None
         if mag is not None and now - mag.timestamp_us > MAG_FRESH_US:
             mag = None
@@ -151,20 +165,26 @@ class FastLoop:
         if DT_MAX_S < dt:
             dt = DT_MAX_S
         est._last_us = now
-        f = est._filter                      # DcmLaw.step_field, inlined
-        db = f._b
-        gx, gy, gz = gyro
-        ax, ay, az = filtered
         if mag is None:
-            _dcm_pack(db, _DCM_IN_AT, gx, gy, gz, ax, ay, az, dt, 0.0, 0.0, NO_HDG, 1.0, 0.0, 0.0, 0.0)
+            _DCM_PACK(self._cb, _DCM_AT, dt, 0.0, 0.0, NO_HDG, 1.0, 0.0, 0.0, 0.0)
         else:
             mx, my, mz = mag.field_gauss
-            _dcm_pack(db, _DCM_IN_AT, gx, gy, gz, ax, ay, az, dt, 0.0, 0.0, HDG_FROM_MAG, 1.0, mx, my, mz)
-        q, euler, n = f._step(db)
-        if not 0.0 < n < _INF:
+            _DCM_PACK(self._cb, _DCM_AT, dt, 0.0, 0.0, HDG_FROM_MAG, 1.0, mx, my, mz)
+        return now
+
+    def _publish(self, imu, now: int, out) -> None:
+        """The chain's outputs: the drivers' rates, the ImuSample, the AttitudeEstimate."""
+        gyro, accel, filtered, gyro_raw, accel_raw, q, euler, n = out
+        imu.gyro.rate_rad_s = gyro
+        imu.accel.accel_m_s2 = accel
+        topic = self._imu_topic              # Topic.publish, inlined
+        topic._latest = new_imu_sample(now, gyro, accel, filtered, gyro_raw, accel_raw)
+        topic.timestamp_us = now
+        topic.seq = seq = topic.seq + 1
+        self._est._last_imu_seq = seq
+        if not 0.0 < n < _INF:               # DcmLaw.step_field's question
             raise ValueError(f"quat.normalize: cannot normalise {q!r} (norm {n})")
-        out = self._att_topic
-        out._latest = new_attitude_estimate(now, q, euler, gyro)
-        out.timestamp_us = now
-        out.seq += 1
-        return now, euler, gyro
+        topic = self._att_topic
+        topic._latest = new_attitude_estimate(now, q, euler, gyro)
+        topic.timestamp_us = now
+        topic.seq += 1

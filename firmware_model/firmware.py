@@ -13,10 +13,13 @@ from __future__ import annotations
 
 from typing import Callable
 
+import numpy as np
+
 from firmware_model.api import FirmwareApi
 from firmware_model.bus import Topic
 from firmware_model.fast_loop import FastLoop
 from firmware_model.hal import Hal
+from firmware_model.lib import chain_law
 from firmware_model.lib.control_law import PROG_ALT_HOLD
 from firmware_model.messages import (
     AltitudeEstimate, AttitudeEstimate, AttitudeTarget, CommandOutcome, FlightMode, ImuSample,
@@ -67,10 +70,16 @@ class Firmware:
         self.attitude_topic: Topic[AttitudeEstimate] = Topic("attitude")
         self.altitude_topic: Topic[AltitudeEstimate] = Topic("altitude")
         self.position_topic: Topic[PositionEstimate] = Topic("position")
-        self.imu = ImuModule(hal, params, self.imu_topic, compile=compile)
+        #: the fast loop's chain buffer (firmware_model/lib/chain_law.py), whose parts are the
+        #: IMU, DCM and control laws' buffers; None: each module allocates its own
+        self._chain_b = chain = (np.zeros(chain_law.LEN) if compile is not None and self.fuse_fast_loop
+                                 else None)
+        part = (lambda a, b: None) if chain is None else (lambda a, b: chain[a:b])
+        self.imu = ImuModule(hal, params, self.imu_topic, compile=compile,
+                             buffer=part(chain_law.IMU, chain_law.DCM))
         self.mag = MagModule(hal, params, self.mag_topic)
         self.estimator = EstimatorModule(params, self.imu_topic, self.mag_topic, self.attitude_topic,
-                                         compile=compile)
+                                         compile=compile, buffer=part(chain_law.DCM, chain_law.CTL))
         self.altitude = AltitudeModule(hal, self.imu_topic, self.attitude_topic, self.altitude_topic,
                                        compile=compile)
         self.position = PositionModule(hal, self.imu_topic, self.attitude_topic, self.position_topic)
@@ -79,7 +88,8 @@ class Firmware:
         self.battery = BatteryModule(hal, params)
         self.commander = Commander(params, now)
         self.navigator = Navigator(params, now, self.commander.say)
-        self.control = FlightControl(hal, params, compile=compile)
+        self.control = FlightControl(hal, params, compile=compile,
+                                     buffer=part(chain_law.CTL, chain_law.CTL_RUN))
         self.pos_control = PosControl(params)
         self.hover = HoverThrottle(params)
         self.setpoint = Setpoint()

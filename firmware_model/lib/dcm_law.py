@@ -214,8 +214,9 @@ class DcmLaw:
     __slots__ = ("_b", "_m", "_step", "_gains")
 
     def __init__(self, gains: DcmGains = DcmGains(), one_g_m_s2: float = ONE_G_M_S2,
-                 heading_xy: tuple[float, float] | None = None, step=dcm_step) -> None:
-        self._b = np.zeros(LEN)
+                 heading_xy: tuple[float, float] | None = None, step=dcm_step, buffer=None) -> None:
+        # buffer: a float64 buffer of LEN slots to use (a view of a chain's), None: its own
+        self._b = np.zeros(LEN) if buffer is None else buffer
         self._m = memoryview(self._b)
         self._step = step
         self.one_g_m_s2 = one_g_m_s2

@@ -32,7 +32,9 @@ class EstimatorModule:
     None runs the readable :class:`DcmEstimator`, otherwise :class:`DcmLaw` over the compiled law."""
 
     def __init__(self, params: ParamRegistry, imu: Topic[ImuSample], mag: Topic[MagSample],
-                 out: Topic[AttitudeEstimate], compile=None) -> None:
+                 out: Topic[AttitudeEstimate], compile=None, buffer=None) -> None:
+        # buffer: the DCM law's buffer when the composition root holds it (see ImuModule)
+        self._buffer = buffer
         self._params = params
         self._compile = compile
         self._imu = imu
@@ -56,7 +58,7 @@ class EstimatorModule:
         if self.kind == MARG:
             return MargEstimator()
         if self._compile is not None:
-            return DcmLaw(self._gains(), step=compiled(dcm_step, self._compile))
+            return DcmLaw(self._gains(), step=compiled(dcm_step, self._compile), buffer=self._buffer)
         return DcmEstimator(self._gains())
 
     def _gains(self) -> DcmGains:

@@ -75,7 +75,8 @@ class FlightControl:
     ``altitude_target_m`` live in that buffer's slots on both paths (so the law's call
     updates them in place), behind properties that read and write them as before."""
 
-    def __init__(self, hal: Hal, params: ParamRegistry, compile=None) -> None:
+    def __init__(self, hal: Hal, params: ParamRegistry, compile=None, buffer=None) -> None:
+        # buffer: the law's buffer when the composition root holds it (see ImuModule)
         self._hal = hal
         self._params = params
         self._version = -1
@@ -83,7 +84,7 @@ class FlightControl:
                     ("rate_roll", "rate_pitch", "yaw", "att_roll", "att_pitch", "att_gyro_roll",
                      "att_gyro_pitch", "heading", "alt", "zdamp")}
         self._law = None if compile is None else compiled(CL.control_step, compile)
-        self._b = np.zeros(CL.LEN)
+        self._b = np.zeros(CL.LEN) if buffer is None else buffer
         self._m = memoryview(self._b)
         self._mi = self._m.cast("B").cast("q")       # the int64 slots (THR_INT, OUT_INT)
         if self._law is not None:

@@ -60,7 +60,10 @@ class ImuModule:
     :func:`~firmware_model.lib.imu_law.imu_step` compiled.
     """
 
-    def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[ImuSample], compile=None) -> None:
+    def __init__(self, hal: Hal, params: ParamRegistry, topic: Topic[ImuSample], compile=None,
+                 buffer=None) -> None:
+        # buffer: the law's float64 buffer when the composition root holds it (a view of the
+        # fast loop's chain buffer, firmware_model/lib/chain_law.py); None: its own
         self._hal = hal
         #: the HAL's clock, bound once (the HAL hands its clock in at construction)
         self._now_us = hal.clock.now_us
@@ -76,7 +79,7 @@ class ImuModule:
         if self._law is None:
             self._filter = AccelFilter()
         else:
-            self._b = np.zeros(IL.LEN)
+            self._b = np.zeros(IL.LEN) if buffer is None else buffer
             self._m = memoryview(self._b)
             self._m[IL.COEF:IL.COEF + 10] = np.array(IL.coefficients())
             self._m[IL.SIGN:IL.SIGN + 3] = np.array(GYRO_SIGN, dtype=float)

@@ -110,10 +110,10 @@ def _fly(monkeypatch, tmp_path, fuse: bool, rate: int, passes: int, params: dict
     path.write_text(SCENARIO)
     monkeypatch.setattr(Firmware, "fuse_fast_loop", fuse)
     fused = [0, 0]                           # fused runs, of which the shortcut
-    for name in ("imu_estimator", "imu_estimator_control", "_ie"):
+    for name in ("imu_estimator", "imu_estimator_control", "_publish"):
         orig = getattr(FastLoop, name)
 
-        def counted(self, *a, orig=orig, k=int(name == "_ie")):
+        def counted(self, *a, orig=orig, k=int(name == "_publish")):
             fused[k] += 1
             return orig(self, *a)
         monkeypatch.setattr(FastLoop, name, counted)
