@@ -35,6 +35,7 @@ from firmware_model.modules.flight_control import (
 )
 from firmware_model.modules.sensors import _IL_CONSTS_AT, _IL_IN_AT, _IL_PACK_CONSTS, _IL_PACK_INPUTS
 
+_PROG_RATE = CL.PROG_RATE
 #: the DCM's per-frame inputs DT..MAG (dt, HDG 0.0 0.0, HAS_HDG, STEP 1.0, MAG) in the chain buffer
 _DCM_PACK = struct.Struct("@8d").pack_into
 _DCM_AT = 8 * (CH.DCM + DL.DT)
@@ -100,21 +101,36 @@ class FastLoop:
         fw = self._fw
         c = fw.commander
         prog = fw._ctl_prog
-        # _control_task's program case for ALT_HOLD (the attitude estimate is this frame's)
+        # _control_task's program case (the attitude estimate is this frame's): ALT_HOLD with a
+        # height estimate; ATTITUDE / RATE without a failsafe, the throttle stick as given
         alt = fw.altitude_topic.latest
-        if prog is None or prog[0] != PROG_ALT_HOLD or c.mode is not fw._ctl_mode \
-                or v != fw._ctl_version or not c.armed or alt is None:
+        if prog is None or c.mode is not fw._ctl_mode or v != fw._ctl_version or not c.armed:
             self._publish(imu, self._inputs(imu), self._chain(self._cb))
             fw._control_task()
             return
+        kind = prog[0]
+        if kind == PROG_ALT_HOLD:
+            if alt is None:
+                self._publish(imu, self._inputs(imu), self._chain(self._cb))
+                fw._control_task()
+                return
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
+        elif c.failsafe is not None or (prog[4] and fw.receiver.joystick_throttle):
+            self._publish(imu, self._inputs(imu), self._chain(self._cb))
+            fw._control_task()
+            return
+        elif alt is None:
+            height_m = climb_m_s = 0.0
+        else:
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
         now = self._inputs(imu)
         control = fw.control
         if fw._ctl_hdg_fusion:
             control.heading_override_rad = heading = fw.heading_fusion.heading_rad
         else:
             heading = None
-        # FlightControl.fly_alt_hold and _fly: the program's inputs (roll, pitch and the gyro
-        # the chain hands over from the DCM), the chain's call, the outputs
+        # FlightControl.fly_alt_hold / fly_sticks and _fly: the program's inputs (roll, pitch and
+        # the gyro the chain hands over from the DCM), the chain's call, the outputs
         if prog is not control._prog:
             control._load(prog, fw._frame_dt_s)
         hover = fw.hover
@@ -125,18 +141,25 @@ class FastLoop:
         cb = self._cb
         # (the HAL's clock holds still within a frame: the runner advances it between frames)
         if heading is None:
-            _PROG_PACK(cb, _PROG_AT, PROG_ALT_HOLD, now, 0.0, alt.height_m, alt.climb_m_s, cmds[_CH_ROLL],
+            _PROG_PACK(cb, _PROG_AT, kind, now, 0.0, height_m, climb_m_s, cmds[_CH_ROLL],
                        cmds[_CH_PITCH], cmds[_CH_YAW], stick, base, 1.0, 0.0)
         else:
-            _PROG_PACK(cb, _PROG_AT, PROG_ALT_HOLD, now, heading, alt.height_m, alt.climb_m_s,
+            _PROG_PACK(cb, _PROG_AT, kind, now, heading, height_m, climb_m_s,
                        cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base, 1.0, 1.0)
         self._publish(imu, now, self._chain(cb))
-        (value_us, sp.roll_rad, sp.pitch_rad, sp.yaw_rate_rad_s, sp.climb_m_s, sp.altitude_m,
+        (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
          o0, o1, o2, o3) = _unpack_program(control._b, _OUT_AT)
         control.motors_us = motors = [o0, o1, o2, o3]
         fw.hal.pwm.write_us(motors)
-        if control._prog_learn:
-            hover.value_us = value_us
+        sp.yaw_rate_rad_s = yaw_rate
+        if kind == PROG_ALT_HOLD:
+            sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp
+            if control._prog_learn:
+                hover.value_us = value_us
+        elif kind == _PROG_RATE:
+            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+        else:
+            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
 
     def _inputs(self, imu) -> int:
         """The IMU's sums and the DCM's dt and magnetometer into the chain buffer (as

@@ -56,7 +56,7 @@ rc = { roll = 1500, yaw = 1500, throttle = 1600 }
 t_s = 4.6
 fault = { SIM_I2C_NACK = 2 }
 [[steps]]
-t_s = 4.65
+t_s = 4.61
 fault = { SIM_I2C_NACK = 0 }
 [[steps]]
 t_s = 4.9
@@ -88,7 +88,7 @@ command = "disarm"
 PARAM_SETS = ((3.9, "EST_KP_RP", 0.25), (4.2, "RATE_RLL_P", 120.0), (4.45, "EST_USE_MAG", 0),
               (5.0, "EST_USE_MAG", 1), (5.8, "ALT_RATE_M_S", 0.8))
 #: a calibration mid-flight (the gesture's / MAV_CMD_PREFLIGHT_CALIBRATION's start) and a reboot
-CALIBRATE_S, REBOOT_S = 4.75, 6.7
+CALIBRATE_S, REBOOT_S = 6.2, 6.7
 
 
 def _row(sim) -> list:
