@@ -46,10 +46,13 @@ def _register_callees(fn: Callable) -> None:
             _jitable.add(callee)
 
 
-def law_signature():
-    """The one signature every law is compiled for: a C-contiguous float64 buffer."""
+def law_signature(fn: Callable | None = None):
+    """The signature a law is compiled for: a C-contiguous float64 buffer, or the buffers the
+    law names in its ``law_buffers`` attribute (dtype names, e.g. the fast loop's chain:
+    its float64 buffer and the two drivers' int64 accumulators)."""
     import numba
-    return (numba.types.float64[::1],)
+    names = getattr(fn, "law_buffers", ("float64",))
+    return tuple(getattr(numba.types, n)[::1] for n in names)
 
 
 def _dispatcher(fn: Callable):
@@ -72,7 +75,7 @@ def njit_law(fn: Callable) -> Callable:
     compiled overload's entry point: the firmware calls it with its own float64 buffers only,
     so the dispatcher's per-call type resolution (~0.15 us a call) is skipped; same machine code,
     same results and exceptions."""
-    return _dispatcher(fn).compile(law_signature())
+    return _dispatcher(fn).compile(law_signature(fn))
 
 
 def firmware_compiler() -> Callable | None:

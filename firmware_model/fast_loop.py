@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 from firmware_model.lib import chain_law as CH
+from firmware_model.lib import imu_law as IL
 from firmware_model.lib import control_law as CL
 from firmware_model.lib import dcm_law as DL
 from firmware_model.lib.control_law import PROG_ALT_HOLD
@@ -33,7 +36,12 @@ from firmware_model.modules.estimator import DT_MAX_S, DT_MIN_S, MAG_FRESH_US
 from firmware_model.modules.flight_control import (
     _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _unpack_program,
 )
-from firmware_model.modules.sensors import _IL_CONSTS_AT, _IL_IN_AT, _IL_PACK_CONSTS, _IL_PACK_INPUTS
+from firmware_model.modules.sensors import _IL_CONSTS_AT, _IL_PACK_CONSTS
+
+#: the IMU law's G_INT and A_INT (the drivers' integer_mean)
+assert IL.A_INT == IL.G_INT + 1
+_INT_PACK = struct.Struct("@2d").pack_into
+_INT_AT = 8 * (CH.IMU + IL.G_INT)
 
 _PROG_RATE = CL.PROG_RATE
 #: the DCM's per-frame inputs DT..MAG (dt, HDG 0.0 0.0, HAS_HDG, STEP 1.0, MAG) in the chain buffer
@@ -50,7 +58,7 @@ class FastLoop:
     """The fused runs of one :class:`~firmware_model.firmware.Firmware` (compiled laws only)."""
 
     __slots__ = ("_fw", "_ok_version", "_imu", "_est", "_params", "_imu_topic", "_att_topic",
-                 "_chain", "_cb")
+                 "_chain", "_cb", "_g_src", "_a_src", "_gacc", "_aacc")
 
     def __init__(self, fw) -> None:
         self._fw = fw
@@ -64,6 +72,8 @@ class FastLoop:
         #: the chain law (firmware_model/lib/chain_law.py) over the firmware's chain buffer
         self._chain = compiled(CH.chain_step, fw.compile)
         self._cb = fw._chain_b
+        #: the drivers' accumulators the int64 views _gacc, _aacc were made from (None: not yet)
+        self._g_src = self._a_src = self._gacc = self._aacc = None
 
     @staticmethod
     def applies(fw) -> bool:
@@ -88,7 +98,7 @@ class FastLoop:
                 or imu._accel_cal is not None):
             self._rows_ie()
             return
-        self._publish(imu, self._inputs(imu), self._chain(self._cb))
+        self._publish(imu, self._inputs(imu), self._chain(self._cb, self._gacc, self._aacc))
 
     def imu_estimator_control(self) -> None:
         """The imu, estimator and control rows (``Firmware._control_task`` last)."""
@@ -105,18 +115,18 @@ class FastLoop:
         # height estimate; ATTITUDE / RATE without a failsafe, the throttle stick as given
         alt = fw.altitude_topic.latest
         if prog is None or c.mode is not fw._ctl_mode or v != fw._ctl_version or not c.armed:
-            self._publish(imu, self._inputs(imu), self._chain(self._cb))
+            self._publish(imu, self._inputs(imu), self._chain(self._cb, self._gacc, self._aacc))
             fw._control_task()
             return
         kind = prog[0]
         if kind == PROG_ALT_HOLD:
             if alt is None:
-                self._publish(imu, self._inputs(imu), self._chain(self._cb))
+                self._publish(imu, self._inputs(imu), self._chain(self._cb, self._gacc, self._aacc))
                 fw._control_task()
                 return
             height_m, climb_m_s = alt.height_m, alt.climb_m_s
         elif c.failsafe is not None or (prog[4] and fw.receiver.joystick_throttle):
-            self._publish(imu, self._inputs(imu), self._chain(self._cb))
+            self._publish(imu, self._inputs(imu), self._chain(self._cb, self._gacc, self._aacc))
             fw._control_task()
             return
         elif alt is None:
@@ -146,7 +156,7 @@ class FastLoop:
         else:
             _PROG_PACK(cb, _PROG_AT, kind, now, heading, height_m, climb_m_s,
                        cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base, 1.0, 1.0)
-        self._publish(imu, now, self._chain(cb))
+        self._publish(imu, now, self._chain(cb, self._gacc, self._aacc))
         (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
          o0, o1, o2, o3) = _unpack_program(control._b, _OUT_AT)
         control.motors_us = motors = [o0, o1, o2, o3]
@@ -170,12 +180,13 @@ class FastLoop:
             imu._c_zero, imu._c_scale, imu._c_bias = zero, scale, bias
             (z0, z1, z2), (k0, k1, k2), (b0, b1, b2) = zero, scale, bias
             _IL_PACK_CONSTS(b, _IL_CONSTS_AT, z0, z1, z2, k0, k1, k2, b0, b1, b2)
-        # the drivers' accumulators (sums then count: _sum is _acc[0:3], _count is _acc[3])
-        ga, aa = g._acc, a._acc
-        _IL_PACK_INPUTS(b, _IL_IN_AT, ga[0], ga[1], ga[2], ga[3], aa[0], aa[1], aa[2], aa[3],
-                        g.integer_mean, a.integer_mean)
-        ga[0] = ga[1] = ga[2] = ga[3] = 0
-        aa[0] = aa[1] = aa[2] = aa[3] = 0
+        # the drivers' accumulators (sums then count: _sum is _acc[0:3], _count is _acc[3]) as
+        # int64 arrays the chain reads and zeroes (made again when a driver adopts other slots)
+        if g._acc is not self._g_src or a._acc is not self._a_src:
+            self._g_src, self._a_src = g._acc, a._acc
+            self._gacc = np.frombuffer(g._acc, dtype=np.int64)
+            self._aacc = np.frombuffer(a._acc, dtype=np.int64)
+        _INT_PACK(b, _INT_AT, g.integer_mean, a.integer_mean)
         now = imu._now_us()
         # EstimatorModule.run with the DCM law (this version's settings, initialised, a new sample)
         est = self._est

@@ -11,7 +11,8 @@ the values the modules hand over in Python (gyro and filtered accel; roll, pitch
 unless a heading is given, the yaw), so the three laws compute bit for bit what their
 separate calls compute (tests/perf/test_chain11_*.py).
 
-The caller packs what only it knows first: the IMU's sums (its own slots), the DCM's dt and
+The caller packs what only it knows first: the IMU's mean kinds (G_INT, A_INT) and constants,
+the DCM's dt and
 magnetometer (DT..MAG, with HDG 0.0, STEP 1.0, as ``DcmLaw.step_field`` packs them) and, for
 the program, its inputs but roll, pitch and the gyro (``PROG`` .. ``P_BASE``), then
 :data:`CTL_RUN` 1.0 and :data:`CTL_HDG` (1.0: ``P_HDG`` holds the heading to fly; 0.0: the
@@ -43,9 +44,22 @@ CALLEES = (imu_step, dcm_step, control_step)
 _INF = float("inf")
 
 
-def chain_step(b):
-    """The IMU law, the DCM law, and with ``b[CTL_RUN]`` the control program; returns the IMU
-    sample's five tuples, then the DCM's ``(q, euler, norm)`` (as the laws return them)."""
+def chain_step(b, gyro_acc, accel_acc):
+    """The drivers' sums in, the IMU law, the DCM law, and with ``b[CTL_RUN]`` the control
+    program; returns the IMU sample's five tuples, then the DCM's ``(q, euler, norm)`` (as the
+    laws return them).
+
+    ``gyro_acc``, ``accel_acc``: the drivers' int64 accumulators (three body-axis sums, then the
+    count: the bus engine's FIFO slots), read into the IMU law's G_SUM..A_N and zeroed, as
+    ``ImuModule.run_frame`` packs and resets them (G_INT, A_INT, the constants: the caller's)."""
+    for i in range(3):
+        b[IMU + IL.G_SUM + i] = gyro_acc[i]
+        b[IMU + IL.A_SUM + i] = accel_acc[i]
+    b[IMU + IL.G_N] = gyro_acc[3]
+    b[IMU + IL.A_N] = accel_acc[3]
+    for i in range(4):
+        gyro_acc[i] = 0
+        accel_acc[i] = 0
     gyro, accel, filtered, gyro_raw, accel_raw = imu_step(b[IMU:DCM])
     d = b[DCM:CTL]
     for i in range(3):
@@ -64,3 +78,8 @@ def chain_step(b):
                 c[CL.P_GYRO + i] = d[DL.GYRO + i]
             control_step(c)
     return gyro, accel, filtered, gyro_raw, accel_raw, q, euler, n
+
+
+#: the buffers chain_step takes (a compiler's signature): its own, the gyro's and the accel's
+#: accumulators
+chain_step.law_buffers = ("float64", "int64", "int64")

@@ -4,7 +4,7 @@ From a flight's chain buffer (ALT_HOLD at 400 Hz: real gains, filter taps, DCM m
 PID states), random frames (sums and counts, dt, with and without a magnetometer field,
 sticks, heights, a heading given or the DCM's yaw, the program asked for or not) run two
 ways on copies: the chain's one call, and the laws one after the other with the hand-overs
-the modules make in Python (imu_step; gyro and filtered accel into the DCM; dcm_step; roll,
+the modules make in Python (the drivers' sums packed and zeroed; imu_step; gyro and filtered accel into the DCM; dcm_step; roll,
 pitch, gyro and yaw into the program; control_step).  The buffers and the returns must be
 equal to the last bit; a DCM norm that is not finite leaves the program unrun.
 """
@@ -39,8 +39,14 @@ def flown():
         app.close()
 
 
-def _sequential(b, laws):
+def _sequential(b, gacc, aacc, laws):
     imu, dcm, ctl = laws
+    b[CH.IMU + IL.G_SUM:CH.IMU + IL.G_SUM + 3] = gacc[:3]      # run_frame's pack, then its reset
+    b[CH.IMU + IL.G_N] = gacc[3]
+    b[CH.IMU + IL.A_SUM:CH.IMU + IL.A_SUM + 3] = aacc[:3]
+    b[CH.IMU + IL.A_N] = aacc[3]
+    gacc[:] = 0
+    aacc[:] = 0
     out = imu(b[CH.IMU:CH.DCM])
     d, c = b[CH.DCM:CH.CTL], b[CH.CTL:CH.CTL_RUN]
     d[DL.GYRO:DL.GYRO + 3] = b[CH.IMU + IL.GYRO:CH.IMU + IL.GYRO + 3]
@@ -67,10 +73,11 @@ def test_the_chain_equals_the_laws_called_one_after_the_other(flown, variant):
     ran = 0
     for k in range(600):
         sums = rng.integers(-4000, 4000, 3)
+        n = 5 if k % 9 else 0
+        accs = [np.array([*sums, n], dtype=np.int64), np.array([*(sums[::-1] + 1000 * (k % 3)), n], dtype=np.int64)]
+        accs_b = [x.copy() for x in accs]
         for buf in (a, b):
-            buf[CH.IMU + IL.G_SUM:CH.IMU + IL.G_SUM + 3] = sums
-            buf[CH.IMU + IL.G_N] = buf[CH.IMU + IL.A_N] = 5.0 if k % 9 else 0.0
-            buf[CH.IMU + IL.A_SUM:CH.IMU + IL.A_SUM + 3] = sums[::-1] + 1000 * (k % 3)
+            buf[CH.IMU + IL.G_INT] = buf[CH.IMU + IL.A_INT] = 1.0 if k % 7 else 0.0
         dt = float(rng.uniform(0.0002, 0.05))
         mag = (k % 4 == 0)
         field = rng.normal(0, 0.5, 3)
@@ -86,9 +93,10 @@ def test_the_chain_equals_the_laws_called_one_after_the_other(flown, variant):
                 buf[c + CL.PROG], buf[c + CL.P_NOW] = prog[0], prog[1]
                 buf[c + CL.P_HDG:c + CL.P_BASE + 1] = (prog[2] if given else 0.0, *prog[3:])
                 buf[CH.CTL_RUN], buf[CH.CTL_HDG] = 1.0, 1.0 if given else 0.0
-        got, want = chain(a), _sequential(b, laws)
+        got, want = chain(a, *accs), _sequential(b, *accs_b, laws)
         assert repr(got) == repr(want), k
         assert bits(a) == bits(b), k
+        assert [x.tolist() for x in accs] == [x.tolist() for x in accs_b] == [[0] * 4] * 2
         ran += run
     assert ran > 300 and a[CH.CTL_RUN] == 0.0
 
@@ -101,6 +109,7 @@ def test_no_program_after_a_dcm_norm_that_is_not_finite(flown, variant):
     a[CH.DCM + DL.STEP] = 1.0
     a[CH.CTL + CL.PROG], a[CH.CTL_RUN] = CL.PROG_ALT_HOLD, 1.0
     before = a[CH.CTL:CH.CTL_RUN].copy()
-    n = chain(a)[-1]
+    acc = np.array([10, -20, 30, 5], dtype=np.int64)
+    n = chain(a, acc, acc.copy())[-1]
     assert not (0.0 < n < float("inf"))
     assert bits(a[CH.CTL:CH.CTL_RUN]) == bits(before) and a[CH.CTL_RUN] == 0.0
