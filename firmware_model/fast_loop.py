@@ -11,12 +11,21 @@ one after the other, as one call of :meth:`FastLoop.imu_estimator` or
 Each fused call does exactly what the rows do in that order.  It first asks, cheaply, whether
 the frame is the common case: the parameter version the fast case was last confirmed at (so
 the IMU bias, the estimator's settings and the control task's settings are those of this
-version), no calibration running, the DCM law initialised.  Then it evaluates the IMU law,
-publishes the ImuSample, steps the DCM law on that sample, publishes the AttitudeEstimate
-(the same values and timestamps as the rows; the altitude, position, heading and telemetry
-readers see no difference) and, for the control row, flies the ALT_HOLD program in the
-control law's call when ``_control_task`` would.  Every other case calls the rows' own fns,
-so the rows stay the reference (proven equal bit for bit in tests/perf/test_chain11_*.py).
+version), no calibration running, the DCM law initialised.  Then the numeric part is ONE
+compiled call, the chain law (``firmware_model/lib/chain_law.py``): the drivers' sums read and
+zeroed, the IMU law, the DCM law on its outputs and, for the control row when
+``_control_task`` would fly a mode's program (ALT_HOLD, ATTITUDE, RATE), the control law's
+program on the DCM's outputs.  Around it only what Python must do: the DCM's dt and
+magnetometer and the program's sticks, height and hover value in, the ImuSample and
+AttitudeEstimate published (the same values and timestamps as the rows; the altitude,
+position, heading and telemetry readers see no difference), the drivers' rates, the setpoint,
+hover value, motors and ``pwm.write_us`` as the rows leave them.  Every other case calls the
+rows' own fns, so the rows stay the reference (proven equal bit for bit in
+tests/perf/test_chain11_fast_loop.py, the chain against the laws in
+tests/firmware/test_chain_law.py).  The frame's time is read once: the HAL's clock holds
+still within a frame (the runner advances it between frames).  A law that raises (a
+non-finite IMU value or DCM norm) raises from the fused call as from the rows, with the
+later laws' inputs already packed (the frame is lost either way).
 """
 from __future__ import annotations
 
