@@ -287,6 +287,8 @@ class MavlinkBridge:
         self._payload_ctx = TelemetryContext(api, wire_pack.PayloadEncoder(self._mav),
                                              sysid=sysid, compid=compid,
                                              capabilities=self.ctx.capabilities,
+                                             state_reader=getattr(api, "sys_status_state",
+                                                                  None),
                                              epoch_us=epoch_us)
         self._wire: tuple[tuple, ...] | None = None    # _wire_rows(), on the first fast busy tick
         self._api_outbox = getattr(api, "outbox", None)    # see telemetry_task

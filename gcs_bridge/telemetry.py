@@ -11,12 +11,13 @@ One-shot identity messages (AUTOPILOT_VERSION, PROTOCOL_VERSION) live in
 """
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from firmware_model.messages import FlightMode, GpsFix
+from firmware_model.messages import FlightMode, GpsFix, SensorHealth, VehicleStatus
 from firmware_model.vehicle_api import VehicleApi
 from gcs_bridge.codec import UINT32_MASK, time_boot_ms
 from gcs_bridge.heartbeat import build_heartbeat
@@ -57,17 +58,21 @@ class TelemetryContext:
     constants."""
 
     __slots__ = ("api", "mav", "sysid", "compid", "capabilities", "epoch_us", "_status",
-                 "_memo", "_now", "_gps", "_boot_ms")
+                 "_memo", "_now", "_gps", "_boot_ms", "_state", "_state_reader")
 
     def __init__(self, api: VehicleApi, mav: "mavlink.MAVLink | FrameEncoder", *, sysid: int,
                  compid: int,
-                 capabilities: int, epoch_us: int = 0) -> None:
+                 capabilities: int, epoch_us: int = 0,
+                 state_reader: Callable[[], tuple] | None = None) -> None:
         self.api = api
         self.mav = mav
         self.sysid = sysid
         self.compid = compid
         self.capabilities = capabilities
         self.epoch_us = epoch_us
+        #: the vehicle's ``sys_status_state`` (firmware_model/api.py) for :meth:`sys_state`, or
+        #: None: derived from :meth:`status` (the readable way)
+        self._state_reader = state_reader
         self.memo_status(False)
 
     def status(self):
@@ -80,6 +85,20 @@ class TelemetryContext:
             if self._memo:
                 self._status = st
         return st
+
+    def sys_state(self) -> tuple:
+        """``(armed, prearm_ok, landed_state, present, healthy)`` (``present``/``healthy`` as
+        tuples in :class:`SensorHealth`'s field order): what SYS_STATUS and EXTENDED_SYS_STATE
+        say. From :meth:`status` (:func:`sys_status_state_of`), or, with a ``state_reader`` (the
+        bridge's telemetry tick on a vehicle that has ``sys_status_state``), from that one
+        call, which builds no status; kept like the status during a tick."""
+        s = self._state
+        if s is None:
+            r = self._state_reader
+            s = r() if r is not None else sys_status_state_of(self.status())
+            if self._memo:
+                self._state = s
+        return s
 
     def now_us(self) -> int:
         """``api.now_us()``: the tick's time during a tick (the clock stands still in a task)."""
@@ -109,6 +128,7 @@ class TelemetryContext:
         read directly: their getters are one call, a memo would cost as much."""
         self._memo = on
         self._status = None
+        self._state = None
         self._now = now_us if on else None
         self._boot_ms = time_boot_ms(now_us) if on and now_us is not None else None
         self._gps = _UNREAD
@@ -166,24 +186,54 @@ def heartbeat(ctx: TelemetryContext):
     return build_heartbeat(ctx.mav, ctx.api.status())
 
 
-def sensor_bits(ctx: TelemetryContext) -> tuple[int, int, int]:
-    """``(present, enabled, health)`` SYS_STATUS masks from ``status.present/healthy``."""
-    st = ctx.status()
+#: :class:`SensorHealth`'s fields in order (the order of ``sys_status_state``'s tuples)
+SENSOR_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SensorHealth))
+#: the SYS_STATUS bit of each of :data:`SENSOR_FIELDS` (0: a field without a bit)
+_FIELD_BITS: tuple[int, ...] = tuple(dict(SENSOR_BITS).get(n, 0) for n in SENSOR_FIELDS)
+#: (armed, prearm_ok, present, healthy) -> :func:`sensor_bits`' masks (a handful of states
+#: ever occur in a flight; bounded all the same)
+_MASKS: dict[tuple, tuple[int, int, int]] = {}
+_MASKS_MAX = 256
+
+
+def sys_status_state_of(st: VehicleStatus) -> tuple:
+    """:meth:`TelemetryContext.sys_state` of a status (the readable derivation)."""
+    return (st.armed, st.prearm_ok, st.landed_state,
+            tuple(getattr(st.present, n) for n in SENSOR_FIELDS),
+            tuple(getattr(st.healthy, n) for n in SENSOR_FIELDS))
+
+
+def sensor_masks(armed, prearm_ok, present_flags, healthy_flags) -> tuple[int, int, int]:
+    """``(present, enabled, health)`` SYS_STATUS masks of the sensor flags (in
+    :data:`SENSOR_FIELDS` order), the arming state and the pre-arm verdict."""
     present = health = 0
-    for name, bit in SENSOR_BITS:
-        if getattr(st.present, name):
+    for bit, p, h in zip(_FIELD_BITS, present_flags, healthy_flags):
+        if p:
             present |= bit
-        if getattr(st.healthy, name):
+        if h:
             health |= bit
     health &= present
     enabled = present | PREARM_CHECK_BIT
     present |= CONTROL_BITS | PREARM_CHECK_BIT
     health |= CONTROL_BITS | NO_BREACH_BITS
-    if st.armed:
+    if armed:
         enabled |= CONTROL_BITS
-    if st.prearm_ok:
+    if prearm_ok:
         health |= PREARM_CHECK_BIT
     return present, enabled, health
+
+
+def sensor_bits(ctx: TelemetryContext) -> tuple[int, int, int]:
+    """``(present, enabled, health)`` SYS_STATUS masks from the status' sensor flags
+    (:func:`sensor_masks`, remembered per state)."""
+    armed, prearm_ok, _, present, healthy = ctx.sys_state()
+    key = (armed, prearm_ok, present, healthy)
+    m = _MASKS.get(key)
+    if m is None:
+        m = sensor_masks(armed, prearm_ok, present, healthy)
+        if len(_MASKS) < _MASKS_MAX:
+            _MASKS[key] = m
+    return m
 
 
 def sys_status(ctx: TelemetryContext):
@@ -214,7 +264,7 @@ def battery_status(ctx: TelemetryContext):
 def extended_sys_state(ctx: TelemetryContext):
     """EXTENDED_SYS_STATE: VTOL state (none) and the landed state."""
     return ctx.mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED,
-                                             int(ctx.status().landed_state))
+                                             int(ctx.sys_state()[2]))
 
 
 def attitude(ctx: TelemetryContext):
