@@ -817,14 +817,18 @@ class MavlinkBridge:
                 self.send(m)
 
     def _send_due(self, now: int) -> None:
-        """Build and send the streams due at ``now`` (the vehicle's status built at most once).
+        """Build and send the streams due at ``now`` (the vehicle's status built at most once;
+        on the fast path not at all when the vehicle has ``sys_status_state``, which says what
+        SYS_STATUS and EXTENDED_SYS_STATE need: TelemetryContext.sys_state).
 
         Inside the telemetry tick with signing off (the usual case) one loop over the due rows
         of the streams table does it all: each row's builder encodes payload bytes
         (``_payload_ctx``, gcs_bridge/wire_pack.py's PayloadEncoder) and the payload is framed
         with the row's message id and CRC_EXTRA (:meth:`_wire_rows`, looked up once per
         bridge), the sequence number and the datagram's length kept in locals: no message
-        object, no Frame, no call per message besides its builder and its framing; the same
+        object, no Frame, no call per message besides its builder (the framing is
+        wire_pack.frame_payload's steps written out in the loop, with wire_pack.FRAMING's
+        parts bound once per tick); the same
         bytes, sequence numbers, tlog records and counters as :meth:`send` of each builder's
         message (``reference = True`` runs that path; tests/perf/test_bridge_paths.py and
         tests/bridge/test_tick_paths.py compare them)."""
@@ -841,7 +845,7 @@ class MavlinkBridge:
         ctx.memo_status(True, now)
         mav, out, tx, tlog = self._mav, self._out, self._tx, self._tlog
         src, comp = mav.srcSystem, mav.srcComponent
-        frame = wire_pack.frame_payload
+        magic, header, crc_pack, crc = wire_pack.FRAMING
         logged: list[bytes] | None = [] if tlog is not None else None   # this tick's records
         seq, size = mav.seq, self._out_len
         try:
@@ -862,7 +866,11 @@ class MavlinkBridge:
                     self.send(p)
                     seq, size = mav.seq, self._out_len
                     continue
-                buf = frame(p, lo, hi, extra, seq, src, comp)
+                # wire_pack.frame_payload(p, lo, hi, extra, seq, src, comp), written out here
+                # (no call with seven arguments per message): truncated, header, X.25 CRC
+                body = p.rstrip(b"\0") or p[:1]
+                buf = header(len(body), 0, 0, seq, src, comp, lo, hi) + body
+                buf = magic + buf + crc_pack(crc(buf + extra, 0xFFFF))
                 seq = (seq + 1) % 256
                 n = len(buf)
                 if out and size + n > MAX_DATAGRAM_BYTES:

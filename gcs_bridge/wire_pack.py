@@ -254,6 +254,12 @@ crc_x25: Callable[[bytes, int], int] = (_mcrf4xx if _mcrf4xx is not None
                                         else lambda data, _crc: _crc16(data))
 
 
+#: ``(magic byte, header pack, CRC pack, crc_x25)``: the parts of :func:`frame_payload`, for a
+#: caller that frames many payloads in one loop (the bridge's busy telemetry tick writes its steps
+#: out; tests/bridge/test_tele12_framing.py holds the two to the same bytes)
+FRAMING = (_MAGIC, _HEADER.pack, _CRC.pack, crc_x25)
+
+
 def frame_payload(payload: bytes, lo: int, hi: int, extra: bytes, seq: int, sysid: int,
                   compid: int) -> bytes:
     """The unsigned MAVLink 2 frame of a message's whole ``payload`` (what :func:`pack` builds
