@@ -455,24 +455,32 @@ class MavlinkBridge:
         return tuple(rows)
 
     def _telemetry_row(self) -> Callable[[], None]:
-        """The telemetry row: :meth:`telemetry_task`'s quiet tick with the streams table, the
-        mission and log protocols and the tlog bound once (none is ever replaced), the rest of
-        the tick through :meth:`telemetry_task` (a heartbeat check's tick, the readable paths, a
-        vehicle without ``outbox_quiet``) or, when the vehicle said it is not quiet, through
-        the rest of it (:meth:`_telemetry_outbox`): ``outbox_quiet`` is asked once a tick, as
-        the method asks it."""
+        """The telemetry row: :meth:`telemetry_task`'s quiet tick, and the heartbeat check's
+        quiet tick (every ``STATUS_CHECK_EVERY``-th: the state compared with the last one looked
+        at), with the streams table, the mission and log protocols, the vehicle and the tlog
+        bound once (none is ever replaced), the rest of the tick through
+        :meth:`telemetry_task` (the tick after a state-changing message, a log download, the
+        readable paths, a vehicle without ``outbox_quiet``) or, when the vehicle said it is not
+        quiet, through the rest of it (:meth:`_telemetry_outbox`): ``outbox_quiet`` and the
+        heartbeat state are asked once a tick, as the method asks them."""
         bridge, streams, mission, logs, tlog = self, self.streams, self.mission, self.logs, \
             self._tlog
         tick_task, after_quiet = self.telemetry_task, self._telemetry_outbox
         check_every = STATUS_CHECK_EVERY
+        api = self._api
 
         def gcs_telemetry() -> None:
             quiet = bridge._quiet
             if quiet is not None:
                 tick = bridge._status_tick + 1
-                if tick and tick != check_every and logs.transfer is None:
+                if tick and logs.transfer is None:
                     try:
                         q = quiet(streams.next_due_us, bridge._home_seen, mission.reported_current)
+                        if q and tick == check_every:
+                            # the heartbeat check's tick (every 5th): quiet too when the state
+                            # is the last one looked at, as telemetry_task asks it
+                            q = api.heartbeat_state() == bridge._hb_state
+                            tick = 0
                     except Exception:
                         q = False                # the outbox path meets (and counts) it
                     if q:
