@@ -287,6 +287,8 @@ class MavlinkBridge:
         self._payload_ctx = TelemetryContext(api, wire_pack.PayloadEncoder(self._mav),
                                              sysid=sysid, compid=compid,
                                              capabilities=self.ctx.capabilities,
+                                             state_reader=getattr(api, "sys_status_state",
+                                                                  None),
                                              epoch_us=epoch_us)
         self._wire: tuple[tuple, ...] | None = None    # _wire_rows(), on the first fast busy tick
         self._api_outbox = getattr(api, "outbox", None)    # see telemetry_task
@@ -453,24 +455,32 @@ class MavlinkBridge:
         return tuple(rows)
 
     def _telemetry_row(self) -> Callable[[], None]:
-        """The telemetry row: :meth:`telemetry_task`'s quiet tick with the streams table, the
-        mission and log protocols and the tlog bound once (none is ever replaced), the rest of
-        the tick through :meth:`telemetry_task` (a heartbeat check's tick, the readable paths, a
-        vehicle without ``outbox_quiet``) or, when the vehicle said it is not quiet, through
-        the rest of it (:meth:`_telemetry_outbox`): ``outbox_quiet`` is asked once a tick, as
-        the method asks it."""
+        """The telemetry row: :meth:`telemetry_task`'s quiet tick, and the heartbeat check's
+        quiet tick (every ``STATUS_CHECK_EVERY``-th: the state compared with the last one looked
+        at), with the streams table, the mission and log protocols, the vehicle and the tlog
+        bound once (none is ever replaced), the rest of the tick through
+        :meth:`telemetry_task` (the tick after a state-changing message, a log download, the
+        readable paths, a vehicle without ``outbox_quiet``) or, when the vehicle said it is not
+        quiet, through the rest of it (:meth:`_telemetry_outbox`): ``outbox_quiet`` and the
+        heartbeat state are asked once a tick, as the method asks them."""
         bridge, streams, mission, logs, tlog = self, self.streams, self.mission, self.logs, \
             self._tlog
         tick_task, after_quiet = self.telemetry_task, self._telemetry_outbox
         check_every = STATUS_CHECK_EVERY
+        api = self._api
 
         def gcs_telemetry() -> None:
             quiet = bridge._quiet
             if quiet is not None:
                 tick = bridge._status_tick + 1
-                if tick and tick != check_every and logs.transfer is None:
+                if tick and logs.transfer is None:
                     try:
                         q = quiet(streams.next_due_us, bridge._home_seen, mission.reported_current)
+                        if q and tick == check_every:
+                            # the heartbeat check's tick (every 5th): quiet too when the state
+                            # is the last one looked at, as telemetry_task asks it
+                            q = api.heartbeat_state() == bridge._hb_state
+                            tick = 0
                     except Exception:
                         q = False                # the outbox path meets (and counts) it
                     if q:
@@ -815,14 +825,18 @@ class MavlinkBridge:
                 self.send(m)
 
     def _send_due(self, now: int) -> None:
-        """Build and send the streams due at ``now`` (the vehicle's status built at most once).
+        """Build and send the streams due at ``now`` (the vehicle's status built at most once;
+        on the fast path not at all when the vehicle has ``sys_status_state``, which says what
+        SYS_STATUS and EXTENDED_SYS_STATE need: TelemetryContext.sys_state).
 
         Inside the telemetry tick with signing off (the usual case) one loop over the due rows
         of the streams table does it all: each row's builder encodes payload bytes
         (``_payload_ctx``, gcs_bridge/wire_pack.py's PayloadEncoder) and the payload is framed
         with the row's message id and CRC_EXTRA (:meth:`_wire_rows`, looked up once per
         bridge), the sequence number and the datagram's length kept in locals: no message
-        object, no Frame, no call per message besides its builder and its framing; the same
+        object, no Frame, no call per message besides its builder (the framing is
+        wire_pack.frame_payload's steps written out in the loop, with wire_pack.FRAMING's
+        parts bound once per tick); the same
         bytes, sequence numbers, tlog records and counters as :meth:`send` of each builder's
         message (``reference = True`` runs that path; tests/perf/test_bridge_paths.py and
         tests/bridge/test_tick_paths.py compare them)."""
@@ -839,7 +853,7 @@ class MavlinkBridge:
         ctx.memo_status(True, now)
         mav, out, tx, tlog = self._mav, self._out, self._tx, self._tlog
         src, comp = mav.srcSystem, mav.srcComponent
-        frame = wire_pack.frame_payload
+        magic, header, crc_pack, crc = wire_pack.FRAMING
         logged: list[bytes] | None = [] if tlog is not None else None   # this tick's records
         seq, size = mav.seq, self._out_len
         try:
@@ -860,7 +874,11 @@ class MavlinkBridge:
                     self.send(p)
                     seq, size = mav.seq, self._out_len
                     continue
-                buf = frame(p, lo, hi, extra, seq, src, comp)
+                # wire_pack.frame_payload(p, lo, hi, extra, seq, src, comp), written out here
+                # (no call with seven arguments per message): truncated, header, X.25 CRC
+                body = p.rstrip(b"\0") or p[:1]
+                buf = header(len(body), 0, 0, seq, src, comp, lo, hi) + body
+                buf = magic + buf + crc_pack(crc(buf + extra, 0xFFFF))
                 seq = (seq + 1) % 256
                 n = len(buf)
                 if out and size + n > MAX_DATAGRAM_BYTES:
