@@ -58,43 +58,53 @@ class Task:
     phase: int = 0
 
 
+class _Count:
+    """One due-list entry's run counter: the tick's ``runs += 1`` is a plain slot increment."""
+
+    __slots__ = ("runs",)
+
+    def __init__(self, runs: int = 0) -> None:
+        self.runs = runs
+
+
 class TaskStats:
     """Per-task counters (mutable, owned by the scheduler; read them only).
 
     ``runs`` always counts; ``max_us``, ``total_us`` and ``overruns``
-    (run time above a non-zero budget) stay 0 without a stopwatch.
+    (run time above a non-zero budget) stay 0 without a stopwatch.  ``runs`` is the row's own
+    count plus the count of each fused run containing it (summed when read: a fused run counts
+    once, in its own counter, not once per row).
     """
 
-    __slots__ = ("runs", "max_us", "total_us", "overruns")
+    __slots__ = ("_own", "_fused", "max_us", "total_us", "overruns")
 
     def __init__(self) -> None:
-        self.runs = 0
+        self._own = _Count()
+        #: the counters of the fused runs this row is part of (see Scheduler.fuse)
+        self._fused: tuple[_Count, ...] = ()
         self.max_us = 0
         self.total_us = 0
         self.overruns = 0
 
-    def __repr__(self) -> str:
-        return (f"TaskStats(runs={self.runs}, max_us={self.max_us}, "
-                f"total_us={self.total_us}, overruns={self.overruns})")
-
-
-class _RunsOfRows:
-    """The counter of a fused entry: ``runs += 1`` adds a run to each of its rows' stats."""
-
-    __slots__ = ("_rows",)
-
-    def __init__(self, rows: tuple[TaskStats, ...]) -> None:
-        self._rows = rows
-
     @property
     def runs(self) -> int:
-        return self._rows[0].runs
+        n = self._own.runs
+        for c in self._fused:
+            n += c.runs
+        return n
 
     @runs.setter
     def runs(self, v: int) -> None:
-        d = v - self._rows[0].runs
-        for st in self._rows:
-            st.runs += d
+        self._own.runs += v - self.runs
+
+    def _fold(self) -> None:
+        """The fused runs' counts into the row's own (before the due-lists are built again)."""
+        self._own.runs = self.runs
+        self._fused = ()
+
+    def __repr__(self) -> str:
+        return (f"TaskStats(runs={self.runs}, max_us={self.max_us}, "
+                f"total_us={self.total_us}, overruns={self.overruns})")
 
 
 class Scheduler:
@@ -206,17 +216,27 @@ class Scheduler:
         self._tasks: tuple[Task, ...] = tuple(ordered)
         self._divisors: tuple[int, ...] = tuple(divisors)
         self._stats = {t.name: self._stats.get(t.name) or TaskStats() for t in ordered}
+        for st in self._stats.values():
+            st._fold()
         # Precomputed due-lists over one hyper-period (lcm of divisors, which
         # divides loop_rate_hz), so a tick is one modulo and one list walk.
         period = math.lcm(*divisors) if divisors else 1
         fusions = () if self._sw is not None else tuple(
             f for f in self._fusions if all(n in seen_name for n in f[0]))
-        self._slots: tuple[tuple[tuple[Callable[[], object], TaskStats, int], ...], ...] = tuple(
-            self._fused([t for t, d in zip(ordered, divisors) if k % d == t.phase], fusions)
+        # each fused run's counter, one per fusion, added to its rows' stats
+        counts = {}
+        for rows, _ in fusions:
+            counts[rows] = c = _Count()
+            for r in rows:
+                self._stats[r]._fused += (c,)
+        # without a stopwatch an entry is (fn, counter); with one (fn, counter, stats, budget)
+        self._slots: tuple[tuple[tuple, ...], ...] = tuple(
+            self._fused([t for t, d in zip(ordered, divisors) if k % d == t.phase], fusions,
+                        counts)
             for k in range(period))
         self._period = period
 
-    def _fused(self, due: list[Task], fusions) -> tuple:
+    def _fused(self, due: list[Task], fusions, counts: dict) -> tuple:
         """One slot's entries: the due rows, runs of fused rows replaced by their fn."""
         out = []
         names = [t.name for t in due]
@@ -225,12 +245,14 @@ class Scheduler:
             for rows, fn in fusions:
                 n = len(rows)
                 if tuple(names[i:i + n]) == rows:
-                    out.append((fn, _RunsOfRows(tuple(self._stats[r] for r in rows)), 0))
+                    out.append((fn, counts[rows]))
                     i += n
                     break
             else:
                 t = due[i]
-                out.append((t.fn, self._stats[t.name], t.budget_us))
+                st = self._stats[t.name]
+                out.append((t.fn, st._own) if self._sw is None else
+                           (t.fn, st._own, st, t.budget_us))
                 i += 1
         return tuple(out)
 
@@ -260,15 +282,15 @@ class Scheduler:
         due = self._slots[frame % self._period]
         sw = self._sw
         if sw is None:
-            for fn, st, _ in due:
+            for fn, count in due:
                 fn()
-                st.runs += 1
+                count.runs += 1
             return
-        for fn, st, budget in due:
+        for fn, count, st, budget in due:
             t0 = sw()
             fn()
             elapsed = sw() - t0
-            st.runs += 1
+            count.runs += 1
             st.total_us += elapsed
             if elapsed > st.max_us:
                 st.max_us = elapsed
