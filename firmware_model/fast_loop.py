@@ -43,8 +43,14 @@ from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import new_attitude_estimate, new_imu_sample
 from firmware_model.modules.estimator import DT_MAX_S, DT_MIN_S, MAG_FRESH_US
 from firmware_model.modules.flight_control import (
-    _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _unpack_program,
+    _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _pack_program, _unpack_program,
 )
+from firmware_model.modules.flight_control import _PROG_AT as _CTL_PROG_AT
+from firmware_model.modules.flight_control import FlightControl
+
+#: FlightControl's program methods, which FastLoop.control writes as one path
+_FLY_METHODS = ("fly_alt_hold", "fly_sticks", "_fly", "_load")
+_FLY_OWN = tuple(getattr(FlightControl, n) for n in _FLY_METHODS)
 from firmware_model.modules.sensors import _IL_CONSTS_AT, _IL_PACK_CONSTS
 
 #: the IMU law's G_INT and A_INT (the drivers' integer_mean)
@@ -89,6 +95,14 @@ class FastLoop:
         """Whether the fused runs can take shortcuts for this firmware: the IMU and DCM laws are
         compiled (the other estimators, and the readable classes, always run the rows)."""
         return fw.imu._law is not None and fw.estimator._law and fw._chain_b is not None
+
+    @staticmethod
+    def flies_control(fw) -> bool:
+        """Whether the control row alone may be :meth:`control`: the firmware's FlightControl
+        flies the programs with FlightControl's own methods (a subclass's override or a spy set
+        on the class is honoured: the row is then ``_control_task``, which calls them)."""
+        t = type(fw.control)
+        return all(getattr(t, n) is f for n, f in zip(_FLY_METHODS, _FLY_OWN))
 
     def _rows_ie(self) -> None:
         """The rows' own fns, then whether the next frame may take the shortcut."""
@@ -170,6 +184,71 @@ class FastLoop:
          o0, o1, o2, o3) = _unpack_program(control._b, _OUT_AT)
         control.motors_us = motors = [o0, o1, o2, o3]
         fw.hal.pwm.write_us(motors)
+        sp.yaw_rate_rad_s = yaw_rate
+        if kind == PROG_ALT_HOLD:
+            sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp
+            if control._prog_learn:
+                hover.value_us = value_us
+        elif kind == _PROG_RATE:
+            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+        else:
+            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+
+    def control(self) -> None:
+        """The control row alone (``Firmware._control_task``), where it is not fused (at 100 Hz
+        the 50 Hz rows sit between the estimator and control every frame; at 400 Hz on 2 of 8
+        frames).  The program case (the mode, the parameter version and the vehicle's state as
+        ``_control_task`` asks them) is ``FlightControl.fly_alt_hold`` / ``fly_sticks`` and
+        ``_fly`` written as one path: the program's inputs in one ``pack_into`` on the control
+        law's buffer, the law, its outputs to the setpoint, hover value, motors and
+        ``pwm.write_us``; every other case is ``_control_task`` itself."""
+        fw = self._fw
+        c = fw.commander
+        prog = fw._ctl_prog
+        if prog is None or c.mode is not fw._ctl_mode or self._params.version != fw._ctl_version or not c.armed:
+            fw._control_task()
+            return
+        att = self._att_topic._latest
+        if att is None:
+            fw._control_task()
+            return
+        alt = fw.altitude_topic._latest
+        kind = prog[0]
+        if kind == PROG_ALT_HOLD:
+            if alt is None:
+                fw._control_task()
+                return
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
+        elif c.failsafe is not None or (prog[4] and fw.receiver.joystick_throttle):
+            fw._control_task()
+            return
+        elif alt is None:
+            height_m = climb_m_s = 0.0
+        else:
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
+        control = fw.control
+        roll, pitch, yaw = att.euler_rad
+        if fw._ctl_hdg_fusion:
+            control.heading_override_rad = heading = fw.heading_fusion.heading_rad
+            if heading is not None:          # (None: no fused heading yet, the DCM's yaw)
+                yaw = heading
+        if prog is not control._prog:
+            control._load(prog, fw._frame_dt_s)
+        gx, gy, gz = att.rates_rad_s
+        hover = fw.hover
+        base = control.hover_us = hover.value_us
+        cmds = fw.receiver.commands_us
+        sp = fw.setpoint
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        b = control._b
+        _pack_program(b, _CTL_PROG_AT, kind, control._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+                      yaw, height_m, climb_m_s, cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW],
+                      stick, base)
+        control._law(b)
+        (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
+         o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
+        control.motors_us = motors = [o0, o1, o2, o3]
+        control._hal.pwm.write_us(motors)
         sp.yaw_rate_rad_s = yaw_rate
         if kind == PROG_ALT_HOLD:
             sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp

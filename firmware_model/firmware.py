@@ -51,6 +51,9 @@ class Firmware:
     #: (firmware_model/fast_loop.py; compiled laws only).  False: the rows one by one (the
     #: reference the fused runs are proven equal to)
     fuse_fast_loop = True
+    #: the control row, where it runs alone, as FastLoop.control (the program case in one path;
+    #: with the fused runs only).  False: ``_control_task`` (the reference it is proven equal to)
+    fast_control = True
 
     def __init__(self, hal: Hal, params: ParamRegistry, loop_rate_hz: int = 100,
                  stopwatch: Callable[[], int] | None = None,
@@ -106,6 +109,15 @@ class Firmware:
         self._wire_commander()
         self._wire_navigator()
         fast = loop_rate_hz
+        self._frame_dt_s = 1.0 / fast
+        self._ctl_version = -1               # parameter version the control task's settings are from
+        self._ctl_mode = self._ctl_mode_obj = None   # the control task's mode and its class
+        #: the mode's program for the control law's call (see the end of _control_task), None: its run
+        self._ctl_prog: tuple | None = None
+        #: the fused imu/estimator/control runs (None: the rows one by one)
+        self.fast_loop = FastLoop(self) if self.fuse_fast_loop and FastLoop.applies(self) else None
+        control_row = (self.fast_loop.control if self.fast_loop is not None and self.fast_control
+                       and FastLoop.flies_control(self) else self._control_task)
         #      name          fn                       rate  budget prio phase   why this order
         tasks = [
             Task("imu", self.imu.run_frame, fast, 60, 0),            # evaluate this frame's IMU first
@@ -115,20 +127,13 @@ class Firmware:
             Task("altitude", self.altitude.run, 50, 60, 40, 1),      # range finder + KF, odd frames
             Task("position", self.position.run, 50, 40, 45, 1),      # GPS + IMU position, after altitude
             # setpoints, PIDs, mixer, PWM; SCHED_AQ_ORDER 1: before the pilot commands, as AeroQuad's loop
-            Task("control", self._control_task, fast, 120, 15 if params.get("SCHED_AQ_ORDER") else 50),
+            Task("control", control_row, fast, 120, 15 if params.get("SCHED_AQ_ORDER") else 50),
             Task("mag", self._mag_task, 10, 40, 60),                 # AeroQuad 10 Hz task 1 (+ heading fusion)
             Task("battery", self.battery.run, 10, 30, 70, 1),        # AeroQuad 10 Hz task 2 (staggered)
             Task("home", self._capture_home, 10, 10, 75, 3),         # first GPS fix becomes home
             Task("storage", self._storage_task, 1, 500, 80, 2),      # save changed parameters
         ]
-        self._frame_dt_s = 1.0 / fast
-        self._ctl_version = -1               # parameter version the control task's settings are from
-        self._ctl_mode = self._ctl_mode_obj = None   # the control task's mode and its class
-        #: the mode's program for the control law's call (see the end of _control_task), None: its run
-        self._ctl_prog: tuple | None = None
         self.scheduler = Scheduler(fast, tasks, stopwatch=stopwatch)
-        #: the fused imu/estimator/control runs (None: the rows one by one)
-        self.fast_loop = FastLoop(self) if self.fuse_fast_loop and FastLoop.applies(self) else None
         if self.fast_loop is not None:
             self.scheduler.fuse(("imu", "estimator", "control"), self.fast_loop.imu_estimator_control)
             self.scheduler.fuse(("imu", "estimator"), self.fast_loop.imu_estimator)
