@@ -73,7 +73,7 @@ class FastLoop:
     """The fused runs of one :class:`~firmware_model.firmware.Firmware` (compiled laws only)."""
 
     __slots__ = ("_fw", "_ok_version", "_imu", "_est", "_params", "_imu_topic", "_att_topic",
-                 "_chain", "_cb", "_g_src", "_a_src", "_gacc", "_aacc")
+                 "_chain", "_cb", "_g_src", "_a_src", "_gacc", "_aacc", "_g_int", "_a_int", "_alt_topic")
 
     def __init__(self, fw) -> None:
         self._fw = fw
@@ -89,6 +89,9 @@ class FastLoop:
         self._cb = fw._chain_b
         #: the drivers' accumulators the int64 views _gacc, _aacc were made from (None: not yet)
         self._g_src = self._a_src = self._gacc = self._aacc = None
+        #: the drivers' integer_mean flags last packed into the chain buffer (None: not yet)
+        self._g_int = self._a_int = None
+        self._alt_topic = fw.altitude_topic
 
     @staticmethod
     def applies(fw) -> bool:
@@ -136,7 +139,7 @@ class FastLoop:
         prog = fw._ctl_prog
         # _control_task's program case (the attitude estimate is this frame's): ALT_HOLD with a
         # height estimate; ATTITUDE / RATE without a failsafe, the throttle stick as given
-        alt = fw.altitude_topic.latest
+        alt = self._alt_topic._latest
         if prog is None or c.mode is not fw._ctl_mode or v != fw._ctl_version or not c.armed:
             self._publish(imu, self._inputs(imu), self._chain(self._cb, self._gacc, self._aacc))
             fw._control_task()
@@ -212,7 +215,7 @@ class FastLoop:
         if att is None:
             fw._control_task()
             return
-        alt = fw.altitude_topic._latest
+        alt = self._alt_topic._latest
         kind = prog[0]
         if kind == PROG_ALT_HOLD:
             if alt is None:
@@ -274,11 +277,16 @@ class FastLoop:
             self._g_src, self._a_src = g._acc, a._acc
             self._gacc = np.frombuffer(g._acc, dtype=np.int64)
             self._aacc = np.frombuffer(a._acc, dtype=np.int64)
-        _INT_PACK(b, _INT_AT, g.integer_mean, a.integer_mean)
+        # the drivers' integer_mean flags, packed when they change (run_frame packs the same
+        # values into the same slots every frame)
+        gi, ai = g.integer_mean, a.integer_mean
+        if gi is not self._g_int or ai is not self._a_int:
+            self._g_int, self._a_int = gi, ai
+            _INT_PACK(b, _INT_AT, gi, ai)
         now = imu._now_us()
         # EstimatorModule.run with the DCM law (this version's settings, initialised, a new sample)
         est = self._est
-        mag = est._mag.latest if est._use_mag else None
+        mag = est._mag._latest if est._use_mag else None
         if mag is not None and now - mag.timestamp_us > MAG_FRESH_US:
             mag = None
         dt = (now - est._last_us) * 1e-6
