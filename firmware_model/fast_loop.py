@@ -26,6 +26,11 @@ tests/firmware/test_chain_law.py).  The frame's time is read once: the HAL's clo
 still within a frame (the runner advances it between frames).  A law that raises (a
 non-finite IMU value or DCM norm) raises from the fused call as from the rows, with the
 later laws' inputs already packed (the frame is lost either way).
+
+Where the control row runs alone (at 100 Hz every frame: the 50 Hz rows sit between the
+estimator and control; at 400 Hz 2 of 8 frames) its fn is :meth:`FastLoop.control`: the same
+program case as ``_control_task`` written as one path over the control law's buffer
+(``Firmware.fast_control``; proven equal in tests/perf/test_loop12_control_row.py).
 """
 from __future__ import annotations
 
