@@ -26,6 +26,11 @@ tests/firmware/test_chain_law.py).  The frame's time is read once: the HAL's clo
 still within a frame (the runner advances it between frames).  A law that raises (a
 non-finite IMU value or DCM norm) raises from the fused call as from the rows, with the
 later laws' inputs already packed (the frame is lost either way).
+
+Where the control row runs alone (at 100 Hz every frame: the 50 Hz rows sit between the
+estimator and control; at 400 Hz 2 of 8 frames) its fn is :meth:`FastLoop.control`: the same
+program case as ``_control_task`` written as one path over the control law's buffer
+(``Firmware.fast_control``; proven equal in tests/perf/test_loop12_control_row.py).
 """
 from __future__ import annotations
 
@@ -43,8 +48,14 @@ from firmware_model.lib.law_compiler import compiled
 from firmware_model.messages import new_attitude_estimate, new_imu_sample
 from firmware_model.modules.estimator import DT_MAX_S, DT_MIN_S, MAG_FRESH_US
 from firmware_model.modules.flight_control import (
-    _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _unpack_program,
+    _CH_PITCH, _CH_ROLL, _CH_THROTTLE, _CH_YAW, _OUT_AT, _pack_program, _unpack_program,
 )
+from firmware_model.modules.flight_control import _PROG_AT as _CTL_PROG_AT
+from firmware_model.modules.flight_control import FlightControl
+
+#: FlightControl's program methods, which FastLoop.control writes as one path
+_FLY_METHODS = ("fly_alt_hold", "fly_sticks", "_fly", "_load")
+_FLY_OWN = tuple(getattr(FlightControl, n) for n in _FLY_METHODS)
 from firmware_model.modules.sensors import _IL_CONSTS_AT, _IL_PACK_CONSTS
 
 #: the IMU law's G_INT and A_INT (the drivers' integer_mean)
@@ -67,7 +78,7 @@ class FastLoop:
     """The fused runs of one :class:`~firmware_model.firmware.Firmware` (compiled laws only)."""
 
     __slots__ = ("_fw", "_ok_version", "_imu", "_est", "_params", "_imu_topic", "_att_topic",
-                 "_chain", "_cb", "_g_src", "_a_src", "_gacc", "_aacc")
+                 "_chain", "_cb", "_g_src", "_a_src", "_gacc", "_aacc", "_g_int", "_a_int", "_alt_topic")
 
     def __init__(self, fw) -> None:
         self._fw = fw
@@ -83,12 +94,23 @@ class FastLoop:
         self._cb = fw._chain_b
         #: the drivers' accumulators the int64 views _gacc, _aacc were made from (None: not yet)
         self._g_src = self._a_src = self._gacc = self._aacc = None
+        #: the drivers' integer_mean flags last packed into the chain buffer (None: not yet)
+        self._g_int = self._a_int = None
+        self._alt_topic = fw.altitude_topic
 
     @staticmethod
     def applies(fw) -> bool:
         """Whether the fused runs can take shortcuts for this firmware: the IMU and DCM laws are
         compiled (the other estimators, and the readable classes, always run the rows)."""
         return fw.imu._law is not None and fw.estimator._law and fw._chain_b is not None
+
+    @staticmethod
+    def flies_control(fw) -> bool:
+        """Whether the control row alone may be :meth:`control`: the firmware's FlightControl
+        flies the programs with FlightControl's own methods (a subclass's override or a spy set
+        on the class is honoured: the row is then ``_control_task``, which calls them)."""
+        t = type(fw.control)
+        return all(getattr(t, n) is f for n, f in zip(_FLY_METHODS, _FLY_OWN))
 
     def _rows_ie(self) -> None:
         """The rows' own fns, then whether the next frame may take the shortcut."""
@@ -122,7 +144,7 @@ class FastLoop:
         prog = fw._ctl_prog
         # _control_task's program case (the attitude estimate is this frame's): ALT_HOLD with a
         # height estimate; ATTITUDE / RATE without a failsafe, the throttle stick as given
-        alt = fw.altitude_topic.latest
+        alt = self._alt_topic._latest
         if prog is None or c.mode is not fw._ctl_mode or v != fw._ctl_version or not c.armed:
             self._publish(imu, self._inputs(imu), self._chain(self._cb, self._gacc, self._aacc))
             fw._control_task()
@@ -180,6 +202,71 @@ class FastLoop:
         else:
             sp.roll_rad, sp.pitch_rad = sp_a, sp_b
 
+    def control(self) -> None:
+        """The control row alone (``Firmware._control_task``), where it is not fused (at 100 Hz
+        the 50 Hz rows sit between the estimator and control every frame; at 400 Hz on 2 of 8
+        frames).  The program case (the mode, the parameter version and the vehicle's state as
+        ``_control_task`` asks them) is ``FlightControl.fly_alt_hold`` / ``fly_sticks`` and
+        ``_fly`` written as one path: the program's inputs in one ``pack_into`` on the control
+        law's buffer, the law, its outputs to the setpoint, hover value, motors and
+        ``pwm.write_us``; every other case is ``_control_task`` itself."""
+        fw = self._fw
+        c = fw.commander
+        prog = fw._ctl_prog
+        if prog is None or c.mode is not fw._ctl_mode or self._params.version != fw._ctl_version or not c.armed:
+            fw._control_task()
+            return
+        att = self._att_topic._latest
+        if att is None:
+            fw._control_task()
+            return
+        alt = self._alt_topic._latest
+        kind = prog[0]
+        if kind == PROG_ALT_HOLD:
+            if alt is None:
+                fw._control_task()
+                return
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
+        elif c.failsafe is not None or (prog[4] and fw.receiver.joystick_throttle):
+            fw._control_task()
+            return
+        elif alt is None:
+            height_m = climb_m_s = 0.0
+        else:
+            height_m, climb_m_s = alt.height_m, alt.climb_m_s
+        control = fw.control
+        roll, pitch, yaw = att.euler_rad
+        if fw._ctl_hdg_fusion:
+            control.heading_override_rad = heading = fw.heading_fusion.heading_rad
+            if heading is not None:          # (None: no fused heading yet, the DCM's yaw)
+                yaw = heading
+        if prog is not control._prog:
+            control._load(prog, fw._frame_dt_s)
+        gx, gy, gz = att.rates_rad_s
+        hover = fw.hover
+        base = control.hover_us = hover.value_us
+        cmds = fw.receiver.commands_us
+        sp = fw.setpoint
+        sp.throttle_us = stick = cmds[_CH_THROTTLE]
+        b = control._b
+        _pack_program(b, _CTL_PROG_AT, kind, control._hal.clock.now_us(), roll, pitch, gx, gy, gz,
+                      yaw, height_m, climb_m_s, cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW],
+                      stick, base)
+        control._law(b)
+        (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
+         o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
+        control.motors_us = motors = [o0, o1, o2, o3]
+        control._hal.pwm.write_us(motors)
+        sp.yaw_rate_rad_s = yaw_rate
+        if kind == PROG_ALT_HOLD:
+            sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp
+            if control._prog_learn:
+                hover.value_us = value_us
+        elif kind == _PROG_RATE:
+            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+        else:
+            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+
     def _inputs(self, imu) -> int:
         """The IMU's sums and the DCM's dt and magnetometer into the chain buffer (as
         ``run_frame`` and ``DcmLaw.step_field`` pack them); returns the frame's time (µs)."""
@@ -195,11 +282,16 @@ class FastLoop:
             self._g_src, self._a_src = g._acc, a._acc
             self._gacc = np.frombuffer(g._acc, dtype=np.int64)
             self._aacc = np.frombuffer(a._acc, dtype=np.int64)
-        _INT_PACK(b, _INT_AT, g.integer_mean, a.integer_mean)
+        # the drivers' integer_mean flags, packed when they change (run_frame packs the same
+        # values into the same slots every frame)
+        gi, ai = g.integer_mean, a.integer_mean
+        if gi is not self._g_int or ai is not self._a_int:
+            self._g_int, self._a_int = gi, ai
+            _INT_PACK(b, _INT_AT, gi, ai)
         now = imu._now_us()
         # EstimatorModule.run with the DCM law (this version's settings, initialised, a new sample)
         est = self._est
-        mag = est._mag.latest if est._use_mag else None
+        mag = est._mag._latest if est._use_mag else None
         if mag is not None and now - mag.timestamp_us > MAG_FRESH_US:
             mag = None
         dt = (now - est._last_us) * 1e-6
