@@ -69,34 +69,10 @@ class FirmwareApi:
     def sys_status_state(self) -> tuple[bool, bool, LandedState, tuple[bool, ...], tuple[bool, ...]]:
         """``(armed, prearm_ok, landed_state, present, healthy)`` of :meth:`status`, with
         ``present`` and ``healthy`` as tuples in :class:`SensorHealth`'s field order: what the
-        SYS_STATUS and EXTENDED_SYS_STATE streams say, read as ``Firmware.status`` reads it
-        (the same parts, the same calls, in its order) without building the status, its two
-        sensor records and its system state. tests/perf/test_tele12_status.py holds it to
-        :meth:`status` through a flight."""
-        fw = self._fw
-        c = fw.commander
-        imu, receiver = fw.imu, fw.receiver
-        gyro_ok, accel_ok = imu.healthy()
-        alt = fw.altitude_topic.latest
-        gps = fw.hal.gps.latest() is not None
-        rc = receiver.rc_seen
-        battery = fw.battery.status
-        present = (imu.gyro.detected, imu.accel.detected, fw.mag.present, False,
-                   fw.altitude.present, gps, rc, battery.voltage_v > 0.5, True)
-        healthy = (gyro_ok and imu.gyro_calibrated, accel_ok, fw.mag.healthy(), False,
-                   bool(alt and alt.valid), gps, rc and not receiver.rc_lost,
-                   not battery.critical, True)
-        armed = c.armed
-        prearm_ok = True if armed else not c.prearm_failures()
-        if not armed or not fw.control.in_flight:
-            landed = LandedState.ON_GROUND
-        elif c.mode is FlightMode.AUTO_TAKEOFF:
-            landed = LandedState.TAKEOFF
-        elif fw.modes[c.mode].landing():
-            landed = LandedState.LANDING
-        else:
-            landed = LandedState.IN_AIR
-        return armed, prearm_ok, landed, present, healthy
+        SYS_STATUS and EXTENDED_SYS_STATE streams say, from ``Firmware.status_parts`` (the parts
+        :meth:`status` is built from) without building the status records."""
+        armed, failures, landed, present, healthy = self._fw.status_parts()
+        return armed, not failures, landed, present, healthy
 
     def attitude(self) -> AttitudeEstimate:
         a = self._fw.attitude_topic.latest

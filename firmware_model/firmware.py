@@ -377,21 +377,26 @@ class Firmware:
             self.params.save_if_dirty(self.hal.storage)
 
     # -- status ----------------------------------------------------------------------
-    def status(self) -> VehicleStatus:
+    def status_parts(self) -> tuple[bool, tuple, LandedState, tuple[bool, ...], tuple[bool, ...]]:
+        """``(armed, failures, landed, present, healthy)`` of :meth:`status`: the pre-arm failures
+        (``()`` while armed), the landed state, and the present and healthy flags as tuples in
+        :class:`SensorHealth`'s field order. What SYS_STATUS and EXTENDED_SYS_STATE say, without
+        building the status and its two sensor records (the bridge's busy tick reads it through
+        ``FirmwareApi.sys_status_state``)."""
         c = self.commander
-        gyro_ok, accel_ok = self.imu.healthy()
+        imu, receiver, battery = self.imu, self.receiver, self.battery.status
+        gyro_ok, accel_ok = imu.healthy()
         alt = self.altitude_topic.latest
-        present = SensorHealth(gyro=self.imu.gyro.detected, accel=self.imu.accel.detected,
-                               mag=self.mag.present, rangefinder=self.altitude.present,
-                               gps=self.hal.gps.latest() is not None, rc=self.receiver.rc_seen,
-                               battery=self.battery.status.voltage_v > 0.5, motors=True)
-        healthy = SensorHealth(gyro=gyro_ok and self.imu.gyro_calibrated, accel=accel_ok,
-                               mag=self.mag.healthy(), rangefinder=bool(alt and alt.valid),
-                               gps=present.gps, rc=self.receiver.rc_seen and not self.receiver.rc_lost,
-                               battery=not self.battery.status.critical, motors=True)
-        failures = c.prearm_failures() if not c.armed else ()
-        in_flight = self.control.in_flight
-        if not c.armed or not in_flight:
+        gps = self.hal.gps.latest() is not None
+        rc = receiver.rc_seen
+        #          gyro, accel, mag, baro, rangefinder, gps, rc, battery, motors
+        present = (imu.gyro.detected, imu.accel.detected, self.mag.present, False,
+                   self.altitude.present, gps, rc, battery.voltage_v > 0.5, True)
+        healthy = (gyro_ok and imu.gyro_calibrated, accel_ok, self.mag.healthy(), False,
+                   bool(alt and alt.valid), gps, rc and not receiver.rc_lost, not battery.critical, True)
+        armed = c.armed
+        failures = c.prearm_failures() if not armed else ()
+        if not armed or not self.control.in_flight:
             landed = LandedState.ON_GROUND
         elif c.mode is FlightMode.AUTO_TAKEOFF:
             landed = LandedState.TAKEOFF
@@ -399,9 +404,14 @@ class Firmware:
             landed = LandedState.LANDING
         else:
             landed = LandedState.IN_AIR
-        return VehicleStatus(self.hal.clock.now_us(), c.armed, c.mode, self._system_state(),
-                             landed, in_flight, not failures, failures, c.failsafe, present,
-                             healthy)
+        return armed, failures, landed, present, healthy
+
+    def status(self) -> VehicleStatus:
+        armed, failures, landed, present, healthy = self.status_parts()
+        c = self.commander
+        return VehicleStatus(self.hal.clock.now_us(), armed, c.mode, self._system_state(),
+                             landed, self.control.in_flight, not failures, failures, c.failsafe,
+                             SensorHealth(*present), SensorHealth(*healthy))
 
     def _system_state(self) -> SystemState:
         c = self.commander
