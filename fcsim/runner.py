@@ -202,8 +202,8 @@ class Simulation:
             # fault state's version (the stamp's quiet version is the one this frame's first
             # update would skip at), no first-pass note (more than one pass, no hook: see below),
             # the clock read directly (a SimClock: the burst's structural condition)
-            (own, owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
-             tally, tick_keys, pd, hd, bd, ad, gd) = fast
+            (own, owner, registry, version, e0, pl, fault_epoch, dg, da, kernel, kargs, clock, mag, note,
+             note_off, tally, tick_keys, pd, hd, bd, ad, gd) = fast
             start = clock._now_us
             # (``own``: the burst's instance dict -- a run shadowed there, a test's spy, is called)
             if start < self._scenario_due_us and registry.version == version and burst._noise_ok \
@@ -216,7 +216,7 @@ class Simulation:
                     and "read_registers" not in gd:
                 ctl = burst._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start, pl._delay_head
-                sure = _BK.frame_burst(*kargs)
+                sure = kernel(*kargs)            # (the compiled entry point: FrameBurst._stamp)
                 pl.time_us = ctl[_C_PLANT_US]
                 pl._delay_head = ctl[_C_HEAD]
                 burst._noise_ok = ctl[_C_NOISE_OK]

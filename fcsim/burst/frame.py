@@ -121,6 +121,42 @@ def compiled() -> bool:
     return BK.frame_burst is not getattr(BK.frame_burst, "py_func", None)
 
 
+#: ``frame_burst``'s arguments as the plant and :class:`FrameBurst` allocate them: (name, dtype,
+#: ndim), each a writable, aligned, C-contiguous array in native byte order
+KERNEL_ARGS = (("b", "float64", 1), ("delay", "float64", 2), ("ist", "int64", 2), ("fst", "float64", 2),
+               ("noise", "float64", 1), ("out", "uint8", 2), ("aregs", "uint8", 1), ("gregs", "uint8", 1),
+               ("held", "uint8", 2), ("fifo", "int64", 1))
+
+
+def kernel_entry(kargs: tuple):
+    """The callable a stamped frame calls ``frame_burst`` through, for the arrays ``kargs``: the
+    compiled overload's entry point for their one signature (numba's ``Dispatcher.compile``, as
+    ``fcsim.firmware_jit.njit_law`` does for the firmware's laws), which skips the dispatcher's
+    type resolution of ten arguments at every call -- the same machine code the dispatcher
+    runs for them (the stamping frame's dispatcher call has compiled or loaded it), so the same
+    results.  The entry point converts nothing and checks nothing (an array of another dtype
+    or layout would be read as raw memory), so every array is checked here, once per stamp,
+    against :data:`KERNEL_ARGS`: anything else is refused with a ``TypeError`` naming the
+    argument.  The Python kernel (``FCSIM_JIT=0``) is returned as it is."""
+    fn = BK.frame_burst
+    if len(kargs) != len(KERNEL_ARGS):
+        raise TypeError(f"frame burst: the kernel takes {len(KERNEL_ARGS)} arrays, got {len(kargs)}")
+    for a, (name, dtype, ndim) in zip(kargs, KERNEL_ARGS):
+        if type(a) is not np.ndarray or a.dtype != np.dtype(dtype) or not a.dtype.isnative \
+                or a.ndim != ndim or not a.flags.c_contiguous or not a.flags.writeable \
+                or not a.flags.aligned:
+            got = (f"{a.ndim}-d {a.dtype} array (C-contiguous {a.flags.c_contiguous}, writable "
+                   f"{a.flags.writeable}, aligned {a.flags.aligned})") if isinstance(a, np.ndarray) \
+                else type(a).__name__
+            raise TypeError(f"frame burst: kernel argument {name!r} must be a writable, aligned, "
+                            f"C-contiguous {ndim}-d {dtype} array, got a {got}")
+    if not compiled():
+        return fn
+    from numba import types
+    return fn.compile(tuple(types.Array(getattr(types, dtype), ndim, "C")
+                            for _, dtype, ndim in KERNEL_ARGS))
+
+
 class FrameBurst:
     """The burst path of one simulation's frames (built by ``Simulation``; see the module doc)."""
 
@@ -299,8 +335,8 @@ class FrameBurst:
         the firmware's tick is Firmware's own, else True."""
         fast = self._fast
         if fast is not None:
-            (_, owner, registry, version, e0, pl, fault_epoch, dg, da, kargs, clock, mag, note, note_off,
-             tally, tick_keys, pd, hd, bd, ad, gd) = fast
+            (_, owner, registry, version, e0, pl, fault_epoch, dg, da, kernel, kargs, clock, mag, note,
+             note_off, tally, tick_keys, pd, hd, bd, ad, gd) = fast
             # everything applies() and the engine plan depend on, as the engine frame that stamped
             # it found it: the registry at the version the fault state was quiet at (so no IMU
             # fault, turbulence, NACK or plant-fault change since), the sensor side's epoch (the
@@ -318,7 +354,7 @@ class FrameBurst:
                     and "read_registers" not in gd:
                 ctl = self._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start_us, pl._delay_head
-                sure = BK.frame_burst(*kargs)    # (C_LAY is still set from the stamping frame)
+                sure = kernel(*kargs)        # (kernel_entry's; C_LAY still set by the stamping frame)
                 # (four item reads through the memoryview cost less than a tolist of the row)
                 pl.time_us = ctl[_C_PLANT_US]
                 pl._delay_head = ctl[_C_HEAD]
@@ -523,7 +559,11 @@ class FrameBurst:
         # shadowed on the instance, or a subclass's, may run code between the kernel and the
         # runner's question: then the frame does not vouch for the state, see SURE_FINITE)
         tick_keys = vars(fw).keys() if type(fw).tick is Firmware.tick else ("tick",)
+        # the kernel's arguments: the plant's buffers are its constructor's for life; the noise
+        # array changes only in _load_chip, which drops the stamp; _fifo_plan has set the FIFO view
         tally = self._fifo_plan(bus, plan, accel, gyro, sim.firmware)
+        kargs = (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
+                 self._held_bytes, self._fifo)
         if tally is None:                    # the bus's bound serve and the drivers' add_passes
             tally = (bus.periodic_frame_server(plan), hg, ha, fw)
         # (the simulation's parts, hooks and filters are set through properties that move the
@@ -537,11 +577,8 @@ class FrameBurst:
             and sim.recorder is None and sim.params is registry
         # (the first value is then the burst's instance dict: the runner calls a run shadowed there)
         self._fast = (vars(self) if straight else None, sim, registry, quiet, _EPOCH.value, pl,
-                      plant_epoch, fw.imu.gyro, fw.imu.accel,
-                      # the kernel's arguments: the plant's buffers are its constructor's for
-                      # life; the noise array changes only in _load_chip, which drops the stamp
-                      (pl._buf, pl._delay, self._ist, self._fst, self._noise, self._out, regs[2], regs[3],
-                       self._held_bytes, self._fifo), sim.clock, board.mag, note,
+                      plant_epoch, fw.imu.gyro, fw.imu.accel, kernel_entry(kargs), kargs,
+                      sim.clock, board.mag, note,
                       self._pass_us[-2] if self.passes > 1 else 0, tally, tick_keys,
                       *self._shadow_dicts)     # (the live instance dicts run tests the names in)
 
