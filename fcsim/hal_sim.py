@@ -450,7 +450,9 @@ class SimHal:
         the fault state calling the GPS dead (it then drops its fix); on every other frame
         both would return at their first test.  The earliest of those instants is kept
         (:meth:`_update_rc_gps` sets it), so such a frame asks one comparison and the fault
-        state's ``gps_epoch`` (which moves when the GPS dies or comes back)."""
+        state's ``gps_epoch`` (which moves when the GPS dies or comes back).  The runner's
+        straight frame (``Simulation.step_frame``) writes this body out at the frame's end
+        instant, the clock's (tests/perf/test_kern12_tail.py)."""
         now = self.clock.now_us()
         if now >= self._slow_due_us or self._faults.gps_epoch != self._gps_epoch:
             self._update_rc_gps(now)

@@ -213,7 +213,7 @@ class Simulation:
                     and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
                     and "update" not in bd and "sample" not in ad and "set_input" not in ad \
                     and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
-                    and "read_registers" not in gd:
+                    and "read_registers" not in gd and "update_slow" not in hd:
                 ctl = burst._ctl_mv
                 ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start, pl._delay_head
                 sure = kernel(*kargs)            # (the compiled entry point: FrameBurst._stamp)
@@ -236,7 +236,11 @@ class Simulation:
                 note(start + note_off)
                 tally.frames += 1
                 fw, hal = self._firmware, self._hal
-                hal.update_slow()
+                # SimHal.update_slow written out at the clock's instant (the stamp said the HAL's
+                # class keeps SimHal's; one shadowed on the instance takes the general path above)
+                if end_us >= hal._slow_due_us or hal._faults.gps_epoch != hal._gps_epoch:
+                    hal._update_rc_gps(end_us)
+                hal.analog.update()
                 fw.tick()
                 if fw.reboot_requested:
                     self.reboot()

@@ -60,6 +60,7 @@ import numpy as np
 
 from fcsim.burst import kernel as BK
 from fcsim.clock import SimClock
+from fcsim.hal_sim import SimHal
 from fcsim.sensors.chip_signal import GaussianBlock
 from fcsim.sensors.adxl345 import (DATA_READY_BIT, MEASURE_BIT, REG_DATAX0, REG_INT_SOURCE,
                                    REG_POWER_CTL, Adxl345Chip)
@@ -572,9 +573,11 @@ class FrameBurst:
         # step_frame's stamped frame: this check and the kernel written into the frame, no run
         # call): FIFO frames, more than one pass (the frame's first fault note is left out, see
         # step_frame), no PWM filter and no recorder (set later, they move the epoch), the
-        # registry the runner asks the fault state's
+        # registry the runner asks the fault state's, the HAL's update_slow SimHal's and its clock
+        # the simulation's (the runner writes update_slow out at the simulation clock's instant)
         straight = type(tally) is FrameTally and self.passes > 1 and not sim.pwm_filters \
-            and sim.recorder is None and sim.params is registry
+            and sim.recorder is None and sim.params is registry \
+            and type(hal).update_slow is SimHal.update_slow and hal.clock is sim.clock
         # (the first value is then the burst's instance dict: the runner calls a run shadowed there)
         self._fast = (vars(self) if straight else None, sim, registry, quiet, _EPOCH.value, pl,
                       plant_epoch, fw.imu.gyro, fw.imu.accel, kernel_entry(kargs), kargs,
