@@ -66,6 +66,9 @@ class SimOutcome(enum.Enum):
 
 
 _RUNNING, _NAN, _CRASHED = SimOutcome.RUNNING, SimOutcome.NAN, SimOutcome.CRASHED
+#: :meth:`Simulation._straight`'s answers beside an outcome: the first frame was not a straight
+#: one (nothing flown), and run's ``until`` said stop
+_NOT_STRAIGHT, _STOPPED = object(), object()
 #: the burst kernel's control slots the stamped frame reads and writes (module constants)
 _C_PLANT_US, _C_START_US, _C_HEAD, _C_NOISE_OK, _C_STOP, _C_DONE, _STOP_NONE = (
     _BK.C_PLANT_US, _BK.C_START_US, _BK.C_HEAD, _BK.C_NOISE_OK, _BK.C_STOP, _BK.C_DONE, _BK.STOP_NONE)
@@ -195,62 +198,9 @@ class Simulation:
         burst = self.burst
         fast = None if burst is None else burst._fast
         if fast is not None and fast[0] is not None:
-            # The stamped frame written out (FrameBurst._stamp said "straight": FIFO frames, more
-            # than one pass, no PWM filter, no recorder, the registry the fault state reads): the
-            # burst's stamped check and kernel call (FrameBurst.run, where the same lines stand
-            # with their reasons), then the frame's tail -- no run call, no second look at the
-            # fault state's version (the stamp's quiet version is the one this frame's first
-            # update would skip at), no first-pass note (more than one pass, no hook: see below),
-            # the clock read directly (a SimClock: the burst's structural condition)
-            (own, owner, registry, version, e0, pl, fault_epoch, dg, da, kernel, kargs, clock, mag, note,
-             note_off, tally, tick_keys, pd, hd, bd, ad, gd) = fast
-            start = clock._now_us
-            # (``own``: the burst's instance dict -- a run shadowed there, a test's spy, is called)
-            if start < self._scenario_due_us and registry.version == version and burst._noise_ok \
-                    and "run" not in own \
-                    and _EPOCH.value == e0 and self is owner and pl._fault_epoch == fault_epoch \
-                    and dg.healthy and da.healthy \
-                    and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
-                    and "update" not in bd and "sample" not in ad and "set_input" not in ad \
-                    and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
-                    and "read_registers" not in gd and "update_slow" not in hd:
-                ctl = burst._ctl_mv
-                ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start, pl._delay_head
-                sure = kernel(*kargs)            # (the compiled entry point: FrameBurst._stamp)
-                pl.time_us = ctl[_C_PLANT_US]
-                pl._delay_head = ctl[_C_HEAD]
-                burst._noise_ok = ctl[_C_NOISE_OK]
-                stop = ctl[_C_STOP]
-                end_us = start + self.frame_us
-                if stop != _STOP_NONE:           # (a sample not quantised: the passes' tail)
-                    burst._fast = None
-                    faults = self._faults
-                    burst._pass_tail(self, start, end_us, ctl[_C_DONE], stop, version, registry,
-                                     faults.plant_epoch, faults.nack_epoch)
-                    return self._frame_tail(pl, self._firmware, self._hal, True)
-                clock._now_us = end_us
-                due = mag._due_us
-                if due is not None and due <= end_us:
-                    burst._mag_passes(mag, start)
-                mag._t_us = end_us
-                note(start + note_off)
-                tally.frames += 1
-                fw, hal = self._firmware, self._hal
-                # SimHal.update_slow written out at the clock's instant (the stamp said the HAL's
-                # class keeps SimHal's; one shadowed on the instance takes the general path above)
-                if end_us >= hal._slow_due_us or hal._faults.gps_epoch != hal._gps_epoch:
-                    hal._update_rc_gps(end_us)
-                hal.analog.update()
-                fw.tick()
-                if fw.reboot_requested:
-                    self.reboot()
-                    return self.outcome
-                pl.set_pwm_channels(hal.pwm.pulses_us)
-                self.frames += 1
-                if (pl.y_mv[_Y_CRASHED] != 0.0) if sure and "tick" not in tick_keys \
-                        else pl.crashed_or_not_finite():
-                    return self._bad_frame(pl, fw)
-                return self.outcome
+            out = self._straight(fast, None, None, None)
+            if out is not _NOT_STRAIGHT:
+                return out
         pl, clock, fw, hal = self._plant, self._clock, self._firmware, self._hal
         start = clock.now_us()
         if start >= self._scenario_due_us:       # a step, a ramp or a gesture's end is due
@@ -275,6 +225,88 @@ class Simulation:
             if burst is not None:
                 burst.frames_per_pass += 1
         return self._frame_tail(pl, fw, hal, ran)
+
+    def _straight(self, fast, stop_us, until, pacer):
+        """Straight frames from the clock's instant while the burst's stamp ``fast`` holds: one
+        (``stop_us`` None: :meth:`step_frame`, which returns this frame's outcome), or, for
+        :meth:`run`, frames back to back with run's per-frame questions (``until``, the
+        pacer) until the clock reaches ``stop_us``, a frame does not end as a plain running one,
+        ``until`` says stop or the stamp changes -- without run's call of step_frame, the stamp's
+        unpacking and the clock's call at every frame.  Returns :data:`_NOT_STRAIGHT` when the
+        first frame is not a straight one (nothing flown), None after plain running frames
+        (their questions asked here), :data:`_STOPPED` when ``until`` said stop, else the
+        outcome of the last frame flown (run asks its questions about it).
+
+        The stamped frame written out (FrameBurst._stamp said "straight": FIFO frames, more
+        than one pass, no PWM filter, no recorder, the registry the fault state reads): the
+        burst's stamped check and kernel call (FrameBurst.run, where the same lines stand
+        with their reasons), then the frame's tail -- no run call, no second look at the
+        fault state's version (the stamp's quiet version is the one this frame's first
+        update would skip at), no first-pass note (more than one pass, no hook: see below),
+        the clock read directly (a SimClock: the burst's structural condition)
+        """
+        (own, owner, registry, version, e0, pl, fault_epoch, dg, da, kernel, kargs, clock, mag, note,
+         note_off, tally, tick_keys, pd, hd, bd, ad, gd) = fast
+        burst, frame_us, flown = self.burst, self.frame_us, False
+        while True:
+            start = clock._now_us
+            # (``own``: the burst's instance dict -- a run shadowed there, a test's spy, is called)
+            if not (start < self._scenario_due_us and registry.version == version and burst._noise_ok \
+                    and "run" not in own \
+                    and _EPOCH.value == e0 and self is owner and pl._fault_epoch == fault_epoch \
+                    and dg.healthy and da.healthy \
+                    and "advance" not in pd and "imu_view" not in pd and "update_sensors" not in hd \
+                    and "update" not in bd and "sample" not in ad and "set_input" not in ad \
+                    and "read_registers" not in ad and "sample" not in gd and "set_input" not in gd \
+                    and "read_registers" not in gd and "update_slow" not in hd):
+                return None if flown else _NOT_STRAIGHT
+            flown = True
+            ctl = burst._ctl_mv
+            ctl[_C_PLANT_US], ctl[_C_START_US], ctl[_C_HEAD] = pl.time_us, start, pl._delay_head
+            sure = kernel(*kargs)            # (the compiled entry point: FrameBurst._stamp)
+            pl.time_us = ctl[_C_PLANT_US]
+            pl._delay_head = ctl[_C_HEAD]
+            burst._noise_ok = ctl[_C_NOISE_OK]
+            stop = ctl[_C_STOP]
+            end_us = start + frame_us
+            if stop != _STOP_NONE:           # (a sample not quantised: the passes' tail)
+                burst._fast = None
+                faults = self._faults
+                burst._pass_tail(self, start, end_us, ctl[_C_DONE], stop, version, registry,
+                                 faults.plant_epoch, faults.nack_epoch)
+                return self._frame_tail(pl, self._firmware, self._hal, True)
+            clock._now_us = end_us
+            due = mag._due_us
+            if due is not None and due <= end_us:
+                burst._mag_passes(mag, start)
+            mag._t_us = end_us
+            note(start + note_off)
+            tally.frames += 1
+            fw, hal = self._firmware, self._hal
+            # SimHal.update_slow written out at the clock's instant (the stamp said the HAL's
+            # class keeps SimHal's; one shadowed on the instance takes the general path above)
+            if end_us >= hal._slow_due_us or hal._faults.gps_epoch != hal._gps_epoch:
+                hal._update_rc_gps(end_us)
+            hal.analog.update()
+            fw.tick()
+            if fw.reboot_requested:
+                self.reboot()
+                return self.outcome
+            pl.set_pwm_channels(hal.pwm.pulses_us)
+            self.frames += 1
+            if (pl.y_mv[_Y_CRASHED] != 0.0) if sure and "tick" not in tick_keys \
+                    else pl.crashed_or_not_finite():
+                return self._bad_frame(pl, fw)
+            out = self.outcome
+            if stop_us is None or out is not _RUNNING:
+                return out
+            # (run's loop after a frame that returned RUNNING: its stop question and its pacer)
+            if until is not None and until(self):
+                return _STOPPED
+            if pacer is not None:
+                pacer.wait_until(self._clock.now_us())
+            if clock._now_us >= stop_us or burst._fast is not fast or self.burst is not burst:
+                return None
 
     def _frame_tail(self, pl, fw, hal, ran) -> SimOutcome:
         """After the frame's passes: the slow devices, the firmware's tick, a reboot, the PWM
@@ -360,8 +392,24 @@ class Simulation:
         end_us = self.clock.now_us() + int(round(dur * 1e6)) if math.isfinite(dur) else None
         self.outcome = SimOutcome.RUNNING
         clock, step = self._clock, self.step_frame
+        # straight frames are flown back to back by _straight (run's questions asked there) while
+        # step_frame is Simulation's own (a spy set on the instance or the class sees every frame)
+        straight = type(self).step_frame is _STEP_FRAME and "step_frame" not in vars(self)
+        stop_us = math.inf if end_us is None else end_us
         while end_us is None or clock.now_us() < end_us:
-            out = step()
+            burst = self.burst
+            fast = None if burst is None or not straight else burst._fast
+            if fast is not None and fast[0] is not None:
+                out = self._straight(fast, stop_us, until, pacer)
+                if out is None:              # plain running frames, their questions asked
+                    continue
+                if out is _STOPPED:
+                    self.outcome = SimOutcome.STOPPED
+                    return self.outcome
+                if out is _NOT_STRAIGHT:
+                    out = step()
+            else:
+                out = step()
             if out is _RUNNING:
                 pass
             elif out is _NAN or (out is _CRASHED and stop_on_crash):
@@ -447,3 +495,7 @@ class Simulation:
                 api.takeoff(float(s.value) if s.value is not None else float("nan"))
             elif s.command == "land":
                 api.land()
+
+
+#: the class's own step_frame (run flies straight frames itself only while it is the one called)
+_STEP_FRAME = Simulation.step_frame
