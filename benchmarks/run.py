@@ -36,14 +36,23 @@ def _fig_rotorpy(quick: bool) -> dict:
     return {"rtf_100hz": R.fly(100, d), "rtf_1khz": R.fly(1000, d / 5 if quick else d)}
 
 
+#: the headline flight's length: issue 16's target is stated for 120 sim-s of whole-process,
+#: headless flight (the scenario's 10 s of boot, take-off and steps, then its altitude hold)
+HEADLINE_S = 120.0
+#: the scenario's own length: the boot calibrations and the take-off are a fifth of it
+SHORT_S = 10.0
+
+
 def _stack(rate: int, quick: bool) -> dict:
     from benchmarks import figures_stack as F
     F.warm_up()
-    d = 3.0 if quick else 10.0
+    d = 3.0 if quick else SHORT_S
     from benchmarks.figures_profile import stack_profile
-    runs = [F.fly_full_stack(rate, DEFAULT_SPINS, d) for _ in range(1 if quick else 3)]
+    runs = [F.fly_full_stack(rate, DEFAULT_SPINS, 3.0 if quick else HEADLINE_S) for _ in range(1 if quick else 3)]
     best = max(runs, key=lambda r: r["rtf"])
+    short = [F.fly_full_stack(rate, DEFAULT_SPINS, d) for _ in range(1 if quick else 3)]
     return {"headline": best, "runs_rtf": [r["rtf"] for r in runs],
+            "short_flight": max(short, key=lambda r: r["rtf"]), "short_runs_rtf": [r["rtf"] for r in short],
             "reference_paths": F.fly_full_stack(rate, DEFAULT_SPINS, d, reference=True),
             "oversample_1": F.fly_full_stack(rate, 1, d),
             "no_mavlink": F.fly_full_stack(rate, DEFAULT_SPINS, d, mavlink=False),
@@ -150,7 +159,8 @@ def _ratios(r: dict) -> None:
         fs = r.get(key)
         if not fs or "headline" not in fs:
             continue
-        v = fs["headline"]["rtf"]
+        # the ratios compare flights of one length: RotorPy and the reference paths fly the 10 s shape
+        v = fs.get("short_flight", fs["headline"])["rtf"]
         fs["ratio_to_rotorpy_100hz"] = ratio(v, r100)
         fs["ratio_to_rotorpy_1khz"] = ratio(v, r1k)
         fs["ratio_to_reference_paths"] = ratio(v, fs["reference_paths"]["rtf"])
@@ -172,8 +182,11 @@ def _print(r: dict) -> None:
             print(f"  {key}: {fs.get('error')}")
             continue
         h = fs["headline"]
-        print(f"  (a) {key}: {f(h['rtf'])}x real time (CPU {f(h['rtf_cpu'])}x), {f(h['us_per_frame'])} µs/frame, "
-              f"spins_per_frame={h['spins_per_frame']}, MAVLink {h['mavlink_tx']} msgs; "
+        sh = fs.get("short_flight", {})
+        print(f"  (a) {key}, {f(h['sim_s'], 0)} s flight: {f(h['rtf'])}x real time (CPU {f(h['rtf_cpu'])}x), "
+              f"{f(h['us_per_frame'])} µs/frame, spins_per_frame={h['spins_per_frame']}, MAVLink {h['mavlink_tx']} msgs; "
+              f"the {f(sh.get('sim_s'), 0)} s flight (boot calibrations, take-off, steps): {f(sh.get('rtf'))}x, "
+              f"{f(sh.get('us_per_frame'))} µs/frame, which the ratios use: "
               f"{f(fs['ratio_to_rotorpy_100hz'])}x RotorPy@100Hz, {f(fs['ratio_to_rotorpy_1khz'])}x RotorPy@1kHz, "
               f"{f(fs['ratio_to_reference_paths'], 2)}x the numpy/filterpy path ({f(fs['reference_paths']['rtf'])}x); "
               f"--oversample 1: {f(fs['oversample_1']['rtf'])}x; no MAVLink: {f(fs['no_mavlink']['rtf'])}x; "
