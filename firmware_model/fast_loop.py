@@ -188,19 +188,7 @@ class FastLoop:
             _PROG_PACK(cb, _PROG_AT, kind, now, heading, height_m, climb_m_s,
                        cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW], stick, base, 1.0, 1.0)
         self._publish(imu, now, self._chain(cb, self._gacc, self._aacc))
-        (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
-         o0, o1, o2, o3) = _unpack_program(control._b, _OUT_AT)
-        control.motors_us = motors = [o0, o1, o2, o3]
-        fw.hal.pwm.write_us(motors)
-        sp.yaw_rate_rad_s = yaw_rate
-        if kind == PROG_ALT_HOLD:
-            sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp
-            if control._prog_learn:
-                hover.value_us = value_us
-        elif kind == _PROG_RATE:
-            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
-        else:
-            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+        _program_out(control, control._b, kind, sp, hover)
 
     def control(self) -> None:
         """The control row alone (``Firmware._control_task``), where it is not fused (at 100 Hz
@@ -253,19 +241,7 @@ class FastLoop:
                       yaw, height_m, climb_m_s, cmds[_CH_ROLL], cmds[_CH_PITCH], cmds[_CH_YAW],
                       stick, base)
         control._law(b)
-        (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
-         o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
-        control.motors_us = motors = [o0, o1, o2, o3]
-        control._hal.pwm.write_us(motors)
-        sp.yaw_rate_rad_s = yaw_rate
-        if kind == PROG_ALT_HOLD:
-            sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp
-            if control._prog_learn:
-                hover.value_us = value_us
-        elif kind == _PROG_RATE:
-            sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
-        else:
-            sp.roll_rad, sp.pitch_rad = sp_a, sp_b
+        _program_out(control, b, kind, sp, hover)
 
     def _inputs(self, imu) -> int:
         """The IMU's sums and the DCM's dt and magnetometer into the chain buffer (as
@@ -323,3 +299,22 @@ class FastLoop:
         topic._latest = new_attitude_estimate(now, q, euler, gyro)
         topic.timestamp_us = now
         topic.seq += 1
+
+
+def _program_out(control, b, kind: float, sp, hover) -> None:
+    """A program's outputs from the control law's buffer ``b``, as ``FlightControl._fly`` and
+    ``fly_alt_hold`` / ``fly_sticks`` leave them: the motors to the PWM HAL, the setpoint's
+    fields of the program's kind, the learnt hover value."""
+    (value_us, sp_a, sp_b, yaw_rate, climb, alt_sp,
+     o0, o1, o2, o3) = _unpack_program(b, _OUT_AT)
+    control.motors_us = motors = [o0, o1, o2, o3]
+    control._hal.pwm.write_us(motors)
+    sp.yaw_rate_rad_s = yaw_rate
+    if kind == PROG_ALT_HOLD:
+        sp.roll_rad, sp.pitch_rad, sp.climb_m_s, sp.altitude_m = sp_a, sp_b, climb, alt_sp
+        if control._prog_learn:
+            hover.value_us = value_us
+    elif kind == _PROG_RATE:
+        sp.rates_rad_s = (sp_a, sp_b, yaw_rate)
+    else:
+        sp.roll_rad, sp.pitch_rad = sp_a, sp_b
