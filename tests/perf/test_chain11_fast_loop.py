@@ -117,12 +117,22 @@ def _fly(monkeypatch, tmp_path, fuse: bool, rate: int, passes: int, params: dict
             fused[k] += 1
             return orig(self, *a)
         monkeypatch.setattr(FastLoop, name, counted)
+    rows, modes, reboots = fly_script(monkeypatch, path, 7, rate, passes, params, until_s, PARAM_SETS)
+    return rows, fused, modes, reboots
+
+
+def fly_script(monkeypatch, path, seed: int, rate: int, passes: int, params: dict, until_s: float,
+               sets) -> tuple[list, set, int]:
+    """The scripted flight of ``path`` with a ground station on a loopback link: the parameter
+    ``sets`` ``(time_s, name, value)`` when due, a gyro calibration at CALIBRATE_S, a reboot at
+    REBOOT_S; returns every frame's :func:`_row` with a digest of the bytes sent, the modes
+    flown and the reboots (the monkeypatches are undone at the end)."""
     vehicle_end, gcs_end = LoopbackTransport.pair()
-    app = SitlApp(SitlOptions(vehicle=load_vehicle(), transports=[vehicle_end], seed=7,
+    app = SitlApp(SitlOptions(vehicle=load_vehicle(), transports=[vehicle_end], seed=seed,
                               scenario=load_scenario(path), spins_per_frame=passes,
                               loop_rate_hz=rate, params=dict(params)))
     rows, modes = [], set()
-    sets = list(PARAM_SETS)
+    sets = sorted(sets)
     calibrated = rebooted = False
     try:
         sim = app.sim
@@ -147,7 +157,7 @@ def _fly(monkeypatch, tmp_path, fuse: bool, rate: int, passes: int, params: dict
     finally:
         app.close()
         monkeypatch.undo()
-    return rows, fused, modes, reboots
+    return rows, modes, reboots
 
 
 def _same(a, b) -> None:

@@ -8,18 +8,12 @@ a ground station on a loopback link) runs twice in one process with the fused ru
 messages, setpoint, hover value, motors, run counts and MAVLink bytes must be equal."""
 from __future__ import annotations
 
-import hashlib
-
 import pytest
 
-from fcsim.config import load_vehicle
 from fcsim.plant import jit
-from fcsim.scenario import load_scenario
-from fcsim.sitl_app import SitlApp, SitlOptions
 from firmware_model.fast_loop import FastLoop
 from firmware_model.firmware import Firmware
-from gcs_bridge.transport import LoopbackTransport
-from tests.perf.test_chain11_fast_loop import CALIBRATE_S, PARAM_SETS, REBOOT_S, SCENARIO, _row, _same
+from tests.perf.test_chain11_fast_loop import PARAM_SETS, SCENARIO, _same, fly_script
 
 pytestmark = pytest.mark.skipif(not jit._enabled(), reason="FCSIM_JIT=0: no compiled laws")
 
@@ -41,36 +35,8 @@ def _fly(monkeypatch, tmp_path, fast: bool, rate: int, passes: int, params: dict
         return task(self)
     monkeypatch.setattr(FastLoop, "control", counted_alone)
     monkeypatch.setattr(Firmware, "_control_task", counted_task)
-    vehicle_end, gcs_end = LoopbackTransport.pair()
-    app = SitlApp(SitlOptions(vehicle=load_vehicle(), transports=[vehicle_end], seed=11,
-                              scenario=load_scenario(path), spins_per_frame=passes,
-                              loop_rate_hz=rate, params=dict(params)))
-    rows, modes = [], set()
-    sets = sorted(PARAM_SETS + tuple(extra_sets))
-    calibrated = rebooted = False
-    try:
-        sim = app.sim
-        while sim.time_s < until_s:
-            fw = sim.firmware
-            while sets and sim.time_s >= sets[0][0]:
-                _, name, value = sets.pop(0)
-                assert fw.params.set(name, value).name == "OK"
-            if not calibrated and sim.time_s >= CALIBRATE_S:
-                fw.imu.start_calibration(gyro=True, accel=False)
-                calibrated = True
-            if not rebooted and sim.time_s >= REBOOT_S:
-                sim.reboot()
-                rebooted = True
-            sim.step_frame()
-            digest = hashlib.sha256()
-            for chunk in gcs_end.poll():
-                digest.update(chunk)
-            rows.append((_row(sim), digest.hexdigest()))
-            modes.add(sim.firmware.commander.mode.name)
-        reboots = sim.reboots
-    finally:
-        app.close()
-        monkeypatch.undo()
+    rows, modes, reboots = fly_script(monkeypatch, path, 11, rate, passes, params, until_s,
+                                      PARAM_SETS + tuple(extra_sets))
     return rows, calls, modes, reboots
 
 
